@@ -61,6 +61,10 @@ TEKKEN2 = dict(
     ),
     damping=dict(hip_yaw=0.02, hip_pitch=0.01, knee=0.01, ankle=0.005),
     ankle_spring=dict(stiffness=2.0, rest=0.0),
+    # Reflected rotor inertia J_rotor * N^2 (kg m^2): seed 001 §2 gives the motors (23 W, 23 W, 8 W) and the gear
+    # ratios (20, 28, 18); the rotor inertias are catalogue figures of motors of that class (1.08e-6 kg m^2 for
+    # 20-25 W, 1.0e-7 for 8 W). The rotors dominate the knee's inertia and keep the 1 kHz PD loop from ringing.
+    armature=dict(hip_yaw=1.0e-7 * 18**2, hip_pitch=1.08e-6 * 20**2, knee=1.08e-6 * 28**2),
 )
 
 TEKKEN = dict(
@@ -86,6 +90,9 @@ TEKKEN = dict(
     ),
     damping=dict(hip_yaw=0.02, hip_pitch=0.01, knee=0.01, ankle=0.004),
     ankle_spring=dict(stiffness=1.5, rest=0.0),
+    # Seed 003 names no motors: Tekken2 is Tekken "approx. 25 % larger" with the same configuration (seed 001 §2), so
+    # its motors and gears are assumed.
+    armature=dict(hip_yaw=1.0e-7 * 18**2, hip_pitch=1.08e-6 * 20**2, knee=1.08e-6 * 28**2),
 )
 
 PATRUSH = dict(
@@ -286,6 +293,8 @@ def build_legged(p):
 
     joints = [dict(name=f"{leg}_ankle", stiffness=p["ankle_spring"]["stiffness"], rest=p["ankle_spring"]["rest"],
                    actuated=False) for leg in LEGS]
+    joints += [dict(name=f"{leg}_{joint}", armature=value)
+               for leg in LEGS for joint, value in p.get("armature", {}).items()]
     contacts = []
     for leg in LEGS:
         contacts.append(dict(name=f"{leg}_toe", link=f"{leg}_foot", position=(0, 0, -ft["length"]),
@@ -385,6 +394,9 @@ def toml_text(e, header):
         out.append("")
         out.append("[[joint]]")
         out.append(f'name = "{j["name"]}"')
+        if "armature" in j:
+            out.append(f"armature = {f(j['armature'])}  # kg m^2, reflected rotor inertia")
+            continue
         out.append(f"stiffness = {f(j['stiffness'])}")
         out.append(f"rest = {f(j['rest']) if j['rest'] != 0 else '0.0'}")
         out.append(f"actuated = {'true' if j['actuated'] else 'false'}")

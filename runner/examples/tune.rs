@@ -4,7 +4,10 @@
 //! the `diagnose` example, so a candidate can be inspected at once.
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE] [--seconds S] [--samples N]
-//!  [--seed N] [--threads N] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!  [--seed N] [--threads N] [--generations G] [--elite K] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!
+//! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
+//! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
 //!
 //! This is how the gains in the presets that differ from the papers were found; the provenance table says which.
 
@@ -117,10 +120,14 @@ fn main() {
             .filter_map(|(i, _)| args.get(i + 1).cloned())
             .collect()
     };
-    let scenario = match get("--scenario") {
-        Some(path) => Scenario::load(std::path::Path::new(&path)).expect("scenario"),
-        None => Scenario::default_scenario(),
-    };
+    // `--scenario` may repeat: a sample's outcome is its worst over the scenarios (robustness, not luck).
+    let mut scenarios: Vec<Scenario> = all("--scenario")
+        .iter()
+        .map(|path| Scenario::load(std::path::Path::new(path)).expect("scenario"))
+        .collect();
+    if scenarios.is_empty() {
+        scenarios.push(Scenario::default_scenario());
+    }
     let seconds: f64 = get("--seconds").map_or(6.0, |s| s.parse().unwrap());
     let samples: usize = get("--samples").map_or(200, |s| s.parse().unwrap());
     let threads: usize = get("--threads").map_or(2, |s| s.parse().unwrap());
@@ -140,49 +147,84 @@ fn main() {
             (k.to_string(), lo.parse().unwrap(), hi.parse().unwrap())
         })
         .collect();
+    let generations: usize = get("--generations").map_or(1, |s| s.parse().unwrap());
+    let elite: usize = get("--elite").map_or(samples / 8, |s| s.parse().unwrap()).max(2);
     // xorshift64*: reproducible draws without a dependency.
-    let mut draw = move || {
+    let mut uniform = move || {
         seed ^= seed >> 12;
         seed ^= seed << 25;
         seed ^= seed >> 27;
         (seed.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
     };
-    let candidates: Vec<Vec<f64>> = (0..samples)
-        .map(|_| {
-            vary.iter()
-                .map(|(_, lo, hi)| {
-                    let v = lo + (hi - lo) * draw();
-                    (v * 1e4).round() / 1e4
+    let gaussian = |u: &mut dyn FnMut() -> f64| {
+        let (a, b) = (1.0 - u(), u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    };
+    // Cross-entropy search: the first generation is uniform over the ranges, each next one is drawn around the
+    // elite of all samples so far (per-key mean and spread, the spread kept above 2 % of the range).
+    let mut results: Vec<Outcome> = Vec::new();
+    for generation in 0..generations {
+        let fit: Option<Vec<(f64, f64)>> = (generation > 0).then(|| {
+            let best = &results[..elite.min(results.len())];
+            (0..vary.len())
+                .map(|k| {
+                    let n = best.len() as f64;
+                    let mean = best.iter().map(|o| o.values[k]).sum::<f64>() / n;
+                    let var = best.iter().map(|o| (o.values[k] - mean).powi(2)).sum::<f64>() / n;
+                    let floor = 0.02 * (vary[k].2 - vary[k].1);
+                    (mean, var.sqrt().max(floor))
                 })
                 .collect()
-        })
-        .collect();
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(values) = candidates.get(i) else {
-                        break;
-                    };
-                    let o = evaluate(&scenario, seconds, &sets, &vary, values.clone());
-                    if o.fell.is_none() {
-                        eprintln!(
-                            "#{i}: survived, distance {:+.3} m, drift {:+.3} m",
-                            o.distance, o.drift
-                        );
+        });
+        let candidates: Vec<Vec<f64>> = (0..samples)
+            .map(|_| {
+                vary.iter()
+                    .enumerate()
+                    .map(|(k, (_, lo, hi))| {
+                        let v = match &fit {
+                            None => lo + (hi - lo) * uniform(),
+                            Some(f) => (f[k].0 + f[k].1 * gaussian(&mut uniform)).clamp(*lo, *hi),
+                        };
+                        (v * 1e4).round() / 1e4
+                    })
+                    .collect()
+            })
+            .collect();
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let outcomes = std::sync::Mutex::new(Vec::new());
+        std::thread::scope(|s| {
+            for _ in 0..threads {
+                s.spawn(|| {
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(values) = candidates.get(i) else {
+                            break;
+                        };
+                        let o = scenarios
+                            .iter()
+                            .map(|sc| evaluate(sc, seconds, &sets, &vary, values.clone()))
+                            .min_by(|a, b| a.score.total_cmp(&b.score))
+                            .expect("one scenario at least");
+                        outcomes.lock().unwrap().push(o);
                     }
-                    results.lock().unwrap().push(o);
-                }
-            });
-        }
-    });
-    let mut results = results.into_inner().unwrap();
-    results.sort_by(|a, b| b.score.total_cmp(&a.score));
+                });
+            }
+        });
+        results.extend(outcomes.into_inner().unwrap());
+        results.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let survivors = results.iter().filter(|o| o.fell.is_none()).count();
+        eprintln!(
+            "generation {generation}: best score {:.3}, elite mean {:.3}, {survivors} survivors so far",
+            results[0].score,
+            results[..elite.min(results.len())].iter().map(|o| o.score).sum::<f64>()
+                / elite.min(results.len()) as f64
+        );
+    }
     let survived = results.iter().filter(|o| o.fell.is_none()).count();
-    println!("{survived} of {samples} survived {seconds} s");
+    println!(
+        "{survived} of {} survived {seconds} s",
+        results.len()
+    );
     for o in results.iter().take(8) {
         let sets: Vec<String> = vary
             .iter()

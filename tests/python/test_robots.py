@@ -20,6 +20,7 @@ EXTRAS_FILES = [(r, f"{r}.toml") for r in ROBOTS]
 
 TOP_KEYS = {"name", "urdf", "base", "standing_height", "standing_pose", "joint", "contact", "imu"}
 JOINT_KEYS = {"name", "stiffness", "rest", "actuated"}
+ROTOR_KEYS = {"name", "armature"}
 CONTACT_KEYS = {"name", "link", "position", "radius", "role"}
 AXES = {"hip_yaw": "0 0 1", "hip_pitch": "0 -1 0", "knee": "0 -1 0", "ankle": "0 -1 0", "extension": "0 0 -1",
         "spine_roll": "1 0 0", "spine_yaw": "0 0 1"}
@@ -120,11 +121,21 @@ def test_extras_format(robot, file):
         j = model.getJointId(joint)
         lo, hi = model.lowerPositionLimit[model.idx_qs[j]], model.upperPositionLimit[model.idx_qs[j]]
         assert isinstance(value, float) and lo <= value <= hi, joint
-    for spring in extras["joint"]:
+    springs = [j for j in extras["joint"] if "armature" not in j]
+    rotors = [j for j in extras["joint"] if "armature" in j]
+    for spring in springs:
         assert set(spring) == JOINT_KEYS and spring["name"] in names
         assert isinstance(spring["stiffness"], float) and spring["stiffness"] >= 0
         assert isinstance(spring["rest"], float) and spring["actuated"] is False
-    passive = {s["name"] for s in extras["joint"]}
+    # Reflected rotor inertias sit on actuated joints only, each joint once, with a positive value.
+    for rotor in rotors:
+        assert set(rotor) == ROTOR_KEYS and rotor["name"] in names
+        assert isinstance(rotor["armature"], float) and 0 < rotor["armature"] < 1e-2
+    assert len({r["name"] for r in rotors}) == len(rotors)
+    assert not {r["name"] for r in rotors} & {s["name"] for s in springs}
+    if robot in ("tekken", "tekken2"):
+        assert {r["name"] for r in rotors} == {f"{leg}_{j}" for leg in LEGS for j in ("hip_yaw", "hip_pitch", "knee")}
+    passive = {s["name"] for s in springs}
     expected_passive = ({"spine_roll", "spine_yaw"} if robot == "owaki" else {f"{leg}_ankle" for leg in LEGS})
     assert passive == expected_passive
     seen = set()
