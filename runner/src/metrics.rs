@@ -18,14 +18,25 @@ pub struct Stance {
     pub liftoff: f64,
 }
 
-/// Complete stances (touchdown and lift-off both seen) of one foot, from (time, contact) samples.
+/// A foot that leaves the ground for less than this has bounced, not stepped: a light foot landing on stiff
+/// ground opens its switch for a few milliseconds while the impact rings out.
+pub const MIN_FLIGHT: f64 = 0.02;
+
+/// Complete stances (touchdown and lift-off both seen) of one foot, from (time, contact) samples; openings
+/// shorter than [`MIN_FLIGHT`] are bounces inside one stance.
 pub fn stances(samples: &[(f64, bool)]) -> Vec<Stance> {
-    let mut out = Vec::new();
+    let mut out: Vec<Stance> = Vec::new();
     let mut down: Option<f64> = None;
     for w in samples.windows(2) {
         let ((_, was), (t, is)) = (w[0], w[1]);
         match (was, is) {
-            (false, true) => down = Some(t),
+            (false, true) => {
+                down = match out.last() {
+                    // A bounce: the previous stance goes on.
+                    Some(last) if t - last.liftoff < MIN_FLIGHT => out.pop().map(|s| s.touchdown),
+                    _ => Some(t),
+                }
+            }
             (true, false) => {
                 if let Some(td) = down.take() {
                     out.push(Stance {
@@ -420,6 +431,22 @@ mod tests {
         assert_eq!(g, Gait::WalkDs);
         assert!((d - 75.0).abs() < 1.0, "diagonality {d}");
         assert_eq!(gait_label(None, Some(0.5)), Gait::Unknown);
+    }
+
+    #[test]
+    fn bounces_shorter_than_the_minimum_flight_stay_inside_one_stance() {
+        // Stance 0.100–0.300 s with a 3 ms bounce at 0.110 s, then a real 50 ms flight and a second stance.
+        let contact = |t: f64| {
+            (0.100..0.300).contains(&t) && !(0.110..0.113).contains(&t)
+                || (0.350..0.500).contains(&t)
+        };
+        let samples: Vec<(f64, bool)> = (0..600)
+            .map(|k| (k as f64 * 1e-3, contact(k as f64 * 1e-3)))
+            .collect();
+        let s = stances(&samples);
+        assert_eq!(s.len(), 2, "{s:?}");
+        assert!((s[0].touchdown - 0.100).abs() < 1.5e-3 && (s[0].liftoff - 0.300).abs() < 1.5e-3);
+        assert!((s[1].touchdown - 0.350).abs() < 1.5e-3);
     }
 
     #[test]
