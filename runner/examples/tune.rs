@@ -4,7 +4,7 @@
 //! the `diagnose` example, so a candidate can be inspected at once.
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE] [--seconds S] [--samples N]
-//!  [--seed N] [--threads N] [--generations G] [--elite K] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!  [--seed N] [--threads N] [--generations G] [--elite K] [--gait trot|pace|bound|pronk] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
@@ -47,6 +47,7 @@ fn evaluate(
     sets: &[(String, serde_json::Value)],
     vary: &[(String, f64, f64)],
     values: Vec<f64>,
+    gait: Option<[f64; 3]>,
 ) -> Outcome {
     let mut lp = scenario.build().expect("scenario");
     let mut params = serde_json::to_value(lp.controller.params()).expect("params to JSON");
@@ -66,6 +67,7 @@ fn evaluate(
     };
     let start = lp.plant.ground_truth().position;
     let steps = (seconds / lp.period).round() as usize;
+    let mut metrics = spinal_runner::metrics::MetricsAccumulator::new(&lp.plant, lp.period);
     let mut fell = None;
     for _ in 0..steps {
         match lp.step() {
@@ -73,7 +75,7 @@ fn evaluate(
                 fell = Some(p.truth.time);
                 break;
             }
-            Ok(_) => {}
+            Ok(p) => metrics.add(&p),
             Err(_) => {
                 fell = Some(lp.plant.time());
                 break;
@@ -83,9 +85,19 @@ fn evaluate(
     let end = lp.plant.ground_truth().position;
     let distance = end[0] - start[0];
     let drift = end[1] - start[1];
+    // A survivor also pays for its distance from the wanted footfall pattern (LH, RF, RH after LF, cycles).
+    let pattern_error = match (gait, metrics.finish().phases) {
+        (Some(want), Some(have)) => want
+            .iter()
+            .zip(&have)
+            .map(|(w, h)| spinal_runner::metrics::cyclic_distance(*w, *h))
+            .fold(0.0, f64::max),
+        (Some(_), None) => 0.5,
+        (None, _) => 0.0,
+    };
     let score = match fell {
         Some(t) => t,
-        None => seconds + distance - 0.5 * drift.abs(),
+        None => seconds + distance - 0.5 * drift.abs() - 10.0 * pattern_error,
     };
     Outcome {
         score,
@@ -147,8 +159,18 @@ fn main() {
             (k.to_string(), lo.parse().unwrap(), hi.parse().unwrap())
         })
         .collect();
+    // `--gait trot|pace|bound|pronk`: score the footfall pattern too.
+    let gait: Option<[f64; 3]> = get("--gait").map(|g| match g.as_str() {
+        "trot" => [0.5, 0.5, 0.0],
+        "pace" => [0.0, 0.5, 0.5],
+        "bound" => [0.5, 0.0, 0.5],
+        "pronk" => [0.0, 0.0, 0.0],
+        other => panic!("--gait {other}: one of trot, pace, bound, pronk"),
+    });
     let generations: usize = get("--generations").map_or(1, |s| s.parse().unwrap());
-    let elite: usize = get("--elite").map_or(samples / 8, |s| s.parse().unwrap()).max(2);
+    let elite: usize = get("--elite")
+        .map_or(samples / 8, |s| s.parse().unwrap())
+        .max(2);
     // xorshift64*: reproducible draws without a dependency.
     let mut uniform = move || {
         seed ^= seed >> 12;
@@ -170,7 +192,11 @@ fn main() {
                 .map(|k| {
                     let n = best.len() as f64;
                     let mean = best.iter().map(|o| o.values[k]).sum::<f64>() / n;
-                    let var = best.iter().map(|o| (o.values[k] - mean).powi(2)).sum::<f64>() / n;
+                    let var = best
+                        .iter()
+                        .map(|o| (o.values[k] - mean).powi(2))
+                        .sum::<f64>()
+                        / n;
                     let floor = 0.02 * (vary[k].2 - vary[k].1);
                     (mean, var.sqrt().max(floor))
                 })
@@ -202,7 +228,7 @@ fn main() {
                         };
                         let o = scenarios
                             .iter()
-                            .map(|sc| evaluate(sc, seconds, &sets, &vary, values.clone()))
+                            .map(|sc| evaluate(sc, seconds, &sets, &vary, values.clone(), gait))
                             .min_by(|a, b| a.score.total_cmp(&b.score))
                             .expect("one scenario at least");
                         outcomes.lock().unwrap().push(o);
@@ -216,15 +242,15 @@ fn main() {
         eprintln!(
             "generation {generation}: best score {:.3}, elite mean {:.3}, {survivors} survivors so far",
             results[0].score,
-            results[..elite.min(results.len())].iter().map(|o| o.score).sum::<f64>()
+            results[..elite.min(results.len())]
+                .iter()
+                .map(|o| o.score)
+                .sum::<f64>()
                 / elite.min(results.len()) as f64
         );
     }
     let survived = results.iter().filter(|o| o.fell.is_none()).count();
-    println!(
-        "{survived} of {} survived {seconds} s",
-        results.len()
-    );
+    println!("{survived} of {} survived {seconds} s", results.len());
     for o in results.iter().take(8) {
         let sets: Vec<String> = vary
             .iter()

@@ -284,9 +284,13 @@ fn sideways_stepping_turns_the_swinging_feet_downhill_above_its_threshold() {
         flagged(&on, Leg::LH, Reflex::SidewaysStepping).is_empty(),
         "stance legs do not step"
     );
-    // Right side down: every swinging foot toward the right (ψ < 0 is clockwise), k_stpr = 0.9, G8 = 2.
-    assert!((on[700].legs[0].hip_yaw - 2.0 * (-0.9 * 0.05)).abs() < 1e-12);
-    assert!((on[700].legs[3].hip_yaw - 2.0 * (-0.9 * 0.05)).abs() < 1e-12);
+    // Right side down: every swinging foot toward the right (ψ < 0 is clockwise), ψ = −k_stpr·roll under the
+    // yaw PD gain G8.
+    let (p, _) = reflex_params("tekken2-trot");
+    let k = p.sideways_stepping.gain;
+    let sd = p.spring_damper.unwrap();
+    assert!((on[700].legs[0].hip_yaw - sd.fore.yaw_gain * (-k * 0.05)).abs() < 1e-12);
+    assert!((on[700].legs[3].hip_yaw - sd.hind.yaw_gain * (-k * 0.05)).abs() < 1e-12);
 }
 
 #[test]
@@ -296,8 +300,10 @@ fn corrective_stepping_holds_the_landing_posture_until_contact() {
         let mut s = Sensors::default();
         stand(&mut s);
         let l = &mut s.legs[0];
-        l.hip_pitch.angle = if t < 0.2 { -0.6 } else { -0.9 };
-        l.knee.angle = 1.0;
+        // Short of θ̂_csr until 0.2 s, then past it, with the knee past φ̂_csr: no ground where it should be.
+        let cs = reflex_params("tekken2-trot").0.corrective_stepping;
+        l.hip_pitch.angle = cs.hip_reference + if t < 0.2 { 0.2 } else { -0.1 };
+        l.knee.angle = cs.knee_reference - 0.1;
         l.foot_contact = t >= 0.4 - 1e-9;
         let y_lf = if t < 0.1 { 0.2 } else { -0.2 };
         (s, Attitude::default(), [y_lf, -0.2, -0.2, 0.2])
@@ -310,7 +316,7 @@ fn corrective_stepping_holds_the_landing_posture_until_contact() {
         &script,
     );
     let lf = flagged(&on, Leg::LF, Reflex::CorrectiveStepping);
-    // Not while the hip is short of θ̂_csr = −0.8 (below threshold), then until the foot lands.
+    // Not while the hip is short of θ̂_csr (below threshold), then until the foot lands.
     assert_eq!(lf.first(), Some(&0.2));
     assert_eq!(lf.len(), 200, "released by the contact at 0.4 s");
 }
@@ -352,8 +358,16 @@ fn stepping_reflex_stiffens_the_forward_swing_with_speed() {
             s.legs[i].foot_contact = true;
             s.legs[i].hip_pitch.rate = -2.0;
         }
-        // LF lifts off at −0.5 and is in B once the hip has passed 1.2·θ_{C→A}.
-        s.legs[0].hip_pitch.angle = if t < 0.05 { -0.5 } else { -0.7 };
+        // LF lifts off at −0.5 and is in B once the hip has passed its A target, hip_a_factor·θ_{C→A}: put it
+        // as far beyond the target as the lift-off was short of it.
+        let a_target = reflex_params("tekken2-trot")
+            .0
+            .spring_damper
+            .unwrap()
+            .fore
+            .hip_a_factor
+            * -0.5;
+        s.legs[0].hip_pitch.angle = if t < 0.05 { -0.5 } else { 2.0 * a_target + 0.5 };
         let y_lf = if t < 0.02 { -0.2 } else { 0.2 };
         (s, Attitude::default(), [y_lf, -0.2, -0.2, 0.2])
     };
