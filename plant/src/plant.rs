@@ -15,7 +15,7 @@ use crate::dynamics::{
 use crate::error::{Divergence, InputError};
 use crate::model::{Base, JointKind};
 use crate::robot::{ContactRole, Robot};
-use crate::spatial::{Force, Motion, angular, linear, spatial};
+use crate::spatial::{Force, Motion, RigidInertia, angular, linear, spatial};
 use crate::terrain::Terrain;
 use spinal_msgs::{Commands, Leg, LegJoint};
 
@@ -150,6 +150,11 @@ pub struct Plant {
     tau: Vec<f64>,
     /// The anchors after the latest contact evaluation: the input of the next one.
     anchors: Vec<Option<Vector3<f64>>>,
+    /// An external force on the trunk's centre of mass, world frame: an input held like the commands (a push), so
+    /// snapshots leave it to whoever holds it.
+    trunk_force: Vector3<f64>,
+    /// The contact forces plus the push, rebuilt at each evaluation while a push is held.
+    pushed: Vec<Force>,
 }
 
 impl Plant {
@@ -191,6 +196,8 @@ impl Plant {
             external: vec![Force::zeros(); n_bodies],
             tau: vec![0.0; n_joints],
             anchors: vec![None; n_contacts],
+            trunk_force: Vector3::zeros(),
+            pushed: vec![Force::zeros(); n_bodies],
             gravity: Vector3::from(config.gravity),
             now: PlantSnapshot {
                 time: 0.0,
@@ -315,6 +322,51 @@ impl Plant {
         Ok(())
     }
 
+    /// Holds an external force on the trunk's centre of mass, world frame, N, until the next call (zero ends a
+    /// push).
+    pub fn hold_trunk_force(&mut self, force: [f64; 3]) -> Result<(), InputError> {
+        if force.iter().any(|f| !f.is_finite()) {
+            return Err(InputError {
+                what: "trunk force".into(),
+                reason: format!("must be finite, got {force:?}"),
+            });
+        }
+        self.trunk_force = Vector3::from(force);
+        Ok(())
+    }
+
+    pub fn trunk_force(&self) -> [f64; 3] {
+        self.trunk_force.into()
+    }
+
+    /// Fixes a point mass (a carried load) to the trunk at `position` in the trunk frame, from now on. The trunk's
+    /// inertia changes, not the state: the motion goes on continuously with the new mass.
+    pub fn add_trunk_load(&mut self, mass: f64, position: [f64; 3]) -> Result<(), InputError> {
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(InputError {
+                what: "load mass".into(),
+                reason: format!("must be > 0 kg, got {mass}"),
+            });
+        }
+        if position.iter().any(|p| !p.is_finite()) {
+            return Err(InputError {
+                what: "load position".into(),
+                reason: format!("must be finite, got {position:?}"),
+            });
+        }
+        let model = &mut self.robot.model;
+        let trunk = model.root_body();
+        let load = RigidInertia {
+            mass,
+            com: Vector3::from(position),
+            inertia_com: nalgebra::Matrix3::zeros(),
+        };
+        model.bodies[trunk].inertia = model.bodies[trunk].inertia.combined(&load);
+        // The articulated-body pass caches each body's spatial inertia.
+        self.aba = ArticulatedBodies::new(&self.robot.model);
+        Ok(())
+    }
+
     fn limit_command(&mut self) {
         for (j, joint) in self.robot.model.joints().enumerate() {
             let c = &mut self.now.command[j];
@@ -384,11 +436,23 @@ impl Plant {
     }
 
     fn accelerate(&mut self) {
+        // The push joins the contact forces here, where it is used, so it acts from the first internal step after
+        // it is held.
+        let external = if self.trunk_force == Vector3::zeros() {
+            &self.external
+        } else {
+            let trunk = self.robot.model.root_body();
+            let f_body = self.kin.pose[trunk].rotation.transpose() * self.trunk_force;
+            let com = self.robot.model.bodies[trunk].inertia.com;
+            self.pushed.clone_from(&self.external);
+            self.pushed[trunk] += spatial(com.cross(&f_body), f_body);
+            &self.pushed
+        };
         self.aba.forward(
             &self.robot.model,
             &self.kin,
             &self.tau,
-            &self.external,
+            external,
             &self.gravity,
             &mut self.acc,
         );

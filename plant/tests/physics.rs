@@ -387,3 +387,51 @@ fn restoring_while_feet_slip_resumes_bit_identically() {
     restored.advance(0.1).unwrap();
     assert_eq!(restored.snapshot(), unbroken.snapshot());
 }
+
+/// Tekken2 floating free (no gravity, no contacts), so its centre of mass moves only under the push.
+fn floating_tekken2() -> Plant {
+    let config = PlantConfig {
+        gravity: [0.0; 3],
+        contacts: false,
+        ..PlantConfig::default()
+    };
+    Plant::new(
+        Robot::builtin("tekken2").unwrap(),
+        Terrain::default(),
+        config,
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
+    let mut plant = floating_tekken2();
+    let (m0, com0) = (
+        plant.robot().model.total_mass(),
+        Vector3::from(plant.ground_truth().center_of_mass),
+    );
+    let trunk_origin = Vector3::from(plant.ground_truth().position);
+    let load = [0.1, 0.02, 0.03];
+    plant.add_trunk_load(0.5, load).unwrap();
+    assert!((plant.robot().model.total_mass() - m0 - 0.5).abs() < 1e-12);
+    // Upright at t = 0: the trunk frame is the world frame moved to the trunk origin.
+    let expected = (com0 * m0 + (trunk_origin + Vector3::from(load)) * 0.5) / (m0 + 0.5);
+    let com = Vector3::from(plant.ground_truth().center_of_mass);
+    assert!((com - expected).norm() < 1e-12, "{com} vs {expected}");
+    // A push of F for T moves the centre of mass of the loaded robot at F T / (m0 + m).
+    plant.hold_trunk_force([3.0, 0.0, 0.0]).unwrap();
+    plant.advance(0.1).unwrap();
+    plant.hold_trunk_force([0.0; 3]).unwrap();
+    let before = Vector3::from(plant.ground_truth().center_of_mass);
+    plant.advance(0.1).unwrap();
+    let after = Vector3::from(plant.ground_truth().center_of_mass);
+    let speed = (after - before) / 0.1;
+    let expected = 3.0 * 0.1 / (m0 + 0.5);
+    assert!(
+        (speed.x - expected).abs() < 1e-3 * expected && speed.yz().norm() < 1e-6,
+        "{speed} vs {expected}"
+    );
+    assert!(plant.add_trunk_load(-1.0, load).is_err());
+    assert!(plant.add_trunk_load(1.0, [f64::NAN, 0.0, 0.0]).is_err());
+    assert!(plant.hold_trunk_force([f64::INFINITY, 0.0, 0.0]).is_err());
+}
