@@ -104,6 +104,21 @@ impl Controller {
         self.params.set_enabled(name, on)
     }
 
+    /// Replaces the parameters mid-run, keeping the state (a gain switched during an experiment). The new set is
+    /// validated and must be of the same kind (Matsuoka or phase oscillators), since the state is. `upper` and
+    /// `cpg.initial` only set the start: they have no effect here.
+    pub fn set_params(&mut self, params: ControllerParams) -> Result<(), ParamError> {
+        params.validate()?;
+        if params.cpg.is_some() != self.params.cpg.is_some() {
+            return Err(ParamError::new(
+                "cpg",
+                "the new parameters are of a different kind of preset than the running controller",
+            ));
+        }
+        self.params = params;
+        Ok(())
+    }
+
     pub fn set_upper_level(&mut self, upper: UpperLevel) {
         self.state.upper = upper;
     }
