@@ -42,28 +42,18 @@ fn main() {
         let text = std::fs::read_to_string(&path).expect("params file");
         lp.controller = spinal_controller::Controller::from_toml(&text).expect("params");
     }
-    // `--set KEY=VALUE` (repeatable): override one controller parameter by its dotted key, as `--dump-params`
-    // names it (e.g. `--set reflex.spring_damper.fore.knee_c_gain=20 --set upper.speed=8`); the value is read as
-    // JSON (a number, `true`, `"text"`). Applied after `--params`; the result is validated like a preset.
-    let sets: Vec<&String> = args
+    // `--set KEY=VALUE` (repeatable): one controller parameter by its dotted key, as `--dump-params` names it
+    // (`spinal_runner::overrides`, the same as `spinal run --set`). Applied after `--params`.
+    let sets: Vec<spinal_runner::Override> = args
         .iter()
         .enumerate()
         .filter(|(_, a)| *a == "--set")
         .filter_map(|(i, _)| args.get(i + 1))
+        .map(|a| spinal_runner::Override::parse(a).unwrap_or_else(|e| panic!("--set {e}")))
         .collect();
     if !sets.is_empty() {
-        let mut value = serde_json::to_value(lp.controller.params()).expect("params to JSON");
-        for set in sets {
-            let (key, text) = set.split_once('=').expect("--set KEY=VALUE");
-            let mut node = &mut value;
-            for part in key.split('.') {
-                node = node
-                    .get_mut(part)
-                    .unwrap_or_else(|| panic!("--set {key}: no '{part}' in the parameters"));
-            }
-            *node = serde_json::from_str(text).unwrap_or_else(|e| panic!("--set {key}: {e}"));
-        }
-        let params = serde_json::from_value(value).expect("--set: parameters");
+        let params = spinal_runner::overrides::apply(lp.controller.params(), &sets)
+            .unwrap_or_else(|e| panic!("--set {e}"));
         lp.controller = spinal_controller::Controller::new(params).expect("--set: parameters");
     }
     let quiet = args.iter().any(|a| a == "--quiet");

@@ -28,13 +28,8 @@ fn set_key(value: &mut serde_json::Value, key: &str, v: serde_json::Value) {
         vec![key.to_string()]
     };
     for key in keys {
-        let mut node = &mut *value;
-        for part in key.split('.') {
-            node = node
-                .get_mut(part)
-                .unwrap_or_else(|| panic!("{key}: no '{part}' in the parameters"));
-        }
-        *node = v.clone();
+        spinal_runner::overrides::set_path(value, &key, v.clone())
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 }
 

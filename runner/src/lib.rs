@@ -4,12 +4,16 @@
 //! every other deployment (FMU pair under a master, Zenoh lock-step) must reproduce its order.
 
 pub mod metrics;
+pub mod overrides;
 pub mod plot;
 pub mod record;
 mod scenario;
+pub mod schedule;
 
+pub use overrides::Override;
 pub use record::RunRecorder;
 pub use scenario::{DEFAULT_SCENARIO, Scenario};
+pub use schedule::Schedule;
 
 use spinal_controller::Controller;
 use spinal_msgs::{Attitude, Commands, CpgState, Sensors};
@@ -24,6 +28,9 @@ pub enum RunError {
     Setup(String),
     #[error(transparent)]
     Plant(#[from] PlantError),
+    /// A scheduled event could not be applied.
+    #[error("{0}")]
+    Event(String),
 }
 
 /// What one control period produced, for traces and metrics.
@@ -43,15 +50,24 @@ pub struct ClosedLoop {
     pub controller: Controller,
     /// Control period h, s.
     pub period: f64,
+    /// The scenario's timed events (empty for none).
+    pub schedule: Schedule,
 }
 
 impl ClosedLoop {
     /// One communication point t_k → t_k + h:
+    /// 0. the upper level: the scheduled events due at t_k take effect (upper-level inputs, switched parameters,
+    ///    a load, a push), before anything reads t_k;
     /// 1. the plant outputs `Sensors_k` (ground truth at t_k beside it, for the trace);
     /// 2. the controller computes `Attitude_k`, advances its CPG over [t_k, t_k + h] and emits `Commands_k`
     ///    (its internal order: vestibular → cpg → reflex, `Controller::step`);
     /// 3. the plant holds `Commands_k` over [t_k, t_k + h], integrating with its own internal step.
     pub fn step(&mut self) -> Result<Period, RunError> {
+        // The plant's time is k h computed from counts, so rounding recovers k exactly.
+        let k = (self.plant.time() / self.period).round() as u64;
+        self.schedule
+            .apply_due(k, self.period, &mut self.plant, &mut self.controller)
+            .map_err(RunError::Event)?;
         let sensors = self.plant.sensors();
         let truth = self.plant.ground_truth();
         let commands = self.controller.step(&sensors, self.period);

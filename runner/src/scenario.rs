@@ -1,13 +1,35 @@
-//! Scenario files: robot, controller preset, terrain, plant settings, duration.
+//! Scenario files: robot, controller preset and its overrides, terrain, plant settings, seed, duration, and the
+//! upper level's timed events.
+//!
+//! ```toml
+//! name = "e13-step"
+//! robot = "tekken2"
+//! preset = "tekken2-trot"
+//! duration = 10.0
+//! seed = 7                   # re-draws all randomness: sensor noise, pebble and HC fields
+//!
+//! [controller]               # over the preset, by dotted key (`spinal run --set` takes the same keys)
+//! reflex.spring_damper.fore.knee_c_gain = 20
+//! "reflex.stretch_reflex.enabled" = false
+//!
+//! [[event]]                  # see `schedule`
+//! at = 3.5
+//! speed = -0.8
+//! ```
+//!
+//! Every fault is reported with the file, the dotted key and the reason, before anything runs.
 
 use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
 use std::path::Path;
 
+use crate::overrides::{self, Override};
+use crate::schedule::{Event, Schedule};
 use crate::{ClosedLoop, RunError};
-use spinal_controller::Controller;
+use spinal_controller::{Controller, ControllerParams};
 use spinal_plant::robot::Robot;
 use spinal_plant::scenario::{build_terrain, parse_toml};
-use spinal_plant::terrain::TerrainSpec;
+use spinal_plant::terrain::{Feature, TerrainSpec};
 use spinal_plant::{Plant, PlantConfig, ScenarioError};
 
 /// The embedded default scenario (`scenarios/default.toml`).
@@ -30,6 +52,16 @@ pub struct Scenario {
     pub terrain: TerrainSpec,
     #[serde(default)]
     pub plant: PlantConfig,
+    /// The seed of every random draw of the run: when given, it is the sensor noise seed and re-draws each pebble
+    /// and HC field (mixed with the feature's own seed, so two fields stay different).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Controller parameters over the preset's, by dotted key (flattened on parsing).
+    #[serde(default, skip_serializing_if = "Map::is_empty")]
+    pub controller: Map<String, Value>,
+    /// The upper level's command schedule.
+    #[serde(default, rename = "event", skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<Event>,
     /// Where the scenario came from, for errors.
     #[serde(skip)]
     pub source: String,
@@ -47,35 +79,156 @@ impl Scenario {
         let mut s: Scenario = parse_toml(text, source)?;
         s.source = source.to_string();
         s.text = text.to_string();
-        let bad = |key: &str, reason: String| ScenarioError {
-            file: source.into(),
+        let mut flat = Map::new();
+        for o in overrides::flatten(&s.controller) {
+            if flat.insert(o.key.clone(), o.value).is_some() {
+                return Err(ScenarioError {
+                    file: source.into(),
+                    key: format!("controller.{}", o.key),
+                    reason: "given twice (as a dotted and as a quoted key)".into(),
+                });
+            }
+        }
+        s.controller = flat;
+        let doc: Value = parse_toml(text, source)?;
+        if s.seed.is_some() && doc.pointer("/plant/noise/seed").is_some() {
+            return Err(s.bad(
+                "seed",
+                "plant.noise.seed is given too: the scenario's seed sets it, give one of them"
+                    .into(),
+            ));
+        }
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn bad(&self, key: &str, reason: String) -> ScenarioError {
+        ScenarioError {
+            file: self.source.clone(),
             key: key.into(),
             reason,
-        };
-        if !(s.duration > 0.0 && s.duration <= 3600.0) {
-            return Err(bad(
+        }
+    }
+
+    /// Everything that can be checked without running.
+    fn validate(&self) -> Result<(), ScenarioError> {
+        if !(self.duration > 0.0 && self.duration <= 3600.0) {
+            return Err(self.bad(
                 "duration",
-                format!("must be in (0, 3600] s, got {}", s.duration),
+                format!("must be in (0, 3600] s, got {}", self.duration),
             ));
         }
-        if !(s.control_period > 0.0 && s.control_period <= 0.05) {
-            return Err(bad(
+        if !(self.control_period > 0.0 && self.control_period <= 0.05) {
+            return Err(self.bad(
                 "control_period",
-                format!("must be in (0, 0.05] s, got {}", s.control_period),
+                format!("must be in (0, 0.05] s, got {}", self.control_period),
             ));
         }
-        if !spinal_controller::PRESETS.contains(&s.preset.as_str()) {
-            return Err(bad(
+        if !spinal_controller::PRESETS.contains(&self.preset.as_str()) {
+            return Err(self.bad(
                 "preset",
                 format!(
                     "unknown preset '{}' (known: {})",
-                    s.preset,
+                    self.preset,
                     spinal_controller::PRESETS.join(", ")
                 ),
             ));
         }
-        build_terrain(&s.terrain, source)?;
-        Ok(s)
+        build_terrain(&self.terrain(), &self.source)?;
+        let mut params = self.controller_params()?;
+        for (i, event) in self.events.iter().enumerate() {
+            event
+                .check(self.duration, &mut params)
+                .map_err(|(key, reason)| {
+                    let key = if key == "-" {
+                        format!("event[{i}]")
+                    } else {
+                        format!("event[{i}].{key}")
+                    };
+                    self.bad(&key, reason)
+                })?;
+        }
+        Ok(())
+    }
+
+    /// The preset with the `[controller]` overrides applied.
+    pub fn controller_params(&self) -> Result<ControllerParams, ScenarioError> {
+        let preset = spinal_controller::preset(&self.preset)
+            .map_err(|e| self.bad("preset", e.to_string()))?;
+        let list: Vec<Override> = self
+            .controller
+            .iter()
+            .map(|(key, value)| Override {
+                key: key.clone(),
+                value: value.clone(),
+            })
+            .collect();
+        overrides::apply(&preset, &list)
+            .map_err(|e| self.bad(&format!("controller.{}", e.key), e.reason))
+    }
+
+    /// Changes one value by its dotted key (`spinal run --set`, `spinal sweep --vary`): a key under one of the
+    /// scenario's own tables or fields (`duration`, `seed`, `terrain.ground.pitch_deg`, `event[0].speed`) changes
+    /// the scenario, any other key (or one under `controller.`) a controller parameter. The result is checked as
+    /// the file would be.
+    pub fn set(&mut self, o: &Override) -> Result<(), ScenarioError> {
+        let first = o.key.split(['.', '[']).next().unwrap_or_default();
+        let scenario_field = [
+            "name",
+            "robot",
+            "preset",
+            "duration",
+            "control_period",
+            "terrain",
+            "plant",
+            "seed",
+            "event",
+        ]
+        .contains(&first);
+        let mut next = self.clone();
+        if first == "controller" || !scenario_field {
+            let key = o.key.strip_prefix("controller.").unwrap_or(&o.key);
+            next.controller.insert(key.to_string(), o.value.clone());
+        } else {
+            let mut tree = serde_json::to_value(&*self).expect("scenarios serialize");
+            if first == "seed" && self.seed.is_none() {
+                tree["seed"] = Value::from(0);
+            }
+            overrides::set_path(&mut tree, &o.key, o.value.clone())
+                .map_err(|e| self.bad(&e.key, e.reason))?;
+            let mut read: Scenario = serde_path_to_error::deserialize(tree)
+                .map_err(|e| self.bad(&e.path().to_string(), e.into_inner().to_string()))?;
+            read.source.clone_from(&self.source);
+            read.text.clone_from(&self.text);
+            next = read;
+        }
+        next.validate()?;
+        // The trace keeps the file as written and what was changed on top of it.
+        next.text += &format!("\n# set: {} = {}\n", o.key, o.value);
+        *self = next;
+        Ok(())
+    }
+
+    /// The terrain as built: the seeded fields re-drawn by the scenario's seed, if it has one.
+    pub fn terrain(&self) -> TerrainSpec {
+        let mut spec = self.terrain.clone();
+        if let Some(seed) = self.seed {
+            for f in &mut spec.features {
+                if let Feature::Pebbles { seed: s, .. } | Feature::Hc { seed: s, .. } = f {
+                    *s = mix(seed, *s);
+                }
+            }
+        }
+        spec
+    }
+
+    /// The plant settings as built: the noise seeded by the scenario's seed, if it has one.
+    pub fn plant_config(&self) -> PlantConfig {
+        let mut config = self.plant.clone();
+        if let Some(seed) = self.seed {
+            config.noise.seed = seed;
+        }
+        config
     }
 
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
@@ -97,15 +250,26 @@ impl Scenario {
     pub fn build(&self) -> Result<ClosedLoop, RunError> {
         let robot = Robot::load(&self.robot, None)
             .map_err(|e| RunError::Setup(format!("{}: robot: {e}", self.source)))?;
-        let terrain = build_terrain(&self.terrain, &self.source)?;
-        let plant = Plant::new(robot, terrain, self.plant.clone())
+        let terrain = build_terrain(&self.terrain(), &self.source)?;
+        let plant = Plant::new(robot, terrain, self.plant_config())
             .map_err(|e| RunError::Setup(format!("{}: {e}", self.source)))?;
-        let controller = Controller::from_preset(&self.preset)
-            .map_err(|e| RunError::Setup(format!("{}: preset: {e}", self.source)))?;
+        let controller = Controller::new(self.controller_params()?)
+            .map_err(|e| RunError::Setup(format!("{}: controller: {e}", self.source)))?;
         Ok(ClosedLoop {
             plant,
             controller,
             period: self.control_period,
+            schedule: Schedule::new(&self.events, self.control_period),
         })
     }
+}
+
+/// SplitMix64 of the two seeds: nearby scenario seeds give unrelated fields.
+fn mix(scenario: u64, feature: u64) -> u64 {
+    let mut z = scenario
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(feature);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
