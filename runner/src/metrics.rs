@@ -219,8 +219,14 @@ pub struct RunMetrics {
     /// Lateral drift, m, and change of heading, rad.
     pub lateral_drift: f64,
     pub heading_drift: f64,
-    /// Smallest wide stability margin while not fallen.
+    /// Smallest and mean wide stability margin while not fallen.
     pub min_wsm: f64,
+    pub mean_wsm: Option<f64>,
+    /// Largest |pitch| and |roll| of the trunk while not fallen, rad.
+    pub max_pitch: f64,
+    pub max_roll: f64,
+    /// Toe switch closings (a toe meeting an obstacle) while not fallen.
+    pub stumbles: usize,
     /// Mean horizontal speed of feet while their switch is closed, m/s.
     pub stance_slip: f64,
     /// Σ|τ q̇| dt / (m g distance); `None` without forward progress.
@@ -234,6 +240,12 @@ pub struct MetricsAccumulator {
     start: Option<([f64; 3], f64)>,
     last: Option<([f64; 3], f64, f64)>,
     min_wsm: f64,
+    wsm_sum: f64,
+    wsm_count: usize,
+    max_pitch: f64,
+    max_roll: f64,
+    stumbles: usize,
+    toes: [bool; 4],
     slip_distance: f64,
     slip_time: f64,
     previous_feet: Option<([[f64; 3]; 4], [bool; 4])>,
@@ -249,20 +261,45 @@ fn yaw_of(q: [f64; 4]) -> f64 {
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }
 
+/// Trunk pitch (nose up +) and roll (right side down +) of an orientation quaternion (x, y, z, w), rad.
+pub fn pitch_roll(q: [f64; 4]) -> (f64, f64) {
+    let [x, y, z, w] = q;
+    // The world z axis seen in the trunk frame: the third row of the rotation matrix.
+    let r20 = 2.0 * (x * z - w * y);
+    let r21 = 2.0 * (y * z + w * x);
+    let r22 = 1.0 - 2.0 * (x * x + y * y);
+    (r20.clamp(-1.0, 1.0).asin(), r21.atan2(r22))
+}
+
 impl MetricsAccumulator {
     pub fn new(plant: &Plant, period: f64) -> MetricsAccumulator {
+        MetricsAccumulator::for_body(
+            body_width(plant),
+            plant.robot().model.total_mass() * 9.81,
+            period,
+        )
+    }
+
+    /// For a body of this width (m) and weight (N), without a plant at hand.
+    pub fn for_body(body_width: f64, weight: f64, period: f64) -> MetricsAccumulator {
         MetricsAccumulator {
             contacts: Default::default(),
             start: None,
             last: None,
             min_wsm: f64::INFINITY,
+            wsm_sum: 0.0,
+            wsm_count: 0,
+            max_pitch: 0.0,
+            max_roll: 0.0,
+            stumbles: 0,
+            toes: [false; 4],
             slip_distance: 0.0,
             slip_time: 0.0,
             previous_feet: None,
             work: 0.0,
             fell_at: None,
-            body_width: body_width(plant),
-            weight: plant.robot().model.total_mass() * 9.81,
+            body_width,
+            weight,
             period,
         }
     }
@@ -285,9 +322,18 @@ impl MetricsAccumulator {
         if self.fell_at.is_none() {
             let feet = p.truth.feet.map(|f| [f[0], f[1]]);
             let com = [p.truth.center_of_mass[0], p.truth.center_of_mass[1]];
-            self.min_wsm = self
-                .min_wsm
-                .min(wide_stability_margin(com, feet, self.body_width));
+            let wsm = wide_stability_margin(com, feet, self.body_width);
+            self.min_wsm = self.min_wsm.min(wsm);
+            if wsm.is_finite() {
+                self.wsm_sum += wsm;
+                self.wsm_count += 1;
+            }
+            let (pitch, roll) = pitch_roll(p.truth.orientation);
+            self.max_pitch = self.max_pitch.max(pitch.abs());
+            self.max_roll = self.max_roll.max(roll.abs());
+            let toes = p.sensors.legs.map(|l| l.toe_contact);
+            self.stumbles += (0..4).filter(|&l| toes[l] && !self.toes[l]).count();
+            self.toes = toes;
         }
         if let Some((before, was)) = self.previous_feet {
             for leg in 0..4 {
@@ -353,6 +399,10 @@ impl MetricsAccumulator {
             heading_drift: (yaw1 - yaw0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
                 - std::f64::consts::PI,
             min_wsm: self.min_wsm,
+            mean_wsm: (self.wsm_count > 0).then(|| self.wsm_sum / self.wsm_count as f64),
+            max_pitch: self.max_pitch,
+            max_roll: self.max_roll,
+            stumbles: self.stumbles,
             stance_slip: if self.slip_time > 0.0 {
                 self.slip_distance / self.slip_time
             } else {
@@ -450,6 +500,97 @@ mod tests {
         assert!(
             (wide_stability_margin([0.0, 0.15], feet, 0.2) + 0.25).abs() < 1e-12,
             "outside is negative"
+        );
+    }
+
+    fn period_at(t: f64, x: f64, yaw: f64, feet: [[f64; 3]; 4], contact: [bool; 4]) -> Period {
+        let mut sensors = spinal_msgs::Sensors {
+            time: t,
+            ..Default::default()
+        };
+        for (leg, s) in sensors.legs.iter_mut().enumerate() {
+            s.foot_contact = contact[leg];
+            s.hip_pitch.rate = 2.0;
+        }
+        let mut commands = spinal_msgs::Commands::default();
+        for c in &mut commands.legs {
+            c.hip_pitch = -1.5;
+        }
+        let (s, c) = ((yaw / 2.0).sin(), (yaw / 2.0).cos());
+        Period {
+            sensors,
+            attitude: Default::default(),
+            cpg: Default::default(),
+            commands,
+            truth: spinal_plant::GroundTruth {
+                time: t,
+                position: [x, 0.0, 0.2],
+                orientation: [0.0, 0.0, s, c],
+                linear_velocity: [0.0; 3],
+                angular_velocity: [0.0; 3],
+                center_of_mass: [x, 0.0, 0.2],
+                kinetic_energy: 0.0,
+                potential_energy: 0.0,
+                contacts: vec![],
+                feet,
+                body_touches_ground: false,
+            },
+        }
+    }
+
+    #[test]
+    fn a_synthetic_run_gives_its_speed_heading_slip_wsm_and_cost_of_transport() {
+        // 2 s at 1 kHz: the trunk moves 0.5 m/s along x and turns to 0.1 rad; the feet stay at the corners of a
+        // 0.4 × 0.2 rectangle around it, all on the ground, LF slipping 0.02 m/s sideways.
+        let (h, n) = (1e-3, 2000);
+        let mut m = MetricsAccumulator::for_body(0.2, 40.0, h);
+        for k in 0..n {
+            let t = k as f64 * h;
+            let x = 0.5 * t;
+            let feet = [
+                [x + 0.2, 0.1 + 0.02 * t, 0.0],
+                [x - 0.2, 0.1, 0.0],
+                [x + 0.2, -0.1, 0.0],
+                [x - 0.2, -0.1, 0.0],
+            ];
+            m.add(&period_at(t, x, 0.1 * t / 1.999, feet, [true; 4]));
+        }
+        let r = m.finish();
+        // The last sample is at 1.999 s; the run lasts 2 s.
+        assert!((r.distance - 0.9995).abs() < 1e-9, "{}", r.distance);
+        assert!((r.mean_speed - 0.9995 / 2.0).abs() < 1e-9);
+        assert!((r.heading_drift - 0.1).abs() < 1e-9, "{}", r.heading_drift);
+        // Each foot moves 0.5 m/s with the trunk; LF's sideways 0.02 adds to its own.
+        let lf = (0.5f64.powi(2) + 0.02f64.powi(2)).sqrt();
+        assert!(
+            (r.stance_slip - (3.0 * 0.5 + lf) / 4.0).abs() < 1e-6,
+            "{}",
+            r.stance_slip
+        );
+        // The CoM sits in the middle of the polygon, 0.1 m from the long edges at t = 0: WSM 0.5 at first.
+        assert!(r.min_wsm > 0.49 && r.min_wsm <= 0.5, "{}", r.min_wsm);
+        // |τ q̇| = 1.5 × 2 W per leg, 12 W for 2 s over 40 N × 0.9995 m.
+        let cot = 12.0 * 2.0 / (40.0 * 0.9995);
+        assert!((r.cost_of_transport.unwrap() - cot).abs() < 1e-9);
+        assert_eq!((r.fell_at, r.stumbles), (None, 0));
+        assert!(r.max_roll < 1e-12 && r.max_pitch < 1e-12);
+    }
+
+    #[test]
+    fn pitch_and_roll_follow_the_message_conventions() {
+        // Nose up by 0.2 rad is a rotation of −0.2 about y (x forward, z up).
+        let q = [0.0, (-0.1f64).sin(), 0.0, (-0.1f64).cos()];
+        let (pitch, roll) = pitch_roll(q);
+        assert!(
+            (pitch - 0.2).abs() < 1e-12 && roll.abs() < 1e-12,
+            "{pitch} {roll}"
+        );
+        // Right side down by 0.3: a rotation of +0.3 about x.
+        let q = [(0.15f64).sin(), 0.0, 0.0, (0.15f64).cos()];
+        let (pitch, roll) = pitch_roll(q);
+        assert!(
+            pitch.abs() < 1e-12 && (roll - 0.3).abs() < 1e-12,
+            "{pitch} {roll}"
         );
     }
 }
