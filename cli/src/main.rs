@@ -6,6 +6,7 @@ mod fmu_cmd;
 mod launch_cmd;
 mod node_cmd;
 mod plant_cmd;
+mod progress;
 mod run_cmd;
 
 use clap::{Parser, Subcommand};

@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-use spinal_runner::{RunRecorder, Scenario, Summary, run};
+use crate::progress::Progress;
+use spinal_runner::{Override, RunRecorder, Scenario, Summary, run};
 
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -20,13 +21,30 @@ pub struct RunArgs {
     /// The gait diagram (SVG).
     #[arg(long, default_value = "gait.svg")]
     gait_plot: PathBuf,
+    /// Changes one value by its dotted key, over the scenario file (repeatable): a controller parameter
+    /// (`reflex.spring_damper.fore.knee_c_gain=20`, the keys of `[controller]`) or the scenario's own
+    /// (`duration=5`, `terrain.ground.pitch_deg=4`, `event[0].speed=-0.8`). The value is JSON, or a plain string.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
-pub fn execute(args: RunArgs) -> Result<(), String> {
-    let scenario = match &args.scenario {
+/// Loads the scenario (or the embedded default) and applies the `--set`s in order.
+pub fn scenario_with_sets(path: Option<&PathBuf>, sets: &[String]) -> Result<Scenario, String> {
+    let mut scenario = match path {
         Some(path) => Scenario::load(path).map_err(|e| e.to_string())?,
         None => Scenario::default_scenario(),
     };
+    for set in sets {
+        let o = Override::parse(set).map_err(|e| format!("--set {e}"))?;
+        scenario
+            .set(&o)
+            .map_err(|e| format!("--set {set}: {}: {}", e.key, e.reason))?;
+    }
+    Ok(scenario)
+}
+
+pub fn execute(args: RunArgs) -> Result<(), String> {
+    let scenario = scenario_with_sets(args.scenario.as_ref(), &args.sets)?;
     let mut recorder = None;
     if !args.no_trace {
         let lp = scenario.build().map_err(|e| e.to_string())?;
@@ -37,7 +55,9 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
         );
     }
     let mut failure = None;
+    let mut progress = Progress::new(scenario.duration, "s simulated", "× real time");
     let summary = run(&scenario, |period, plant| {
+        progress.update(period.sensors.time);
         if let Some(r) = recorder.as_mut()
             && failure.is_none()
             && let Err(e) = r.record(period, plant)
@@ -47,6 +67,7 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
         }
     })
     .map_err(|e| e.to_string())?;
+    progress.finish();
     if let Some(e) = failure {
         return Err(format!("recording failed: {e}"));
     }
@@ -115,7 +136,19 @@ fn print_summary(s: &Summary) {
         format!("{:.2} {:.2} {:.2}", p[0], p[1], p[2])
     });
     outln!(out, "phases     {phases} (LH RF RH after LF, cycles)");
-    outln!(out, "min WSM    {:.3}", m.min_wsm);
+    outln!(
+        out,
+        "WSM        {:.3} min, {} mean",
+        m.min_wsm,
+        opt(m.mean_wsm, 3)
+    );
+    outln!(
+        out,
+        "attitude   {:.3} rad max |pitch|, {:.3} rad max |roll|",
+        m.max_pitch,
+        m.max_roll
+    );
+    outln!(out, "stumbles   {}", m.stumbles);
     outln!(out, "slip       {:.3} m/s mean in stance", m.stance_slip);
     outln!(out, "CoT        {}", opt(m.cost_of_transport, 2));
     match m.fell_at {

@@ -1,0 +1,63 @@
+//! The one progress bar of the command line.
+
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
+
+/// A progress bar on stderr, drawn only on a terminal and only once a run has taken a second: short runs and
+/// pipes stay quiet.
+pub struct Progress {
+    start: Instant,
+    next_draw: Duration,
+    total: f64,
+    unit: &'static str,
+    rate_unit: &'static str,
+    shown: bool,
+    terminal: bool,
+}
+
+impl Progress {
+    /// `unit` names what `total` counts, `rate_unit` the rate of it per wall-clock second.
+    pub fn new(total: f64, unit: &'static str, rate_unit: &'static str) -> Progress {
+        Progress {
+            start: Instant::now(),
+            next_draw: Duration::from_secs(1),
+            total,
+            unit,
+            rate_unit,
+            shown: false,
+            terminal: std::io::stderr().is_terminal(),
+        }
+    }
+
+    /// `done` of `total` (simulated seconds, or points of a sweep); cheap when nothing is drawn.
+    pub fn update(&mut self, done: f64) {
+        if !self.terminal {
+            return;
+        }
+        let elapsed = self.start.elapsed();
+        if elapsed < self.next_draw {
+            return;
+        }
+        self.next_draw = elapsed + Duration::from_millis(100);
+        self.shown = true;
+        let share = (done / self.total).clamp(0.0, 1.0);
+        let width = 30;
+        let filled = (share * width as f64).round() as usize;
+        let rate = done / elapsed.as_secs_f64();
+        let left = (self.total - done).max(0.0) / rate.max(1e-9);
+        eprint!(
+            "\r[{}{}] {done:.1}/{:.1} {}, {rate:.2}{}, {left:.0} s left ",
+            "#".repeat(filled),
+            " ".repeat(width - filled),
+            self.total,
+            self.unit,
+            self.rate_unit
+        );
+    }
+
+    pub fn finish(&self) {
+        if self.shown {
+            eprint!("\r{}\r", " ".repeat(80));
+        }
+    }
+}
