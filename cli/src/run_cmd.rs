@@ -21,6 +21,10 @@ pub struct RunArgs {
     /// The gait diagram (SVG).
     #[arg(long, default_value = "gait.svg")]
     gait_plot: PathBuf,
+    /// Writes every plot of the run into this directory, as SVG and PNG: gait, cpg (y_i), attitude (pitch and
+    /// roll), wsm (over time) and hildebrand (diagonality against duty factor).
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
     /// Changes one value by its dotted key, over the scenario file (repeatable): a controller parameter
     /// (`reflex.spring_damper.fore.knee_c_gain=20`, the keys of `[controller]`) or the scenario's own
     /// (`duration=5`, `terrain.ground.pitch_deg=4`, `event[0].speed=-0.8`). The value is JSON, or a plain string.
@@ -55,9 +59,25 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
         );
     }
     let mut failure = None;
+    // About 4000 points per curve: finer than any screen, a small share of a long run's memory.
+    let mut traces = match &args.plots {
+        Some(_) => {
+            let lp = scenario.build().map_err(|e| e.to_string())?;
+            let periods = (scenario.duration / scenario.control_period).round() as usize;
+            Some(spinal_runner::plot::Traces::new(
+                periods,
+                4000,
+                spinal_runner::metrics::body_width(&lp.plant),
+            ))
+        }
+        None => None,
+    };
     let mut progress = Progress::new(scenario.duration, "s simulated", "× real time");
     let summary = run(&scenario, |period, plant| {
         progress.update(period.sensors.time);
+        if let Some(t) = traces.as_mut() {
+            t.add(&period);
+        }
         if let Some(r) = recorder.as_mut()
             && failure.is_none()
             && let Err(e) = r.record(period, plant)
@@ -79,10 +99,18 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
         "{}: {} with {}",
         summary.scenario, summary.robot, summary.preset
     );
-    let svg = spinal_runner::plot::gait_diagram(&summary.stances, summary.duration, &title);
+    let svg = spinal_runner::plot::gait_diagram(&summary.stances, summary.duration, &title).svg();
     std::fs::write(&args.gait_plot, svg)
         .map_err(|e| format!("{}: {e}", args.gait_plot.display()))?;
     println!("gait plot  {}", args.gait_plot.display());
+    if let (Some(dir), Some(traces)) = (&args.plots, &traces) {
+        let written = spinal_runner::plot::save_run_plots(dir, &title, &summary, traces)?;
+        println!(
+            "plots      {} in {} (.svg, .png)",
+            written.join(", "),
+            dir.display()
+        );
+    }
     print_summary(&summary);
     if let Some(path) = &args.summary {
         let text = serde_json::to_string_pretty(&summary).expect("summaries serialize");
