@@ -8,6 +8,7 @@ mod node_cmd;
 mod plant_cmd;
 mod progress;
 mod run_cmd;
+mod sweep_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,6 +28,8 @@ struct Cli {
 enum Command {
     /// Runs a scenario closed loop (controller + plant in the one schedule), records it and prints a summary.
     Run(run_cmd::RunArgs),
+    /// Runs a scenario at every point of a grid of values (`--vary KEY=A:B:N`), on all cores: CSV, JSON, success map.
+    Sweep(sweep_cmd::SweepArgs),
     /// Runs a preset's CPG network open loop (no plant, Feed = 0) and records every neuron.
     Cpg(cpg_cmd::CpgArgs),
     /// Compares two MCAP traces signal by signal; exit 0 pass, 1 fail, 2 unreadable.
@@ -52,6 +55,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Compare(args) => return compare_cmd::execute(args),
         Command::Run(args) => run_cmd::execute(args),
+        Command::Sweep(args) => sweep_cmd::execute(args),
         Command::Cpg(args) => cpg_cmd::execute(args),
         Command::Plant { command } => plant_cmd::run(command),
         Command::Fmu { command } => fmu_cmd::run(command),

@@ -2,6 +2,15 @@
 //!
 //! The in-process closed loop. [`ClosedLoop::step`] is **the one schedule** of DESIGN.md §3, written down once:
 //! every other deployment (FMU pair under a master, Zenoh lock-step) must reproduce its order.
+//!
+//! - [`Scenario`]: the scenario file — robot, preset, `[controller]` overrides, terrain, plant, `seed`, `[[event]]`s;
+//!   [`Scenario::set`] changes one value by dotted key (`spinal run --set`, `spinal sweep --vary`).
+//! - [`overrides`]: the one home of `key = value` changes of serde parameter trees, validated after.
+//! - [`schedule`]: the upper level's timed events, applied by [`ClosedLoop::step`] at communication points.
+//! - [`metrics`]: every locomotion figure (DESIGN.md §7); [`run`] summarizes a run with them.
+//! - [`plot`]: gait diagram, time series, Hildebrand diagram, success map, as SVG and PNG with a built-in font.
+//! - [`sweep`]: a scenario over a grid of values, in parallel, with CSV and JSON outcomes.
+//! - [`record`]: the MCAP trace of a run.
 
 pub mod metrics;
 pub mod overrides;
@@ -9,6 +18,7 @@ pub mod plot;
 pub mod record;
 mod scenario;
 pub mod schedule;
+pub mod sweep;
 
 pub use overrides::Override;
 pub use record::RunRecorder;
