@@ -99,3 +99,23 @@ fn reset_returns_to_the_initial_state() {
         "a Matsuoka state does not fit the phase preset"
     );
 }
+
+#[test]
+fn new_parameters_mid_run_keep_the_state() {
+    let mut c = Controller::from_preset("tekken2-trot").unwrap();
+    let mut out = Vec::new();
+    run(&mut c, 0, 200, Commands::default(), &mut out);
+    let before = c.state().clone();
+    let mut p = c.params().clone();
+    p.reflex.as_mut().unwrap().stretch_reflex.enabled = false;
+    c.set_params(p.clone()).unwrap();
+    assert_eq!(c.state(), &before, "the state goes on");
+    assert_eq!(c.params(), &p);
+    // Out of range, or of another kind of preset: refused, the running parameters kept.
+    let mut bad = p.clone();
+    bad.upper.turn = 9.0;
+    assert_eq!(c.set_params(bad).unwrap_err().key, "upper.turn");
+    let owaki = spinal_controller::preset("owaki-walk").unwrap();
+    assert_eq!(c.set_params(owaki).unwrap_err().key, "cpg");
+    assert_eq!(c.params(), &p);
+}
