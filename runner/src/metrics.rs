@@ -229,7 +229,8 @@ pub struct RunMetrics {
     pub stumbles: usize,
     /// Mean horizontal speed of feet while their switch is closed, m/s.
     pub stance_slip: f64,
-    /// Σ|τ q̇| dt / (m g distance); `None` without forward progress.
+    /// Σ|τ q̇| dt / (m g distance), m the robot's mass at the start (a load added by an event is carried, not
+    /// counted); `None` without forward progress.
     pub cost_of_transport: Option<f64>,
     pub fell_at: Option<f64>,
 }

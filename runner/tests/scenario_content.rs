@@ -200,3 +200,20 @@ fn bad_events_and_overrides_name_file_key_and_reason() {
         assert!(e.reason.contains(reason), "{extra}: {e}");
     }
 }
+
+/// Every scenario file of the repository (the experiments' among them) parses and builds.
+#[test]
+fn every_scenario_file_parses_and_builds() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            s.build()
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            seen += 1;
+        }
+    }
+    assert!(seen >= 1, "no scenario files in {}", dir.display());
+}
