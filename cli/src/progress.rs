@@ -11,19 +11,28 @@ pub struct Progress {
     total: f64,
     unit: &'static str,
     rate_unit: &'static str,
+    /// Decimals of the done/total figures (0 for counts).
+    decimals: usize,
     shown: bool,
     terminal: bool,
 }
 
 impl Progress {
-    /// `unit` names what `total` counts, `rate_unit` the rate of it per wall-clock second.
-    pub fn new(total: f64, unit: &'static str, rate_unit: &'static str) -> Progress {
+    /// `unit` names what `total` counts, `rate_unit` the rate of it per wall-clock second; `decimals` of the
+    /// counts shown (0 for whole things).
+    pub fn new(
+        total: f64,
+        unit: &'static str,
+        rate_unit: &'static str,
+        decimals: usize,
+    ) -> Progress {
         Progress {
             start: Instant::now(),
             next_draw: Duration::from_secs(1),
             total,
             unit,
             rate_unit,
+            decimals,
             shown: false,
             terminal: std::io::stderr().is_terminal(),
         }
@@ -46,12 +55,13 @@ impl Progress {
         let rate = done / elapsed.as_secs_f64();
         let left = (self.total - done).max(0.0) / rate.max(1e-9);
         eprint!(
-            "\r[{}{}] {done:.1}/{:.1} {}, {rate:.2}{}, {left:.0} s left ",
+            "\r[{}{}] {done:.d$}/{:.d$} {}, {rate:.2}{}, {left:.0} s left ",
             "#".repeat(filled),
             " ".repeat(width - filled),
             self.total,
             self.unit,
-            self.rate_unit
+            self.rate_unit,
+            d = self.decimals
         );
     }
 

@@ -72,7 +72,7 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
         }
         None => None,
     };
-    let mut progress = Progress::new(scenario.duration, "s simulated", "× real time");
+    let mut progress = Progress::new(scenario.duration, "s simulated", "× real time", 1);
     let summary = run(&scenario, |period, plant| {
         progress.update(period.sensors.time);
         if let Some(t) = traces.as_mut() {

@@ -38,7 +38,7 @@ pub fn execute(args: SweepArgs) -> Result<(), String> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let start = Instant::now();
     let finished = AtomicUsize::new(0);
-    let progress = Mutex::new(Progress::new(total as f64, "points", " points/s"));
+    let progress = Mutex::new(Progress::new(total as f64, "points", " points/s", 0));
     let points = sweep::sweep(&scenario, &varies, || {
         let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
         if let Ok(mut p) = progress.lock() {
