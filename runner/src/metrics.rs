@@ -578,6 +578,34 @@ mod tests {
     }
 
     #[test]
+    fn stumbles_count_toe_closings_and_the_attitude_peaks_are_kept() {
+        let feet = [
+            [0.2, 0.1, 0.0],
+            [-0.2, 0.1, 0.0],
+            [0.2, -0.1, 0.0],
+            [-0.2, -0.1, 0.0],
+        ];
+        let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
+        let toe = [false, true, true, false, true, false];
+        for (k, closed) in toe.iter().enumerate() {
+            let mut p = period_at(k as f64 * 1e-3, 0.0, 0.0, feet, [true; 4]);
+            p.sensors.legs[2].toe_contact = *closed;
+            // Rolled right side down by 0.25 rad at the fourth sample only.
+            if k == 3 {
+                p.truth.orientation = [(0.125f64).sin(), 0.0, 0.0, (0.125f64).cos()];
+            }
+            m.add(&p);
+        }
+        let r = m.finish();
+        assert_eq!(r.stumbles, 2);
+        assert!(
+            (r.max_roll - 0.25).abs() < 1e-12 && r.max_pitch < 1e-12,
+            "{r:?}"
+        );
+        assert!((r.mean_wsm.unwrap() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
     fn pitch_and_roll_follow_the_message_conventions() {
         // Nose up by 0.2 rad is a rotation of −0.2 about y (x forward, z up).
         let q = [0.0, (-0.1f64).sin(), 0.0, (-0.1f64).cos()];
