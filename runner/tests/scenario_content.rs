@@ -59,6 +59,19 @@ fn a_load_and_a_push_change_the_motion_from_the_next_period_on() {
     let dv = with[70].truth.linear_velocity[1] - without[70].truth.linear_velocity[1];
     // 30 N × 0.02 s on 4.3 kg is 0.14 m/s for a free body; the legs on the ground take some of it.
     assert!(dv > 0.03, "sideways speed gained {dv}");
+    // The push is held over periods 50..70 and no longer.
+    let mut lp = Scenario::parse(&format!("{BASE}{push}"), "t.toml")
+        .unwrap()
+        .build()
+        .unwrap();
+    let mut held = Vec::new();
+    for _ in 0..80 {
+        lp.step().unwrap();
+        held.push(lp.plant.trunk_force()[1]);
+    }
+    assert_eq!(held[49], 0.0);
+    assert!(held[50..70].iter().all(|f| *f == 30.0));
+    assert!(held[70..].iter().all(|f| *f == 0.0));
 }
 
 #[test]
