@@ -230,3 +230,25 @@ fn every_scenario_file_parses_and_builds() {
     }
     assert!(seen >= 1, "no scenario files in {}", dir.display());
 }
+
+/// The README's scenario example is a valid scenario (the documentation cannot drift from the parser).
+#[test]
+fn the_readme_example_parses() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let section = &readme[readme.find("### Scenarios").expect("the section")..];
+    let start = section.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let block = &section[start..start + section[start..].find("```").unwrap()];
+    let s = Scenario::parse(
+        &format!(
+            "{}duration = 6.0\n{block}",
+            BASE.replace("duration = 0.12\n", "")
+        ),
+        "README.md",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        (s.seed, s.events.len(), s.controller.len()),
+        (Some(7), 2, 3)
+    );
+}
