@@ -29,7 +29,13 @@ fn every_point_is_the_run_of_its_values_and_the_tables_hold_them_all() {
             .set(&Override::parse(&format!("duration={}", p.values[0])).unwrap())
             .unwrap();
         alone
-            .set(&Override::parse(&format!("reflex.spring_damper.hind.knee_c_gain={}", p.values[1])).unwrap())
+            .set(
+                &Override::parse(&format!(
+                    "reflex.spring_damper.hind.knee_c_gain={}",
+                    p.values[1]
+                ))
+                .unwrap(),
+            )
             .unwrap();
         let one = run(&alone, |_, _| {}).unwrap();
         assert_eq!(one.metrics, s.metrics, "the same run as on its own");
@@ -65,7 +71,10 @@ fn every_point_is_the_run_of_its_values_and_the_tables_hold_them_all() {
     );
     let json: serde_json::Value = serde_json::from_str(&sweep::json(&varies, &points)).unwrap();
     assert_eq!(json["points"].as_array().unwrap().len(), 4);
-    assert_eq!(json["vary"][1]["key"], "reflex.spring_damper.hind.knee_c_gain");
+    assert_eq!(
+        json["vary"][1]["key"],
+        "reflex.spring_damper.hind.knee_c_gain"
+    );
     let map = sweep::success_figure("t", &varies, &points, 0.05);
     assert!(map.png().len() > 100);
 }
