@@ -8,17 +8,8 @@
 //! `--quiet` prints only the closing summary (fall time, distance, duty factors).
 
 use spinal_msgs::{Leg, SpringDamperState};
+use spinal_runner::metrics::pitch_roll;
 use spinal_runner::{Scenario, fallen};
-
-fn pitch_roll(q: [f64; 4]) -> (f64, f64) {
-    let [x, y, z, w] = q;
-    // Rotation matrix entries: R[2][0] and R[2][1], R[2][2].
-    let r20 = 2.0 * (x * z - w * y);
-    let r21 = 2.0 * (y * z + w * x);
-    let r22 = 1.0 - 2.0 * (x * x + y * y);
-    // Nose up + (the x axis rises), right side down + (the message conventions).
-    ((-r20).clamp(-1.0, 1.0).asin() * -1.0, r21.atan2(r22))
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
