@@ -668,7 +668,7 @@ impl Plant {
             linear_velocity: v.into(),
             angular_velocity: w.into(),
             center_of_mass: com.into(),
-            kinetic_energy: kinetic_energy(model, &self.kin),
+            kinetic_energy: kinetic_energy(model, &self.kin, &self.now.state.qd),
             potential_energy: gravitational_energy(model, &self.kin, &self.gravity) + springs,
             contacts,
             feet,

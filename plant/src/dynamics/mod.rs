@@ -74,14 +74,21 @@ pub fn velocity_dimension(model: &Model) -> usize {
 #[cfg(test)]
 mod tests;
 
-/// Kinetic energy ½ Σ vᵢᵀ Iᵢ vᵢ of the tree.
-pub fn kinetic_energy(model: &Model, kin: &Kinematics) -> f64 {
-    model
+/// Kinetic energy ½ Σ vᵢᵀ Iᵢ vᵢ of the tree, plus ½ Σ armature_j q̇_j² of the rotors (the armature sits on the
+/// mass matrix's diagonal, so it stores energy like any other inertia).
+pub fn kinetic_energy(model: &Model, kin: &Kinematics, qd: &[f64]) -> f64 {
+    let links: f64 = model
         .bodies
         .iter()
         .zip(&kin.velocity)
         .map(|(b, v)| 0.5 * v.dot(&(b.inertia.matrix() * v)))
-        .sum()
+        .sum();
+    let rotors: f64 = model
+        .joints()
+        .zip(qd)
+        .map(|(j, qd)| 0.5 * j.armature * qd * qd)
+        .sum();
+    links + rotors
 }
 
 /// Gravitational potential energy −Σ mᵢ g·cᵢ, zero at the world origin.

@@ -159,7 +159,7 @@ fn mass_matrix_is_symmetric_positive_definite_and_gives_kinetic_energy() {
     let from_h = 0.5 * v.dot(&(&h * &v));
     assert_close(
         from_h,
-        kinetic_energy(&model, &kin),
+        kinetic_energy(&model, &kin, &state.qd),
         1e-12,
         "kinetic energy",
     );
