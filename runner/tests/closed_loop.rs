@@ -2,7 +2,7 @@
 
 use spinal_msgs::{Leg, LegJoint};
 use spinal_plant::robot::Robot;
-use spinal_runner::{Scenario, run};
+use spinal_runner::{Scenario, metrics, run};
 
 #[test]
 fn two_runs_of_a_scenario_are_identical() {
@@ -114,4 +114,32 @@ fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
             );
         }
     }
+}
+
+/// Issue 6's bar: Tekken2 walks over the whole default course (two 1 cm strips, then a 4° slope) without falling,
+/// in a trot's footfall pattern: each hind leg half a cycle from the other and from its fore neighbour.
+///
+/// The fore feet skip (they reopen their switch for 20–60 ms within a stance), which leaves the touchdown
+/// phases measured from LF scattered; the label therefore says `Free` and is not asserted.
+#[test]
+fn tekken2_walks_over_the_default_course_in_a_trot_pattern() {
+    let s = Scenario::default_scenario();
+    let summary = run(&s, |_, _| {}).unwrap();
+    let m = &summary.metrics;
+    assert_eq!(summary.stopped, None, "the run must reach its end");
+    assert_eq!(m.fell_at, None, "fell: {m:?}");
+    // The slope starts at 2.8 m: the robot must be on it by the end.
+    assert!(m.distance > 3.0, "distance {:.2} m: {m:?}", m.distance);
+    let [_, lh, _, rh] = &summary.stances;
+    let stride = metrics::stride_period(lh).expect("LH strides");
+    let hind = metrics::relative_phase(lh, rh, stride).expect("RH after LH");
+    assert!(
+        metrics::cyclic_distance(hind, 0.5) < 0.1,
+        "hind legs alternate: RH {hind:.2} after LH"
+    );
+    let diagonality = m.diagonality.expect("diagonality");
+    assert!(
+        (40.0..60.0).contains(&diagonality),
+        "a trot's diagonality is near 50 %: {diagonality:.1}"
+    );
 }
