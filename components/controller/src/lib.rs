@@ -18,6 +18,12 @@
 //!
 //! For the phase-oscillator preset, step 3 advances the phases with the loads of `Sensors_k` and step 4 is the
 //! foot-target PD.
+//!
+//! Each step is a stage ([`Controller::vestibular_stage`], [`Controller::cpg_stage`] with the cerebellum,
+//! [`Controller::reflex_stage`]) that updates only its own part of the state, so the stages can run in separate
+//! processes, each with a controller of its own. Their data flow: vestibular → `Attitude_k` → cpg, reflex;
+//! cpg → [`CpgOutput`] → reflex; and one link back, reflex → [`ReflexFeedback`] → the cpg of period k + 1 (the
+//! corrective stepping response reads the corrective stepping reflex of the period before).
 
 pub mod params;
 pub mod presets;
@@ -51,6 +57,22 @@ pub struct ControllerState {
     pub phase: Option<PhaseOscillators>,
     pub attitude: Attitude,
     pub cpg: CpgState,
+}
+
+/// What the reflex layer hands the CPG of the next period: the one signal that runs against the schedule's
+/// vestibular → cpg → reflex flow (the corrective stepping response reads the corrective stepping reflex).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ReflexFeedback {
+    /// Per leg, the corrective stepping reflex holds the leg.
+    pub corrective_stepping: [bool; 4],
+}
+
+/// The cpg stage's output: the CPG at t_k + h and, for the reflex stage's events, the legs whose extensor the
+/// corrective stepping response raised this period.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CpgOutput {
+    pub cpg: CpgState,
+    pub corrective_stepping_response: [bool; 4],
 }
 
 pub struct Controller {
@@ -153,31 +175,60 @@ impl Controller {
         self.state = Self::initial_state(&self.params);
     }
 
-    /// One control period: `Sensors_k` in, `Commands_k` out, held by the plant over [t_k, t_k + dt].
+    /// One control period: `Sensors_k` in, `Commands_k` out, held by the plant over [t_k, t_k + dt]. The
+    /// composition of the stages, in the schedule's order; a distributed deployment runs the same stages in
+    /// separate processes and moves their outputs between them.
     pub fn step(&mut self, sensors: &Sensors, dt: f64) -> Commands {
+        let attitude = self.vestibular_stage(sensors, dt);
+        let feedback = self.reflex_feedback();
+        let cpg = self.cpg_stage(sensors, &attitude, &feedback, dt);
+        self.reflex_stage(sensors, &attitude, &cpg, dt)
+    }
+
+    /// Stage 1, vestibular: `Attitude_k` from `Sensors_k`. Updates only the vestibular state.
+    pub fn vestibular_stage(&mut self, sensors: &Sensors, dt: f64) -> Attitude {
+        let st = &mut self.state;
+        st.attitude = st.vestibular.step(&self.params.vestibular, sensors, dt);
+        st.attitude
+    }
+
+    /// What the reflex layer has kept from the previous period for the CPG: read before [`Self::reflex_stage`]
+    /// of this period runs.
+    pub fn reflex_feedback(&self) -> ReflexFeedback {
+        ReflexFeedback {
+            corrective_stepping: Leg::ALL
+                .map(|leg| self.state.reflex.corrective_stepping_active(leg)),
+        }
+    }
+
+    /// Stages 2–3, cerebellum and cpg: the responses build each leg's drive and the network (or the phase
+    /// oscillators) advances over [t_k, t_k + dt]. Updates only the cpg-side state (network or phases,
+    /// cerebellum, the CPG output).
+    pub fn cpg_stage(
+        &mut self,
+        sensors: &Sensors,
+        attitude: &Attitude,
+        feedback: &ReflexFeedback,
+        dt: f64,
+    ) -> CpgOutput {
         let p = &self.params;
         let st = &mut self.state;
-        // 1. vestibular
-        st.attitude = st.vestibular.step(&p.vestibular, sensors, dt);
-        let attitude = st.attitude;
         if let (Some(cpg), Some(reflex), Some(net)) = (&p.cpg, &p.reflex, &mut st.network) {
             // The one mapping from the encoders to the papers' hip angle θ (spinal-reflex `kinematics`): from
             // here on every hip angle is the papers'.
             let paper = reflex.geometry.paper_frame(sensors);
             let sensors = &paper;
-            // 2. cerebellum
             let stance = std::array::from_fn(|i| net.legs[i].y() <= 0.0);
             let contact = std::array::from_fn(|i| sensors.legs[i].foot_contact);
             st.cerebellum
                 .observe(&cpg.responses.cerebellar_tau, sensors.time, stance, contact);
-            // 3. cpg
             let drive = Leg::ALL.map(|leg| {
                 cpg.responses.drive(
                     leg,
                     st.upper.u0,
                     sensors.leg(leg).hip_pitch.angle,
-                    &attitude,
-                    st.reflex.corrective_stepping_active(leg),
+                    attitude,
+                    feedback.corrective_stepping[leg.index()],
                 )
             });
             let tc = cpg
@@ -186,23 +237,52 @@ impl Controller {
             net.time = sensors.time;
             net.advance(&cpg.oscillator, tc, &cpg.weights, &drive, dt);
             st.cpg = net.state();
-            // 4. reflex
-            let mut commands = st
-                .reflex
-                .step(reflex, sensors, &attitude, &st.cpg, &st.upper, dt);
-            if cpg.responses.corrective_stepping_response.enabled {
-                for leg in Leg::ALL {
-                    if drive[leg.index()].u0_e != st.upper.u0 {
-                        commands.events.legs[leg.index()]
-                            .insert(Reflex::CorrectiveSteppingResponse);
-                    }
-                }
+            let raised = cpg.responses.corrective_stepping_response.enabled;
+            CpgOutput {
+                cpg: st.cpg,
+                corrective_stepping_response: drive.map(|d| raised && d.u0_e != st.upper.u0),
             }
-            commands
         } else if let (Some(pp), Some(ph)) = (&p.phase, &mut st.phase) {
             ph.time = sensors.time;
             ph.advance(pp, spinal_phase::loads(sensors), st.upper.speed, dt);
             st.cpg = ph.state();
+            CpgOutput {
+                cpg: st.cpg,
+                corrective_stepping_response: [false; 4],
+            }
+        } else {
+            unreachable!("validated: a cpg or a phase layer")
+        }
+    }
+
+    /// Stage 4, reflex: `Commands_k` from `Sensors_k`, `Attitude_k` and the CPG at t_k + dt. Updates only the
+    /// reflex state. For the phase-oscillator preset, the foot-target PD on the phases of `cpg`.
+    pub fn reflex_stage(
+        &mut self,
+        sensors: &Sensors,
+        attitude: &Attitude,
+        cpg: &CpgOutput,
+        dt: f64,
+    ) -> Commands {
+        let p = &self.params;
+        let st = &mut self.state;
+        if let (Some(_), Some(reflex)) = (&p.cpg, &p.reflex) {
+            let paper = reflex.geometry.paper_frame(sensors);
+            let mut commands = st
+                .reflex
+                .step(reflex, &paper, attitude, &cpg.cpg, &st.upper, dt);
+            for leg in Leg::ALL {
+                if cpg.corrective_stepping_response[leg.index()] {
+                    commands.events.legs[leg.index()].insert(Reflex::CorrectiveSteppingResponse);
+                }
+            }
+            commands
+        } else if let Some(pp) = &p.phase {
+            // The PD reads nothing of the oscillators but their phases, which `cpg` carries.
+            let ph = PhaseOscillators {
+                time: cpg.cpg.time,
+                phase: cpg.cpg.phase,
+            };
             ph.commands(pp, sensors)
         } else {
             unreachable!("validated: a cpg or a phase layer")
