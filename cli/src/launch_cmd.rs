@@ -1,4 +1,4 @@
-//! `spinal launch`: the plant, controller and recorder nodes as child processes on loopback, their logs forwarded
+//! `spinal launch`: the plant, vestibular, cpg, reflex and recorder nodes (or plant, controller, recorder) as child processes on loopback, their logs forwarded
 //! behind their names, all stopped when the run ends or one fails.
 
 pub use spinal_zenoh::cli::LaunchArgs;

@@ -40,9 +40,11 @@ enum Command {
         #[command(subcommand)]
         command: fmu_cmd::FmuCommand,
     },
-    /// One Zenoh node of a distributed deployment: plant, controller or recorder (lock-step).
+    /// One Zenoh node of a distributed deployment: plant, vestibular, cpg, reflex, controller (the three in one) or
+    /// recorder.
     Node(node_cmd::NodeArgs),
-    /// Starts the plant, controller and recorder nodes on loopback and records the run (`--out`, launch.mcap).
+    /// Starts the plant, vestibular, cpg, reflex and recorder nodes (`--combined`: one controller node) on loopback
+    /// and records the run (`--out`, launch.mcap).
     Launch(launch_cmd::LaunchArgs),
 }
 

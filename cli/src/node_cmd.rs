@@ -1,4 +1,4 @@
-//! `spinal node plant|controller|recorder --robot ID [--config FILE.json5] [--mode lockstep]`: one Zenoh node
+//! `spinal node plant|vestibular|cpg|reflex|controller|recorder --robot ID [--config FILE.json5] [--mode lockstep]`: one Zenoh node
 //! (spinal-zenoh, DESIGN.md §8).
 
 pub use spinal_zenoh::cli::NodeArgs;

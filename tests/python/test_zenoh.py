@@ -23,8 +23,11 @@ if '"zenoh_nodes"' not in (REPO / "Cargo.toml").read_text():
     pytest.skip("zenoh_nodes is not a workspace member yet: `spinal launch` does not exist", allow_module_level=True)
 
 
-def free_port_triple():
-    """A base port whose next two are free too (plant, controller, recorder)."""
+NODES = 5  # plant, vestibular, cpg, reflex, recorder: `spinal launch` listens on PORT … PORT+4
+
+
+def free_port_range(n=NODES):
+    """A base port whose next n - 1 are free too."""
     for _ in range(50):
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
@@ -32,7 +35,7 @@ def free_port_triple():
         if base > 65000:
             continue
         ok = True
-        for p in (base, base + 1, base + 2):
+        for p in range(base, base + n):
             with socket.socket() as t:
                 try:
                     t.bind(("127.0.0.1", p))
@@ -40,7 +43,7 @@ def free_port_triple():
                     ok = False
         if ok:
             return base
-    pytest.fail("no free port triple on loopback")
+    pytest.fail(f"no {n} free consecutive ports on loopback")
 
 
 def scenario_file(tmp_path, duration):
@@ -54,7 +57,7 @@ def test_python_client_subscribes_to_sensors_and_decodes_them(tmp_path):
     exe = spinal_bin()
     if not exe.is_file():
         pytest.fail(f"spinal binary not found at {exe}", pytrace=False)
-    port = free_port_triple()
+    port = free_port_range()
     robot = "pytest1"
     duration, period = 0.2, 1e-3
     launch = subprocess.Popen(

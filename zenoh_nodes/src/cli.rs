@@ -14,6 +14,10 @@ use crate::nodes::{self, NodeSetup};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Role {
     Plant,
+    Vestibular,
+    Cpg,
+    Reflex,
+    /// Vestibular, cpg and reflex in one node (`Controller::step`).
     Controller,
     Recorder,
 }
@@ -22,9 +26,27 @@ impl Role {
     pub fn name(self) -> &'static str {
         match self {
             Role::Plant => crate::keys::PLANT,
+            Role::Vestibular => crate::keys::VESTIBULAR,
+            Role::Cpg => crate::keys::CPG,
+            Role::Reflex => crate::keys::REFLEX,
             Role::Controller => crate::keys::CONTROLLER,
             Role::Recorder => crate::keys::RECORDER,
         }
+    }
+}
+
+/// The nodes `spinal launch` starts, in the order they listen on PORT, PORT+1, …; each connects to those before it.
+pub fn deployment(combined: bool) -> &'static [Role] {
+    if combined {
+        &[Role::Plant, Role::Controller, Role::Recorder]
+    } else {
+        &[
+            Role::Plant,
+            Role::Vestibular,
+            Role::Cpg,
+            Role::Reflex,
+            Role::Recorder,
+        ]
     }
 }
 
@@ -56,6 +78,9 @@ pub struct Common {
     /// More liveliness tokens (`spinal/<ROBOT>/alive/NAME`) the plant waits for before step 0 (repeatable).
     #[arg(long = "wait-for")]
     pub wait_for: Vec<String>,
+    /// The controller as one node (`controller`) instead of the vestibular, cpg and reflex nodes.
+    #[arg(long)]
+    pub combined: bool,
 }
 
 #[derive(Clone, Debug, clap::Args)]
@@ -81,7 +106,8 @@ pub struct LaunchArgs {
     /// The recorder's MCAP trace.
     #[arg(long, default_value = "launch.mcap")]
     pub out: PathBuf,
-    /// The first of three loopback ports: plant, controller, recorder listen on PORT, PORT+1, PORT+2.
+    /// The first loopback port: the nodes listen on PORT, PORT+1, … in the order plant, vestibular, cpg, reflex,
+    /// recorder (with --combined: plant, controller, recorder).
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
 }
@@ -122,6 +148,8 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
     if args.common.mode == Mode::Realtime {
         return Err("--mode realtime is not implemented yet (lockstep only)".into());
     }
+    // Negated so that NaN is refused too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(args.common.timeout > 0.0) {
         return Err("--timeout must be > 0".into());
     }
@@ -131,19 +159,25 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
         zenoh: zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?,
         timeout: Duration::from_secs_f64(args.common.timeout),
         wait_for: args.common.wait_for.clone(),
+        combined: args.common.combined,
     };
     match args.role {
         Role::Plant => nodes::run_plant(&setup),
+        Role::Vestibular => nodes::run_vestibular(&setup),
+        Role::Cpg => nodes::run_cpg(&setup),
+        Role::Reflex => nodes::run_reflex(&setup),
         Role::Controller => nodes::run_controller(&setup),
         Role::Recorder => nodes::run_recorder(&setup, &args.out),
     }
 }
 
-/// The topology `spinal launch` starts on loopback: every node listens on its own port; the controller connects
-/// to the plant, the recorder to both.
+/// The topology `spinal launch` starts on loopback: every node listens on its own port and connects to the nodes
+/// before it in [`deployment`] (peers do not route for each other: the links are a full mesh).
 pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
-    let ep = |i: u16| format!("tcp/127.0.0.1:{}", launch.port + i);
+    let ep = |i: usize| format!("tcp/127.0.0.1:{}", launch.port as usize + i);
     let c = &launch.common;
+    let nodes = deployment(c.combined);
+    let at = nodes.iter().position(|r| *r == role).unwrap_or(nodes.len());
     let mut a: Vec<String> = vec![
         "node".into(),
         role.name().into(),
@@ -160,19 +194,17 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     if let Some(p) = &c.scenario {
         a.extend(["--scenario".into(), p.display().to_string()]);
     }
+    if c.combined {
+        a.push("--combined".into());
+    }
     if role == Role::Plant {
         for w in &c.wait_for {
             a.extend(["--wait-for".into(), w.clone()]);
         }
     }
-    let (listen, connect) = match role {
-        Role::Plant => (ep(0), vec![]),
-        Role::Controller => (ep(1), vec![ep(0)]),
-        Role::Recorder => (ep(2), vec![ep(0), ep(1)]),
-    };
-    a.extend(["--listen".into(), listen]);
-    for c in connect {
-        a.extend(["--connect".into(), c]);
+    a.extend(["--listen".into(), ep(at)]);
+    for i in 0..at {
+        a.extend(["--connect".into(), ep(i)]);
     }
     if role == Role::Recorder {
         a.extend(["--out".into(), launch.out.display().to_string()]);
@@ -180,18 +212,23 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     a
 }
 
-/// `spinal launch`: the plant, controller and recorder as child processes of `exe` (a binary with the `node`
-/// command), their output forwarded line by line behind their names; when one fails the others are stopped.
+/// `spinal launch`: the nodes of [`deployment`] as child processes of `exe` (a binary with the `node` command),
+/// their output forwarded line by line behind their names; when one fails the others are stopped.
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
     if args.common.mode == Mode::Realtime {
         return Err("--mode realtime is not implemented yet (lockstep only)".into());
     }
-    if args.port > u16::MAX - 2 {
-        return Err("--port must leave room for three ports".into());
+    let nodes = deployment(args.common.combined);
+    if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
+        return Err(format!(
+            "--port {} leaves no room for {} ports",
+            args.port,
+            nodes.len()
+        ));
     }
     let mut children: Vec<(Role, Child)> = Vec::new();
     let mut forwarders = Vec::new();
-    for role in [Role::Plant, Role::Controller, Role::Recorder] {
+    for &role in nodes {
         let spawned = Command::new(exe)
             .args(node_args(&args, role))
             .stdin(Stdio::null())

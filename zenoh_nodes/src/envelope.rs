@@ -13,11 +13,13 @@ use serde::{Deserialize, Serialize};
 
 pub const SCHEMA_VERSION: u32 = spinal_msgs::SCHEMA_VERSION;
 
-/// Schema names (the same as the trace's, `spinal_runner::record::topics`).
+/// Schema names (the trace's, `spinal_runner::record::topics`, for the messages it records).
 pub mod schema {
     pub const SENSORS: &str = "spinal.Sensors";
     pub const ATTITUDE: &str = "spinal.Attitude";
-    pub const CPG: &str = "spinal.CpgState";
+    /// `spinal_controller::CpgOutput`: the trace's `spinal.CpgState` and what the reflex stage needs besides.
+    pub const CPG: &str = "spinal.CpgOutput";
+    pub const FEEDBACK: &str = "spinal.ReflexFeedback";
     pub const COMMANDS: &str = "spinal.Commands";
     pub const PLANT_STATE: &str = "spinal.PlantSnapshot";
     pub const EVENT: &str = "spinal.RunEvent";

@@ -2,7 +2,11 @@
 
 /// The nodes of a deployment; each declares the liveliness token `spinal/<robot>/alive/<name>`.
 pub const PLANT: &str = "plant";
+/// The whole controller in one node (`Controller::step`), the single-process alternative to the three stages.
 pub const CONTROLLER: &str = "controller";
+pub const VESTIBULAR: &str = "vestibular";
+pub const CPG: &str = "cpg";
+pub const REFLEX: &str = "reflex";
 pub const RECORDER: &str = "recorder";
 
 /// The key expressions of one robot.
@@ -32,17 +36,23 @@ impl Keys {
     pub fn sensors(&self) -> String {
         self.key("sensors")
     }
-    /// `Attitude_k`, controller (vestibular) → recorder.
+    /// `Attitude_k`, vestibular → cpg, reflex, recorder.
     pub fn attitude(&self) -> String {
         self.key("attitude")
     }
-    /// `CpgState_k`, controller (cpg) → recorder.
+    /// The cpg stage's output of period k (`spinal_controller::CpgOutput`: `CpgState_k` and the legs the
+    /// corrective stepping response raised), cpg → reflex, recorder.
     pub fn cpg(&self) -> String {
         self.key("cpg")
     }
-    /// `Commands_k`, controller (reflex) → plant.
+    /// `Commands_k`, reflex → plant.
     pub fn commands(&self) -> String {
         self.key("commands")
+    }
+    /// What the reflex layer keeps for the CPG after period k (`spinal_controller::ReflexFeedback`), reflex →
+    /// the cpg of period k + 1.
+    pub fn feedback(&self) -> String {
+        self.key("reflex/feedback")
     }
     /// Run events (the end of a run), plant → all.
     pub fn events(&self) -> String {
@@ -60,5 +70,13 @@ impl Keys {
     /// All the liveliness tokens of this robot.
     pub fn alive_all(&self) -> String {
         self.key("alive/*")
+    }
+    /// A node's readiness token: it sees the liveliness tokens of every node that consumes its outputs, so
+    /// (their subscriptions being declared before their tokens) none of its messages can be missed.
+    pub fn ready(&self, node: &str) -> String {
+        self.key(&format!("ready/{node}"))
+    }
+    pub fn ready_all(&self) -> String {
+        self.key("ready/*")
     }
 }

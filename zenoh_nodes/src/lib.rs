@@ -1,19 +1,24 @@
 //! # spinal-zenoh
 //!
-//! The spinal deployment over Zenoh (DESIGN.md §8): the plant, the controller and the recorder as processes. Each
-//! node is a thin adapter around its sans-IO core (`spinal_plant::Plant`, `spinal_controller::Controller`,
-//! `spinal_runner::RunRecorder`): no locomotion logic lives here.
+//! The spinal deployment over Zenoh (DESIGN.md §8): the plant, the vestibular, cpg and reflex stages of the
+//! controller (or the whole controller in one node, `--combined`) and the recorder as processes. Each node is a
+//! thin adapter around its sans-IO core (`spinal_plant::Plant`, the stages of `spinal_controller::Controller`,
+//! `spinal_runner::RunRecorder`): no locomotion logic lives here. Each stage node owns a controller of its own
+//! and updates only its stage's part of the state.
 //!
 //! **Lock-step** follows the one schedule of `spinal_runner::ClosedLoop::step` across processes: at t_k the plant
-//! publishes `Sensors_k`, the controller answers with `Attitude_k`, `CpgState_k` and `Commands_k`, the plant holds
-//! `Commands_k` over [t_k, t_k + h] and publishes its state at t_k + h for the recorder. Every message carries its
-//! period k, so nothing is matched by arrival order.
+//! publishes `Sensors_k`; vestibular answers with `Attitude_k`; cpg, from `Sensors_k`, `Attitude_k` and the
+//! reflex's feedback of period k − 1, with the cpg output (`CpgState_k` and the legs the corrective stepping
+//! response raised); reflex with its feedback for period k + 1 and `Commands_k`; the plant holds `Commands_k`
+//! over [t_k, t_k + h] and publishes its state at t_k + h for the recorder. Every message carries its period k, so
+//! nothing is matched by arrival order.
 //!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client
 //! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`).
 //!
-//! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|events|plant/state`, and the
-//! liveliness tokens `spinal/<robot>/alive/<node>`.
+//! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|reflex/feedback|events|
+//! plant/state`, and the liveliness tokens `spinal/<robot>/alive/<node>` (the node runs) and
+//! `spinal/<robot>/ready/<node>` (it sees every consumer of its outputs).
 
 pub mod cli;
 pub mod envelope;

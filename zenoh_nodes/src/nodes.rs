@@ -1,17 +1,24 @@
-//! The nodes: plant, controller, recorder. Thin adapters: they move messages between Zenoh and the sans-IO cores.
+//! The nodes: plant, vestibular, cpg, reflex (or the combined controller), recorder. Thin adapters: they move
+//! messages between Zenoh and the sans-IO cores.
+//!
+//! **Start-up.** A node subscribes, then declares `alive/<node>`; once it sees the `alive` tokens of every node
+//! that consumes its outputs (whose subscriptions, declared before their tokens, have then reached it) it declares
+//! `ready/<node>`. The plant starts step 0 when every node is ready, so no message of the run can be missed.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::PathBuf;
+use std::path::Path;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use zenoh::bytes::Encoding;
+use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::{Session, Wait};
 
-use spinal_msgs::{Attitude, Commands, CpgState, Sensors};
+use spinal_controller::{CpgOutput, ReflexFeedback};
+use spinal_msgs::{Attitude, Commands, Leg, Reflex, Sensors};
 use spinal_plant::PlantSnapshot;
 use spinal_runner::{Period, RunRecorder, Scenario};
 
@@ -28,6 +35,30 @@ pub struct NodeSetup {
     pub timeout: Duration,
     /// More nodes the plant waits for before step 0 (say, an observer that must not miss the first messages).
     pub wait_for: Vec<String>,
+    /// The controller runs as one node (`controller`) instead of the vestibular, cpg and reflex stages.
+    pub combined: bool,
+}
+
+impl NodeSetup {
+    /// The controller-side nodes of this deployment.
+    pub fn controller_nodes(&self) -> &'static [&'static str] {
+        if self.combined {
+            &[keys::CONTROLLER]
+        } else {
+            &[keys::VESTIBULAR, keys::CPG, keys::REFLEX]
+        }
+    }
+}
+
+/// The nodes that consume a node's outputs: it must see them before it is ready.
+fn consumers(node: &str) -> &'static [&'static str] {
+    match node {
+        keys::VESTIBULAR => &[keys::CPG, keys::REFLEX, keys::RECORDER],
+        keys::CPG => &[keys::REFLEX, keys::RECORDER],
+        keys::REFLEX => &[keys::PLANT, keys::CPG, keys::RECORDER],
+        keys::CONTROLLER => &[keys::PLANT, keys::RECORDER],
+        _ => &[],
+    }
 }
 
 /// A received sample: key and payload.
@@ -85,15 +116,25 @@ fn subscribe(
     Ok((subs, rx))
 }
 
-/// The nodes whose liveliness tokens are visible from this session now.
-fn alive(session: &Session, keys: &Keys) -> Result<BTreeSet<String>, String> {
+/// Which of a node's two liveliness tokens.
+#[derive(Clone, Copy, PartialEq)]
+enum Token {
+    Alive,
+    Ready,
+}
+
+/// The nodes whose `alive` (or `ready`) tokens are visible from this session now.
+fn tokens(session: &Session, keys: &Keys, which: Token) -> Result<BTreeSet<String>, String> {
+    let (all, prefix) = match which {
+        Token::Alive => (keys.alive_all(), keys.alive("")),
+        Token::Ready => (keys.ready_all(), keys.ready("")),
+    };
     let replies = session
         .liveliness()
-        .get(keys.alive_all())
+        .get(all)
         .timeout(Duration::from_millis(500))
         .wait()
         .map_err(err)?;
-    let prefix = keys.alive("");
     let mut names = BTreeSet::new();
     while let Ok(reply) = replies.recv() {
         if let Ok(sample) = reply.result()
@@ -105,17 +146,18 @@ fn alive(session: &Session, keys: &Keys) -> Result<BTreeSet<String>, String> {
     Ok(names)
 }
 
-/// Waits until every node of `peers` has its liveliness token up (or, with `gone`, until none has).
+/// Waits until every node of `peers` has its token up (or, with `gone`, until none has).
 fn wait_peers(
     session: &Session,
     setup: &NodeSetup,
     node: &str,
+    which: Token,
     peers: &[&str],
     gone: bool,
 ) -> Result<(), String> {
     let start = Instant::now();
     loop {
-        let up = alive(session, &setup.keys)?;
+        let up = tokens(session, &setup.keys, which)?;
         let done = if gone {
             peers.iter().all(|p| !up.contains(*p))
         } else {
@@ -126,14 +168,104 @@ fn wait_peers(
         }
         if start.elapsed() > setup.timeout {
             return Err(format!(
-                "{node}: timed out after {:?} waiting for {} {} (alive: {:?})",
+                "{node}: timed out after {:?} waiting for {} {} (up: {:?})",
                 setup.timeout,
                 peers.join(", "),
-                if gone { "to leave" } else { "to come up" },
+                match (gone, which) {
+                    (true, _) => "to leave",
+                    (false, Token::Alive) => "to come up",
+                    (false, Token::Ready) => "to be ready",
+                },
                 up
             ));
         }
+        // Polled: a liveliness query answers for the whole set at once, whatever joined before or after.
         std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// A node's presence: `alive` while it runs, `ready` once it sees every consumer of its outputs.
+struct Presence {
+    _alive: LivelinessToken,
+    _ready: LivelinessToken,
+}
+
+/// Declares the node alive (its subscriptions are in place), waits for its consumers, declares it ready.
+fn announce(session: &Session, setup: &NodeSetup, node: &str) -> Result<Presence, String> {
+    let alive = session
+        .liveliness()
+        .declare_token(setup.keys.alive(node))
+        .wait()
+        .map_err(err)?;
+    wait_peers(session, setup, node, Token::Alive, consumers(node), false)?;
+    let ready = session
+        .liveliness()
+        .declare_token(setup.keys.ready(node))
+        .wait()
+        .map_err(err)?;
+    Ok(Presence {
+        _alive: alive,
+        _ready: ready,
+    })
+}
+
+/// The inputs of the periods still being gathered from several keys, in any arrival order.
+struct Gather<P> {
+    pending: BTreeMap<u64, P>,
+    next: u64,
+}
+
+impl<P: Default> Gather<P> {
+    fn new() -> Self {
+        Gather {
+            pending: BTreeMap::new(),
+            next: 0,
+        }
+    }
+
+    /// The slot of period `seq`, unless that period is done.
+    fn slot(&mut self, seq: u64) -> Option<&mut P> {
+        (seq >= self.next).then(|| self.pending.entry(seq).or_default())
+    }
+
+    /// The next period in order, once `complete`.
+    fn take(&mut self, complete: impl Fn(u64, &P) -> bool) -> Option<(u64, P)> {
+        let k = self.next;
+        if !self.pending.get(&k).is_some_and(|p| complete(k, p)) {
+            return None;
+        }
+        let p = self.pending.remove(&k)?;
+        self.next = k + 1;
+        Some((k, p))
+    }
+}
+
+/// Reads the node's inputs until the plant's end-of-run event; `on` handles every other sample.
+fn serve(
+    rx: &Receiver<Msg>,
+    setup: &NodeSetup,
+    node: &str,
+    decoder: &mut Decoder,
+    mut on: impl FnMut(&mut Decoder, &str, &[u8]) -> Result<(), String>,
+) -> Result<RunEvent, String> {
+    let events = setup.keys.events();
+    loop {
+        let (key, bytes) = recv(rx, setup, node, "inputs")?;
+        if key == events {
+            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
+                log(node, &format!("run over: {:?}", e.data));
+                return Ok(e.data);
+            }
+            continue;
+        }
+        on(decoder, &key, &bytes)?;
+    }
+}
+
+/// The drop counts at the end of a node's run, if it dropped anything.
+fn report_dropped(node: &str, decoder: &Decoder) {
+    if !decoder.dropped.is_empty() {
+        log(node, &format!("dropped: {:?}", decoder.dropped));
     }
 }
 
@@ -155,7 +287,7 @@ fn periods(s: &Scenario) -> u64 {
 }
 
 /// The plant node, lock-step: publish `Sensors_k`, wait for `Commands_k`, hold them over [t_k, t_k + h], publish the
-/// state at t_k + h. It starts step 0 once the controller and the recorder are up, and ends the run when they leave.
+/// state at t_k + h. It starts step 0 once every node is ready, and ends the run when they have left.
 pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     const NODE: &str = keys::PLANT;
     let mut plant = setup.scenario.build().map_err(err)?.plant;
@@ -166,14 +298,13 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let state_pub = publisher(&session, k_.plant_state())?;
     let events_pub = publisher(&session, k_.events())?;
     let (_subs, rx) = subscribe(&session, &[k_.commands()])?;
-    let _token = session
-        .liveliness()
-        .declare_token(k_.alive(NODE))
-        .wait()
-        .map_err(err)?;
-    let mut peers = vec![keys::CONTROLLER, keys::RECORDER];
-    peers.extend(setup.wait_for.iter().map(String::as_str));
-    wait_peers(&session, setup, NODE, &peers, false)?;
+    let _presence = announce(&session, setup, NODE)?;
+    let mut ready: Vec<&str> = setup.controller_nodes().to_vec();
+    ready.push(keys::RECORDER);
+    let mut alive = ready.clone();
+    alive.extend(setup.wait_for.iter().map(String::as_str));
+    wait_peers(&session, setup, NODE, Token::Alive, &alive, false)?;
+    wait_peers(&session, setup, NODE, Token::Ready, &ready, false)?;
     let steps = periods(&setup.scenario);
     log(
         NODE,
@@ -226,19 +357,14 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
                 .map_or(String::new(), |s| format!("; stopped: {s}"))
         ),
     );
+    report_dropped(NODE, &decoder);
     let end = RunEvent::End {
         periods: done,
         stopped: stopped.clone(),
     };
     put(&events_pub, &Envelope::new(schema::EVENT, robot, done, end))?;
     // The peers leave once they have all they need; closing before would drop what is still queued for them.
-    wait_peers(
-        &session,
-        setup,
-        NODE,
-        &[keys::CONTROLLER, keys::RECORDER],
-        true,
-    )?;
+    wait_peers(&session, setup, NODE, Token::Alive, &ready, true)?;
     session.close().wait().map_err(err)?;
     match stopped {
         Some(s) => Err(format!("{NODE}: the run stopped early: {s}")),
@@ -246,9 +372,185 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     }
 }
 
-/// The controller node: `Sensors_k` in; `Attitude_k`, `CpgState_k` and `Commands_k` out (`Controller::step`, in
-/// its own order vestibular → cpg → reflex). It raises its token only once it sees the recorder's, so the recorder
-/// hears the controller's first messages (the recorder's subscriptions reach this session before its token does).
+/// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
+pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
+    const NODE: &str = keys::VESTIBULAR;
+    let mut controller = setup.scenario.build().map_err(err)?.controller;
+    let h = setup.scenario.control_period;
+    let k_ = &setup.keys;
+    let session = open(setup, NODE)?;
+    let attitude_pub = publisher(&session, k_.attitude())?;
+    let (_subs, rx) = subscribe(&session, &[k_.sensors(), k_.events()])?;
+    let presence = announce(&session, setup, NODE)?;
+    let mut decoder = Decoder::new(NODE);
+    let mut periods: Gather<Option<Sensors>> = Gather::new();
+    let robot = &k_.robot;
+    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
+        if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+            && let Some(slot) = periods.slot(e.seq)
+        {
+            *slot = Some(e.data);
+        }
+        while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+            let attitude = controller.vestibular_stage(&sensors, h);
+            put(
+                &attitude_pub,
+                &Envelope::new(schema::ATTITUDE, robot, k, attitude),
+            )?;
+        }
+        Ok(())
+    })?;
+    report_dropped(NODE, &decoder);
+    drop(presence);
+    session.close().wait().map_err(err)
+}
+
+#[derive(Default)]
+struct CpgInputs {
+    sensors: Option<Sensors>,
+    attitude: Option<Attitude>,
+    /// The reflex's feedback of period k − 1.
+    feedback: Option<ReflexFeedback>,
+}
+
+/// The cpg node: `Sensors_k`, `Attitude_k` and the reflex's feedback of period k − 1 in, the cpg output of period
+/// k out (`Controller::cpg_stage`).
+pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
+    const NODE: &str = keys::CPG;
+    let mut controller = setup.scenario.build().map_err(err)?.controller;
+    let h = setup.scenario.control_period;
+    let k_ = &setup.keys;
+    let session = open(setup, NODE)?;
+    let cpg_pub = publisher(&session, k_.cpg())?;
+    let inputs = [k_.sensors(), k_.attitude(), k_.feedback()];
+    let mut subscribed = inputs.to_vec();
+    subscribed.push(k_.events());
+    let (_subs, rx) = subscribe(&session, &subscribed)?;
+    let presence = announce(&session, setup, NODE)?;
+    let mut decoder = Decoder::new(NODE);
+    let mut periods: Gather<CpgInputs> = Gather::new();
+    // Period 0 has no period before it: the reflex layer's initial state, as in process.
+    let initial = controller.reflex_feedback();
+    let robot = &k_.robot;
+    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
+        match inputs.iter().position(|t| t == key) {
+            Some(0) => {
+                if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+                    && let Some(slot) = periods.slot(e.seq)
+                {
+                    slot.sensors = Some(e.data);
+                }
+            }
+            Some(1) => {
+                if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
+                    && let Some(slot) = periods.slot(e.seq)
+                {
+                    slot.attitude = Some(e.data);
+                }
+            }
+            Some(2) => {
+                if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes)
+                    && let Some(slot) = periods.slot(e.seq + 1)
+                {
+                    slot.feedback = Some(e.data);
+                }
+            }
+            _ => {}
+        }
+        while let Some((k, p)) = periods.take(|k, p| {
+            p.sensors.is_some() && p.attitude.is_some() && (k == 0 || p.feedback.is_some())
+        }) {
+            let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
+                unreachable!("taken complete")
+            };
+            let feedback = p.feedback.unwrap_or(initial);
+            let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
+            put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
+        }
+        Ok(())
+    })?;
+    report_dropped(NODE, &decoder);
+    drop(presence);
+    session.close().wait().map_err(err)
+}
+
+#[derive(Default)]
+struct ReflexInputs {
+    sensors: Option<Sensors>,
+    attitude: Option<Attitude>,
+    cpg: Option<CpgOutput>,
+}
+
+/// The reflex node: `Sensors_k`, `Attitude_k` and the cpg output of period k in; the feedback for the cpg of
+/// period k + 1 and `Commands_k` out (`Controller::reflex_stage`).
+pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
+    const NODE: &str = keys::REFLEX;
+    let mut controller = setup.scenario.build().map_err(err)?.controller;
+    let h = setup.scenario.control_period;
+    let k_ = &setup.keys;
+    let session = open(setup, NODE)?;
+    let feedback_pub = publisher(&session, k_.feedback())?;
+    let commands_pub = publisher(&session, k_.commands())?;
+    let inputs = [k_.sensors(), k_.attitude(), k_.cpg()];
+    let mut subscribed = inputs.to_vec();
+    subscribed.push(k_.events());
+    let (_subs, rx) = subscribe(&session, &subscribed)?;
+    let presence = announce(&session, setup, NODE)?;
+    let mut decoder = Decoder::new(NODE);
+    let mut periods: Gather<ReflexInputs> = Gather::new();
+    let robot = &k_.robot;
+    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
+        match inputs.iter().position(|t| t == key) {
+            Some(0) => {
+                if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+                    && let Some(slot) = periods.slot(e.seq)
+                {
+                    slot.sensors = Some(e.data);
+                }
+            }
+            Some(1) => {
+                if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
+                    && let Some(slot) = periods.slot(e.seq)
+                {
+                    slot.attitude = Some(e.data);
+                }
+            }
+            Some(2) => {
+                if let Some(e) = d.decode::<CpgOutput>(key, schema::CPG, bytes)
+                    && let Some(slot) = periods.slot(e.seq)
+                {
+                    slot.cpg = Some(e.data);
+                }
+            }
+            _ => {}
+        }
+        while let Some((k, p)) =
+            periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
+        {
+            let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg) else {
+                unreachable!("taken complete")
+            };
+            let commands = controller.reflex_stage(&sensors, &attitude, &cpg, h);
+            // The feedback first: the plant answers the commands with the next sensors, which the cpg can only
+            // use with this feedback.
+            put(
+                &feedback_pub,
+                &Envelope::new(schema::FEEDBACK, robot, k, controller.reflex_feedback()),
+            )?;
+            put(
+                &commands_pub,
+                &Envelope::new(schema::COMMANDS, robot, k, &commands),
+            )?;
+        }
+        Ok(())
+    })?;
+    report_dropped(NODE, &decoder);
+    drop(presence);
+    session.close().wait().map_err(err)
+}
+
+/// The combined controller node: `Sensors_k` in; `Attitude_k`, the cpg output and `Commands_k` out
+/// (`Controller::step`, the stages composed in one process).
 pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     const NODE: &str = keys::CONTROLLER;
     let mut controller = setup.scenario.build().map_err(err)?.controller;
@@ -259,51 +561,47 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     let cpg_pub = publisher(&session, k_.cpg())?;
     let commands_pub = publisher(&session, k_.commands())?;
     let (_subs, rx) = subscribe(&session, &[k_.sensors(), k_.events()])?;
-    wait_peers(&session, setup, NODE, &[keys::RECORDER], false)?;
-    let token = session
-        .liveliness()
-        .declare_token(k_.alive(NODE))
-        .wait()
-        .map_err(err)?;
+    let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
+    let mut periods: Gather<Option<Sensors>> = Gather::new();
     let robot = &k_.robot;
-    loop {
-        let (key, bytes) = recv(&rx, setup, NODE, "sensors")?;
-        if key == k_.events() {
-            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
-                log(NODE, &format!("run over: {:?}", e.data));
-                break;
-            }
-            continue;
+    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
+        if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+            && let Some(slot) = periods.slot(e.seq)
+        {
+            *slot = Some(e.data);
         }
-        let Some(env) = decoder.decode::<Sensors>(&key, schema::SENSORS, &bytes) else {
-            continue;
-        };
-        let k = env.seq;
-        let commands = controller.step(&env.data, h);
-        put(
-            &attitude_pub,
-            &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
-        )?;
-        put(
-            &cpg_pub,
-            &Envelope::new(schema::CPG, robot, k, controller.cpg_state()),
-        )?;
-        put(
-            &commands_pub,
-            &Envelope::new(schema::COMMANDS, robot, k, &commands),
-        )?;
-    }
-    drop(token);
-    session.close().wait().map_err(err)?;
-    Ok(())
+        while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+            let commands = controller.step(&sensors, h);
+            // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
+            let out = CpgOutput {
+                cpg: *controller.cpg_state(),
+                corrective_stepping_response: Leg::ALL.map(|l| {
+                    commands.events.legs[l.index()].contains(Reflex::CorrectiveSteppingResponse)
+                }),
+            };
+            put(
+                &attitude_pub,
+                &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
+            )?;
+            put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
+            put(
+                &commands_pub,
+                &Envelope::new(schema::COMMANDS, robot, k, &commands),
+            )?;
+        }
+        Ok(())
+    })?;
+    report_dropped(NODE, &decoder);
+    drop(presence);
+    session.close().wait().map_err(err)
 }
 
 #[derive(Default)]
 struct Partial {
     sensors: Option<Sensors>,
     attitude: Option<Attitude>,
-    cpg: Option<CpgState>,
+    cpg: Option<CpgOutput>,
     commands: Option<Commands>,
     state: Option<PlantSnapshot>,
 }
@@ -311,7 +609,7 @@ struct Partial {
 /// The recorder node: the same MCAP channels as `spinal run` (`spinal_runner::RunRecorder`). It keeps a plant of
 /// its own built from the scenario and restores the plant's published state into it, so the ground truth, the
 /// frames and the scene come from the very code `spinal run` uses.
-pub fn run_recorder(setup: &NodeSetup, out: &PathBuf) -> Result<(), String> {
+pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     const NODE: &str = keys::RECORDER;
     let lp = setup.scenario.build().map_err(err)?;
     let mut plant = lp.plant;
@@ -329,16 +627,11 @@ pub fn run_recorder(setup: &NodeSetup, out: &PathBuf) -> Result<(), String> {
         k_.events(),
     ];
     let (_subs, rx) = subscribe(&session, &topics)?;
-    let token = session
-        .liveliness()
-        .declare_token(k_.alive(NODE))
-        .wait()
-        .map_err(err)?;
+    let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
-    let mut pending: BTreeMap<u64, Partial> = BTreeMap::new();
-    let mut next = 0u64;
+    let mut periods: Gather<Partial> = Gather::new();
     let mut end = None;
-    while end.is_none_or(|n| next < n) {
+    while end.is_none_or(|n| periods.next < n) {
         let (key, bytes) = recv(&rx, setup, NODE, "messages")?;
         if key == topics[5] {
             if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
@@ -349,53 +642,54 @@ pub fn run_recorder(setup: &NodeSetup, out: &PathBuf) -> Result<(), String> {
         }
         macro_rules! take {
             ($ty:ty, $schema:expr, $field:ident) => {
-                if let Some(e) = decoder.decode::<$ty>(&key, $schema, &bytes) {
-                    if e.seq >= next {
-                        pending.entry(e.seq).or_default().$field = Some(e.data);
-                    }
+                if let Some(e) = decoder.decode::<$ty>(&key, $schema, &bytes)
+                    && let Some(slot) = periods.slot(e.seq)
+                {
+                    slot.$field = Some(e.data);
                 }
             };
         }
         match topics.iter().position(|t| *t == key) {
             Some(0) => take!(Sensors, schema::SENSORS, sensors),
             Some(1) => take!(Attitude, schema::ATTITUDE, attitude),
-            Some(2) => take!(CpgState, schema::CPG, cpg),
+            Some(2) => take!(CpgOutput, schema::CPG, cpg),
             Some(3) => take!(Commands, schema::COMMANDS, commands),
             Some(4) => take!(PlantSnapshot, schema::PLANT_STATE, state),
             _ => {}
         }
         // Record every complete period, in order.
-        while let Some(p) = pending.get(&next)
-            && p.sensors.is_some()
-            && p.attitude.is_some()
-            && p.cpg.is_some()
-            && p.commands.is_some()
-            && p.state.is_some()
-        {
-            let p = pending.remove(&next).expect("present");
+        while let Some((_, p)) = periods.take(|_, p| {
+            p.sensors.is_some()
+                && p.attitude.is_some()
+                && p.cpg.is_some()
+                && p.commands.is_some()
+                && p.state.is_some()
+        }) {
+            let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
+                (p.sensors, p.attitude, p.cpg, p.commands, p.state)
+            else {
+                unreachable!("taken complete")
+            };
             // The ground truth at t_k is the plant's before the period; the frames are taken after it.
             let truth = plant.ground_truth();
-            plant.restore(p.state.expect("complete")).map_err(err)?;
+            plant.restore(state).map_err(err)?;
             let period = Period {
-                sensors: p.sensors.expect("complete"),
-                attitude: p.attitude.expect("complete"),
-                cpg: p.cpg.expect("complete"),
-                commands: p.commands.expect("complete"),
+                sensors,
+                attitude,
+                cpg: cpg.cpg,
+                commands,
                 truth,
             };
             recorder.record(period, &plant).map_err(err)?;
-            next += 1;
         }
     }
     recorder.finish().map_err(err)?;
     log(
         NODE,
-        &format!("{next} periods written to {}", out.display()),
+        &format!("{} periods written to {}", periods.next, out.display()),
     );
-    if !decoder.dropped.is_empty() {
-        log(NODE, &format!("dropped: {:?}", decoder.dropped));
-    }
-    drop(token);
+    report_dropped(NODE, &decoder);
+    drop(presence);
     session.close().wait().map_err(err)?;
     Ok(())
 }

@@ -1,5 +1,6 @@
-//! Lock-step over Zenoh, three processes on loopback, against the in-process run of the same scenario: the traces
-//! must be equal at zero tolerance (`spinal compare` semantics).
+//! Lock-step over Zenoh on loopback against the in-process run of the same scenario: the traces must be equal at
+//! zero tolerance (`spinal compare` semantics), with the controller split into its vestibular, cpg and reflex
+//! nodes and with it combined in one node.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -43,22 +44,32 @@ fn in_process(scenario: &Path, out: &Path) {
     recorder.finish().unwrap();
 }
 
-/// A port range of this test's own (tests of other runs may be listening too).
-fn ports() -> u16 {
-    20000 + (std::process::id() % 10000) as u16 * 3 % 30000
+/// A port range of this test's own (tests of other runs may be listening too), `slot` apart per test.
+fn ports(slot: u16) -> u16 {
+    20000 + ((std::process::id() % 2000) as u16 * 16 + slot * 8) % 40000
 }
 
 #[test]
 fn lockstep_trace_equals_in_process_exactly() {
-    let dir = temp_dir("lockstep");
+    lockstep_equals_in_process("lockstep", 0, &[]);
+}
+
+#[test]
+fn combined_controller_lockstep_trace_equals_in_process_exactly() {
+    lockstep_equals_in_process("combined", 1, &["--combined"]);
+}
+
+fn lockstep_equals_in_process(name: &str, slot: u16, extra: &[&str]) {
+    let dir = temp_dir(name);
     let scenario = short_scenario(&dir, 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
     in_process(&scenario, &reference);
 
     let status = Command::new(EXE)
-        .args(["launch", "--robot", "test1", "--timeout", "60", "--port"])
-        .arg(ports().to_string())
+        .args(["launch", "--robot", name, "--timeout", "60", "--port"])
+        .arg(ports(slot).to_string())
+        .args(extra)
         .arg("--scenario")
         .arg(&scenario)
         .arg("--out")
