@@ -14,7 +14,9 @@
 //! nothing is matched by arrival order.
 //!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client
-//! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`).
+//! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`). A payload that is not an
+//! envelope, has another schema version or schema, or data that does not decode is dropped, counted per key and
+//! kind, logged once per kind, and the counts are printed when the node ends ([`Decoder`]): the run goes on.
 //!
 //! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|reflex/feedback|events|
 //! plant/state`, and the liveliness tokens `spinal/<robot>/alive/<node>` (the node runs) and
