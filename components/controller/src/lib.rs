@@ -121,6 +121,22 @@ impl Controller {
         &self.params
     }
 
+    /// Sets one parameter by its dotted key, mid-run if need be ([`ControllerParams::set`]); the state is kept.
+    pub fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        let mut params = self.params.clone();
+        params.set(key, value)?;
+        if params.cpg.is_some() != self.params.cpg.is_some()
+            || params.phase.is_some() != self.params.phase.is_some()
+        {
+            return Err(ParamError::new(
+                key,
+                "the kind of controller cannot change mid-run",
+            ));
+        }
+        self.params = params;
+        Ok(())
+    }
+
     /// Switches a reflex or response (a name of [`MECHANISMS`]) on or off, mid-run if need be.
     pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), ParamError> {
         self.params.set_enabled(name, on)

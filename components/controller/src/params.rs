@@ -158,6 +158,45 @@ impl ControllerParams {
         toml::to_string_pretty(self).expect("parameters are plain numbers, booleans and strings")
     }
 
+    /// Sets one parameter by its dotted key as the TOML dump names it (`reflex.spring_damper.fore.knee_c_gain`,
+    /// `cpg.initial[0].u_e`, `cpg.weights.w[1][0]`) to `value`, a TOML value (`20`, `-0.7`, `true`, `"text"`).
+    /// The value must have the parameter's type (an integer is taken for a float); the whole table is validated
+    /// as a loaded file is. On error nothing changes.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        let new = toml::from_str::<toml::Table>(&format!("value = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("value"))
+            .ok_or_else(|| {
+                ParamError::new(
+                    key,
+                    format!("'{value}' is not a value (a number, true/false or a \"string\")"),
+                )
+            })?;
+        let mut root =
+            toml::Value::try_from(&*self).map_err(|e| ParamError::new(key, e.to_string()))?;
+        let slot = lookup(&mut root, key)?;
+        *slot = match (&*slot, new) {
+            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+            (old, new) if old.same_type(&new) => new,
+            (old, new) => {
+                return Err(ParamError::new(
+                    key,
+                    format!(
+                        "expected {}, got {} '{value}'",
+                        old.type_str(),
+                        new.type_str()
+                    ),
+                ));
+            }
+        };
+        let params: ControllerParams = root
+            .try_into()
+            .map_err(|e: toml::de::Error| ParamError::new(key, e.message().to_string()))?;
+        params.validate()?;
+        *self = params;
+        Ok(())
+    }
+
     /// Switches a reflex or response by its name in [`MECHANISMS`].
     pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), ParamError> {
         let missing =
@@ -299,4 +338,42 @@ fn toml_error(text: &str, e: &toml::de::Error) -> ParamError {
         (false, false) => format!("{header}.{key}"),
     };
     ParamError::new(full, message)
+}
+
+/// The value at a dotted key, each part a table key with optional `[i]` indices.
+fn lookup<'v>(root: &'v mut toml::Value, key: &str) -> Result<&'v mut toml::Value, ParamError> {
+    let missing = |what: &str| ParamError::new(key, format!("no such parameter ({what})"));
+    if key.is_empty() {
+        return Err(missing("empty key"));
+    }
+    let mut node = root;
+    for part in key.split('.') {
+        let (name, indices) = part
+            .split_once('[')
+            .map_or((part, ""), |(n, rest)| (n, rest));
+        node = match node {
+            toml::Value::Table(t) => t
+                .get_mut(name)
+                .ok_or_else(|| missing(&format!("no '{name}' here")))?,
+            _ => return Err(missing(&format!("'{name}' is inside a value, not a table"))),
+        };
+        if indices.is_empty() {
+            continue;
+        }
+        for index in format!("[{indices}").split_terminator(']') {
+            let i: usize = index
+                .strip_prefix('[')
+                .and_then(|i| i.parse().ok())
+                .ok_or_else(|| missing(&format!("bad index '{index}]' in '{part}'")))?;
+            node = match node {
+                toml::Value::Array(a) => {
+                    let n = a.len();
+                    a.get_mut(i)
+                        .ok_or_else(|| missing(&format!("index {i} of '{name}', which has {n}")))?
+                }
+                _ => return Err(missing(&format!("'{name}' is not an array"))),
+            };
+        }
+    }
+    Ok(node)
 }

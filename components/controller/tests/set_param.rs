@@ -1,0 +1,77 @@
+//! Setting one parameter by its dotted key: applied, typed, validated, named in every error, nothing changed on
+//! error.
+
+use spinal_controller::{Controller, ControllerParams};
+
+fn tekken2() -> Controller {
+    Controller::from_preset("tekken2-trot").unwrap()
+}
+
+#[test]
+fn a_dotted_key_sets_one_parameter_and_keeps_the_rest() {
+    let mut c = tekken2();
+    let before = c.params().clone();
+    c.set_param("reflex.spring_damper.fore.knee_c_gain", "20")
+        .unwrap();
+    let sd = c.params().reflex.as_ref().unwrap().spring_damper.unwrap();
+    assert_eq!(sd.fore.knee_c_gain, 20.0);
+    // Everything else is as it was.
+    let mut expected = before.clone();
+    expected
+        .reflex
+        .as_mut()
+        .unwrap()
+        .spring_damper
+        .as_mut()
+        .unwrap()
+        .fore
+        .knee_c_gain = 20.0;
+    assert_eq!(c.params(), &expected);
+
+    c.set_param("cpg.initial[2].u_e", "0.25").unwrap();
+    assert_eq!(c.params().cpg.unwrap().initial[2].u_e, 0.25);
+    c.set_param("reflex.stretch_reflex.enabled", "false")
+        .unwrap();
+    assert!(!c.params().reflex.as_ref().unwrap().stretch_reflex.enabled);
+}
+
+#[test]
+fn bad_keys_and_values_are_refused_by_name_and_reason() {
+    let mut c = tekken2();
+    let before: ControllerParams = c.params().clone();
+    let cases = [
+        ("reflex.spring_damper.fore.knee_c_gain", "-1", "knee_c_gain"),
+        (
+            "reflex.spring_damper.fore.knee_c_gain",
+            "\"stiff\"",
+            "expected float, got string",
+        ),
+        (
+            "reflex.spring_damper.fore.knee_c_gain",
+            "20 x",
+            "is not a value",
+        ),
+        (
+            "reflex.spring_damper.fore.no_such_gain",
+            "1",
+            "no such parameter",
+        ),
+        ("cpg.initial[9].u_e", "1", "index 9"),
+        (
+            "reflex.spring_damper.fore.knee_c_gain.x",
+            "1",
+            "inside a value",
+        ),
+        ("", "1", "no such parameter"),
+    ];
+    for (key, value, reason) in cases {
+        let e = c.set_param(key, value).unwrap_err();
+        assert!(
+            e.key.contains(key) || key.contains(&e.key) && !e.key.is_empty(),
+            "{key}={value}: error names {:?}",
+            e.key
+        );
+        assert!(e.to_string().contains(reason), "{key}={value}: {e}");
+        assert_eq!(c.params(), &before, "{key}={value} changed the parameters");
+    }
+}
