@@ -116,3 +116,83 @@ def test_python_client_subscribes_to_sensors_and_decodes_them(tmp_path):
         assert len(data["legs"]) == 4
         assert len(data["gyro"]) == 3
         assert set(data["inclinometer"]) >= {"pitch", "roll"}
+
+
+def open_peer(port, n=NODES):
+    """A peer session connected to every node of the deployment (peers do not route for each other)."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps("peer"))
+    conf.insert_json5("listen/endpoints", "[]")
+    conf.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{port + i}" for i in range(n)]))
+    conf.insert_json5("connect/timeout_ms", "-1")
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    return zenoh.open(conf)
+
+
+def wait_ready(session, robot, nodes, timeout=60):
+    """Until the nodes' `ready` liveliness tokens are up (liveliness events, history included)."""
+    up, ready = set(), threading.Event()
+
+    def on_token(sample):
+        if sample.kind == zenoh.SampleKind.PUT:
+            up.add(str(sample.key_expr).rsplit("/", 1)[-1])
+            if set(nodes) <= up:
+                ready.set()
+
+    sub = session.liveliness().declare_subscriber(f"spinal/{robot}/ready/*", on_token, history=True)
+    assert ready.wait(timeout), f"not ready: {set(nodes) - up}"
+    sub.undeclare()
+
+
+def get_one(session, selector, payload=None):
+    """One get; ("ok", json) or ("err", json) of its single reply."""
+    replies = list(session.get(selector, payload=payload, timeout=10.0))
+    assert len(replies) == 1, f"{selector}: {len(replies)} replies"
+    r = replies[0]
+    if r.ok is not None:
+        return "ok", json.loads(r.ok.payload.to_bytes())
+    return "err", json.loads(r.err.payload.to_bytes())
+
+
+def test_python_client_reads_and_sets_parameters(tmp_path):
+    exe = spinal_bin()
+    if not exe.is_file():
+        pytest.fail(f"spinal binary not found at {exe}", pytrace=False)
+    port = free_port_range()
+    robot = "pyparams"
+    launch = subprocess.Popen(
+        [str(exe), "launch", "--robot", robot, "--port", str(port), "--timeout", "60",
+         "--scenario", str(scenario_file(tmp_path, 0.1)), "--out", str(tmp_path / "launch.mcap"),
+         "--wait-for", "probe"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        session = open_peer(port)
+        # The plant waits for the probe's token: the controller nodes serve queries before step 0.
+        wait_ready(session, robot, ["vestibular", "cpg", "reflex"])
+        key = f"spinal/{robot}/parameters"
+        gain = "reflex.spring_damper.fore.knee_c_gain"
+
+        kind, params = get_one(session, key)
+        assert kind == "ok"
+        assert params["reflex"]["spring_damper"]["fore"]["knee_c_gain"] != 20.0
+
+        assert get_one(session, key, payload=f"{gain}=20") == ("ok", {"key": gain, "value": 20.0})
+        kind, params = get_one(session, key)
+        assert params["reflex"]["spring_damper"]["fore"]["knee_c_gain"] == 20.0
+
+        kind, err = get_one(session, key, payload=f"{gain}=-1")
+        assert kind == "err"
+        assert err["key"] == gain and gain in err["error"], err
+        kind, err = get_one(session, key, payload="reflex.nope=1")
+        assert kind == "err" and err["key"] == "reflex.nope" and "no such parameter" in err["reason"], err
+
+        token = session.liveliness().declare_token(f"spinal/{robot}/alive/probe")
+        out, _ = launch.communicate(timeout=60)
+        assert launch.returncode == 0, out
+        token.undeclare()
+        session.close()
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+            launch.wait()

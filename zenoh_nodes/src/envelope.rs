@@ -23,6 +23,7 @@ pub mod schema {
     pub const COMMANDS: &str = "spinal.Commands";
     pub const PLANT_STATE: &str = "spinal.PlantSnapshot";
     pub const EVENT: &str = "spinal.RunEvent";
+    pub const PARAMETER_CHANGE: &str = "spinal.ParameterChange";
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -63,6 +63,20 @@ impl Keys {
     pub fn plant_state(&self) -> String {
         self.key("plant/state")
     }
+    /// The controller parameters: a get returns them as JSON, a get with `KEY=VALUE` sets one (the node that
+    /// emits the commands answers).
+    pub fn parameters(&self) -> String {
+        self.key("parameters")
+    }
+    /// One controller-side node's own copy of the parameters (get only).
+    pub fn parameters_of(&self, node: &str) -> String {
+        self.key(&format!("parameters/{node}"))
+    }
+    /// Every accepted parameter change, from the node that answers `parameters` to the other controller-side
+    /// nodes.
+    pub fn parameters_changed(&self) -> String {
+        self.key("parameters/changed")
+    }
     /// A node's liveliness token.
     pub fn alive(&self, node: &str) -> String {
         self.key(&format!("alive/{node}"))

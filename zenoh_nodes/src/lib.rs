@@ -18,6 +18,15 @@
 //! envelope, has another schema version or schema, or data that does not decode is dropped, counted per key and
 //! kind, logged once per kind, and the counts are printed when the node ends ([`Decoder`]): the run goes on.
 //!
+//! **Parameters** at run time: `spinal/<robot>/parameters` is answered by the node that emits the commands
+//! (reflex, or the combined controller). A get returns the controller parameters as JSON; a get with `KEY=VALUE`
+//! as payload or selector parameters (`spinal/r1/parameters?reflex.spring_damper.fore.knee_c_gain=20`, the dotted
+//! key of the TOML dump, the value in TOML/JSON syntax) sets one, validated like a parameter file: the reply is
+//! `{"key", "value"}`, or an error reply `{"key", "reason", "error"}`. Accepted changes go to the other nodes on
+//! `parameters/changed`; `parameters/<node>` answers with that node's own copy. Each node applies a change
+//! between two periods of its own, so a run with changes is no longer comparable with an in-process run, and a
+//! restarted node starts from the scenario's parameters.
+//!
 //! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|reflex/feedback|events|
 //! plant/state`, and the liveliness tokens `spinal/<robot>/alive/<node>` (the node runs) and
 //! `spinal/<robot>/ready/<node>` (it sees every consumer of its outputs).

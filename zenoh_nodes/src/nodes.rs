@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
@@ -15,9 +15,10 @@ use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
+use zenoh::query::{Query, Queryable};
 use zenoh::{Session, Wait};
 
-use spinal_controller::{CpgOutput, ReflexFeedback};
+use spinal_controller::{Controller, CpgOutput, ReflexFeedback};
 use spinal_msgs::{Attitude, Commands, Leg, Reflex, Sensors};
 use spinal_plant::PlantSnapshot;
 use spinal_runner::{Period, RunRecorder, Scenario};
@@ -61,8 +62,11 @@ fn consumers(node: &str) -> &'static [&'static str] {
     }
 }
 
-/// A received sample: key and payload.
-type Msg = (String, Vec<u8>);
+/// What a node's one input queue carries: samples (key and payload) and parameter queries.
+enum Input {
+    Sample(String, Vec<u8>),
+    Query(Query),
+}
 
 fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
@@ -91,11 +95,15 @@ fn publisher(session: &Session, key: String) -> Result<Publisher<'static>, Strin
         .map_err(err)
 }
 
-/// Subscribes the keys into one queue, so a node reads its inputs in arrival order from a single place.
+/// The subscriptions feeding a node's queue, the queue's sender (for queries) and its receiver.
+type Queue = (Vec<Subscriber<()>>, Sender<Input>, Receiver<Input>);
+
+/// Subscribes the keys into one queue, so a node reads its inputs in arrival order from a single place (the
+/// sender is for the queries of the same node).
 fn subscribe(
     session: &Session,
     keys: &[String],
-) -> Result<(Vec<Subscriber<()>>, Receiver<Msg>), String> {
+) -> Result<Queue, String> {
     let (tx, rx) = channel();
     let mut subs = Vec::new();
     for key in keys {
@@ -104,7 +112,7 @@ fn subscribe(
             session
                 .declare_subscriber(key.clone())
                 .callback(move |sample| {
-                    let _ = tx.send((
+                    let _ = tx.send(Input::Sample(
                         sample.key_expr().as_str().to_string(),
                         sample.payload().to_bytes().into_owned(),
                     ));
@@ -113,7 +121,7 @@ fn subscribe(
                 .map_err(err)?,
         );
     }
-    Ok((subs, rx))
+    Ok((subs, tx, rx))
 }
 
 /// Which of a node's two liveliness tokens.
@@ -240,25 +248,208 @@ impl<P: Default> Gather<P> {
     }
 }
 
-/// Reads the node's inputs until the plant's end-of-run event; `on` handles every other sample.
+/// Reads a controller-side node's inputs until the plant's end-of-run event: parameter queries and changes go to
+/// `params`, every other sample to `on`.
 fn serve(
-    rx: &Receiver<Msg>,
+    rx: &Receiver<Input>,
     setup: &NodeSetup,
     node: &str,
     decoder: &mut Decoder,
-    mut on: impl FnMut(&mut Decoder, &str, &[u8]) -> Result<(), String>,
+    controller: &mut Controller,
+    params: &Parameters,
+    mut on: impl FnMut(&mut Decoder, &mut Controller, &str, &[u8]) -> Result<(), String>,
 ) -> Result<RunEvent, String> {
     let events = setup.keys.events();
     loop {
-        let (key, bytes) = recv(rx, setup, node, "inputs")?;
+        let (key, bytes) = match recv(rx, setup, node, "inputs")? {
+            Input::Query(query) => {
+                params.answer(&query, controller);
+                continue;
+            }
+            Input::Sample(key, bytes) => (key, bytes),
+        };
         if key == events {
             if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
                 log(node, &format!("run over: {:?}", e.data));
                 return Ok(e.data);
             }
-            continue;
+        } else if key == params.changed {
+            params.apply(decoder, controller, &key, &bytes);
+        } else {
+            on(decoder, controller, &key, &bytes)?;
         }
-        on(decoder, &key, &bytes)?;
+    }
+}
+
+/// A parameter change accepted by the authority, for the other controller-side nodes' copies.
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+struct ParameterChange {
+    key: String,
+    value: String,
+}
+
+/// The run-time parameters of a controller-side node. The node that emits the commands (reflex, or the
+/// combined controller) is the authority: it answers `spinal/<robot>/parameters` (a get: the parameters as JSON;
+/// a get with `KEY=VALUE`, as payload or selector parameters: one set, validated) and publishes every accepted
+/// change on `parameters/changed`, which the others apply to their own copies. Every node answers a get on
+/// `parameters/<node>` with its own copy.
+struct Parameters {
+    node: &'static str,
+    robot: String,
+    changed: String,
+    changed_pub: Option<Publisher<'static>>,
+    _queryables: Vec<Queryable<()>>,
+}
+
+impl Parameters {
+    fn declare(
+        session: &Session,
+        setup: &NodeSetup,
+        node: &'static str,
+        tx: &Sender<Input>,
+    ) -> Result<Parameters, String> {
+        let k_ = &setup.keys;
+        let authority = node == keys::REFLEX || node == keys::CONTROLLER;
+        let mut served = vec![k_.parameters_of(node)];
+        if authority {
+            served.push(k_.parameters());
+        }
+        let mut queryables = Vec::new();
+        for key in served {
+            let tx = tx.clone();
+            queryables.push(
+                session
+                    .declare_queryable(key)
+                    .callback(move |q| {
+                        let _ = tx.send(Input::Query(q));
+                    })
+                    .wait()
+                    .map_err(err)?,
+            );
+        }
+        let changed_pub = if authority {
+            Some(publisher(session, k_.parameters_changed())?)
+        } else {
+            None
+        };
+        Ok(Parameters {
+            node,
+            robot: k_.robot.clone(),
+            changed: k_.parameters_changed(),
+            changed_pub,
+            _queryables: queryables,
+        })
+    }
+
+    /// Answers one query; a failed reply (the querier gone) is only logged: the loop must go on.
+    fn answer(&self, query: &Query, controller: &mut Controller) {
+        let request = match query.payload() {
+            Some(p) if !p.is_empty() => String::from_utf8_lossy(&p.to_bytes()).into_owned(),
+            _ => query.parameters().as_str().to_string(),
+        };
+        let request = request.trim();
+        let result = if request.is_empty() {
+            Ok(serde_json::to_vec(controller.params()).expect("parameters serialize"))
+        } else if query
+            .key_expr()
+            .as_str()
+            .ends_with(&format!("/{}", self.node))
+        {
+            Err(serde_json::json!({
+                "key": "",
+                "reason": "this node's copy is read-only: set parameters through the parameters key",
+                "error": "read-only: set through spinal/<robot>/parameters",
+            }))
+        } else {
+            self.set(request, controller)
+        };
+        let sent = match result {
+            Ok(body) => query
+                .reply(query.key_expr().clone(), body)
+                .encoding(Encoding::APPLICATION_JSON)
+                .wait(),
+            Err(body) => {
+                log(
+                    self.node,
+                    &format!("parameters: refused '{request}': {body}"),
+                );
+                query
+                    .reply_err(serde_json::to_vec(&body).expect("errors serialize"))
+                    .encoding(Encoding::APPLICATION_JSON)
+                    .wait()
+            }
+        };
+        if let Err(e) = sent {
+            log(self.node, &format!("parameters: cannot reply: {e}"));
+        }
+    }
+
+    /// `KEY=VALUE`: set, validated, published to the other nodes; the reply is `{"key", "value"}` or an error
+    /// `{"key", "reason", "error"}`.
+    fn set(
+        &self,
+        request: &str,
+        controller: &mut Controller,
+    ) -> Result<Vec<u8>, serde_json::Value> {
+        let Some((key, value)) = request.split_once('=') else {
+            return Err(serde_json::json!({
+                "key": request,
+                "reason": "expected KEY=VALUE, e.g. reflex.spring_damper.fore.knee_c_gain=20",
+                "error": format!("{request}: expected KEY=VALUE"),
+            }));
+        };
+        let (key, value) = (key.trim(), value.trim());
+        if let Err(e) = controller.set_param(key, value) {
+            return Err(serde_json::json!({
+                "key": e.key, "reason": e.message, "error": e.to_string(),
+            }));
+        }
+        log(self.node, &format!("parameters: set {key} = {value}"));
+        let change = ParameterChange {
+            key: key.to_string(),
+            value: value.to_string(),
+        };
+        if let Some(p) = &self.changed_pub
+            && let Err(e) = put(
+                p,
+                &Envelope::new(schema::PARAMETER_CHANGE, &self.robot, 0, &change),
+            )
+        {
+            log(
+                self.node,
+                &format!("parameters: cannot publish the change: {e}"),
+            );
+        }
+        let now = serde_json::to_value(controller.params()).expect("parameters serialize");
+        // The key was just set, so every part and index exists.
+        let mut at = &now;
+        for part in key.split('.') {
+            let mut pieces = part.split('[');
+            at = &at[pieces.next().unwrap_or(part)];
+            for index in pieces {
+                at = &at[index.trim_end_matches(']').parse::<usize>().unwrap_or(0)];
+            }
+        }
+        Ok(
+            serde_json::to_vec(&serde_json::json!({"key": key, "value": at}))
+                .expect("JSON serializes"),
+        )
+    }
+
+    /// A change the authority accepted, applied to this node's copy.
+    fn apply(&self, decoder: &mut Decoder, controller: &mut Controller, key: &str, bytes: &[u8]) {
+        let Some(e) = decoder.decode::<ParameterChange>(key, schema::PARAMETER_CHANGE, bytes)
+        else {
+            return;
+        };
+        let ParameterChange { key, value } = e.data;
+        match controller.set_param(&key, &value) {
+            Ok(()) => log(self.node, &format!("parameters: set {key} = {value}")),
+            Err(e) => log(
+                self.node,
+                &format!("parameters: cannot apply a change: {e}"),
+            ),
+        }
     }
 }
 
@@ -273,7 +464,7 @@ fn put<T: Serialize>(p: &Publisher<'_>, env: &Envelope<T>) -> Result<(), String>
     p.put(env.encode()).wait().map_err(err)
 }
 
-fn recv(rx: &Receiver<Msg>, setup: &NodeSetup, node: &str, what: &str) -> Result<Msg, String> {
+fn recv(rx: &Receiver<Input>, setup: &NodeSetup, node: &str, what: &str) -> Result<Input, String> {
     rx.recv_timeout(setup.timeout).map_err(|e| match e {
         RecvTimeoutError::Timeout => {
             format!("{node}: no {what} for {:?}: a peer is gone", setup.timeout)
@@ -297,7 +488,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let sensors_pub = publisher(&session, k_.sensors())?;
     let state_pub = publisher(&session, k_.plant_state())?;
     let events_pub = publisher(&session, k_.events())?;
-    let (_subs, rx) = subscribe(&session, &[k_.commands()])?;
+    let (_subs, _tx, rx) = subscribe(&session, &[k_.commands()])?;
     let _presence = announce(&session, setup, NODE)?;
     let mut ready: Vec<&str> = setup.controller_nodes().to_vec();
     ready.push(keys::RECORDER);
@@ -322,7 +513,9 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             &Envelope::new(schema::SENSORS, robot, k, &sensors),
         )?;
         let commands = loop {
-            let (key, bytes) = recv(&rx, setup, NODE, "commands")?;
+            let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "commands")? else {
+                continue;
+            };
             match decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes) {
                 Some(e) if e.seq == k => break e.data,
                 Some(e) => log(
@@ -380,26 +573,38 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     let k_ = &setup.keys;
     let session = open(setup, NODE)?;
     let attitude_pub = publisher(&session, k_.attitude())?;
-    let (_subs, rx) = subscribe(&session, &[k_.sensors(), k_.events()])?;
+    let (_subs, tx, rx) = subscribe(
+        &session,
+        &[k_.sensors(), k_.events(), k_.parameters_changed()],
+    )?;
+    let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
     let mut periods: Gather<Option<Sensors>> = Gather::new();
     let robot = &k_.robot;
-    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
-        if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-            && let Some(slot) = periods.slot(e.seq)
-        {
-            *slot = Some(e.data);
-        }
-        while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
-            let attitude = controller.vestibular_stage(&sensors, h);
-            put(
-                &attitude_pub,
-                &Envelope::new(schema::ATTITUDE, robot, k, attitude),
-            )?;
-        }
-        Ok(())
-    })?;
+    serve(
+        &rx,
+        setup,
+        NODE,
+        &mut decoder,
+        &mut controller,
+        &params,
+        |d, controller, key, bytes| {
+            if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+                && let Some(slot) = periods.slot(e.seq)
+            {
+                *slot = Some(e.data);
+            }
+            while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+                let attitude = controller.vestibular_stage(&sensors, h);
+                put(
+                    &attitude_pub,
+                    &Envelope::new(schema::ATTITUDE, robot, k, attitude),
+                )?;
+            }
+            Ok(())
+        },
+    )?;
     report_dropped(NODE, &decoder);
     drop(presence);
     session.close().wait().map_err(err)
@@ -424,51 +629,60 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let cpg_pub = publisher(&session, k_.cpg())?;
     let inputs = [k_.sensors(), k_.attitude(), k_.feedback()];
     let mut subscribed = inputs.to_vec();
-    subscribed.push(k_.events());
-    let (_subs, rx) = subscribe(&session, &subscribed)?;
+    subscribed.extend([k_.events(), k_.parameters_changed()]);
+    let (_subs, tx, rx) = subscribe(&session, &subscribed)?;
+    let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
     let mut periods: Gather<CpgInputs> = Gather::new();
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
     let initial = controller.reflex_feedback();
     let robot = &k_.robot;
-    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
-        match inputs.iter().position(|t| t == key) {
-            Some(0) => {
-                if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-                    && let Some(slot) = periods.slot(e.seq)
-                {
-                    slot.sensors = Some(e.data);
+    serve(
+        &rx,
+        setup,
+        NODE,
+        &mut decoder,
+        &mut controller,
+        &params,
+        |d, controller, key, bytes| {
+            match inputs.iter().position(|t| t == key) {
+                Some(0) => {
+                    if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+                        && let Some(slot) = periods.slot(e.seq)
+                    {
+                        slot.sensors = Some(e.data);
+                    }
                 }
-            }
-            Some(1) => {
-                if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
-                    && let Some(slot) = periods.slot(e.seq)
-                {
-                    slot.attitude = Some(e.data);
+                Some(1) => {
+                    if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
+                        && let Some(slot) = periods.slot(e.seq)
+                    {
+                        slot.attitude = Some(e.data);
+                    }
                 }
-            }
-            Some(2) => {
-                if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes)
-                    && let Some(slot) = periods.slot(e.seq + 1)
-                {
-                    slot.feedback = Some(e.data);
+                Some(2) => {
+                    if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes)
+                        && let Some(slot) = periods.slot(e.seq + 1)
+                    {
+                        slot.feedback = Some(e.data);
+                    }
                 }
+                _ => {}
             }
-            _ => {}
-        }
-        while let Some((k, p)) = periods.take(|k, p| {
-            p.sensors.is_some() && p.attitude.is_some() && (k == 0 || p.feedback.is_some())
-        }) {
-            let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
-                unreachable!("taken complete")
-            };
-            let feedback = p.feedback.unwrap_or(initial);
-            let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
-            put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
-        }
-        Ok(())
-    })?;
+            while let Some((k, p)) = periods.take(|k, p| {
+                p.sensors.is_some() && p.attitude.is_some() && (k == 0 || p.feedback.is_some())
+            }) {
+                let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
+                    unreachable!("taken complete")
+                };
+                let feedback = p.feedback.unwrap_or(initial);
+                let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
+                put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
+            }
+            Ok(())
+        },
+    )?;
     report_dropped(NODE, &decoder);
     drop(presence);
     session.close().wait().map_err(err)
@@ -494,56 +708,66 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
     let inputs = [k_.sensors(), k_.attitude(), k_.cpg()];
     let mut subscribed = inputs.to_vec();
     subscribed.push(k_.events());
-    let (_subs, rx) = subscribe(&session, &subscribed)?;
+    let (_subs, tx, rx) = subscribe(&session, &subscribed)?;
+    let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
     let mut periods: Gather<ReflexInputs> = Gather::new();
     let robot = &k_.robot;
-    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
-        match inputs.iter().position(|t| t == key) {
-            Some(0) => {
-                if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-                    && let Some(slot) = periods.slot(e.seq)
-                {
-                    slot.sensors = Some(e.data);
+    serve(
+        &rx,
+        setup,
+        NODE,
+        &mut decoder,
+        &mut controller,
+        &params,
+        |d, controller, key, bytes| {
+            match inputs.iter().position(|t| t == key) {
+                Some(0) => {
+                    if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+                        && let Some(slot) = periods.slot(e.seq)
+                    {
+                        slot.sensors = Some(e.data);
+                    }
                 }
-            }
-            Some(1) => {
-                if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
-                    && let Some(slot) = periods.slot(e.seq)
-                {
-                    slot.attitude = Some(e.data);
+                Some(1) => {
+                    if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
+                        && let Some(slot) = periods.slot(e.seq)
+                    {
+                        slot.attitude = Some(e.data);
+                    }
                 }
-            }
-            Some(2) => {
-                if let Some(e) = d.decode::<CpgOutput>(key, schema::CPG, bytes)
-                    && let Some(slot) = periods.slot(e.seq)
-                {
-                    slot.cpg = Some(e.data);
+                Some(2) => {
+                    if let Some(e) = d.decode::<CpgOutput>(key, schema::CPG, bytes)
+                        && let Some(slot) = periods.slot(e.seq)
+                    {
+                        slot.cpg = Some(e.data);
+                    }
                 }
+                _ => {}
             }
-            _ => {}
-        }
-        while let Some((k, p)) =
-            periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
-        {
-            let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg) else {
-                unreachable!("taken complete")
-            };
-            let commands = controller.reflex_stage(&sensors, &attitude, &cpg, h);
-            // The feedback first: the plant answers the commands with the next sensors, which the cpg can only
-            // use with this feedback.
-            put(
-                &feedback_pub,
-                &Envelope::new(schema::FEEDBACK, robot, k, controller.reflex_feedback()),
-            )?;
-            put(
-                &commands_pub,
-                &Envelope::new(schema::COMMANDS, robot, k, &commands),
-            )?;
-        }
-        Ok(())
-    })?;
+            while let Some((k, p)) =
+                periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
+            {
+                let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg)
+                else {
+                    unreachable!("taken complete")
+                };
+                let commands = controller.reflex_stage(&sensors, &attitude, &cpg, h);
+                // The feedback first: the plant answers the commands with the next sensors, which the cpg can only
+                // use with this feedback.
+                put(
+                    &feedback_pub,
+                    &Envelope::new(schema::FEEDBACK, robot, k, controller.reflex_feedback()),
+                )?;
+                put(
+                    &commands_pub,
+                    &Envelope::new(schema::COMMANDS, robot, k, &commands),
+                )?;
+            }
+            Ok(())
+        },
+    )?;
     report_dropped(NODE, &decoder);
     drop(presence);
     session.close().wait().map_err(err)
@@ -560,38 +784,47 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     let attitude_pub = publisher(&session, k_.attitude())?;
     let cpg_pub = publisher(&session, k_.cpg())?;
     let commands_pub = publisher(&session, k_.commands())?;
-    let (_subs, rx) = subscribe(&session, &[k_.sensors(), k_.events()])?;
+    let (_subs, tx, rx) = subscribe(&session, &[k_.sensors(), k_.events()])?;
+    let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
     let mut periods: Gather<Option<Sensors>> = Gather::new();
     let robot = &k_.robot;
-    serve(&rx, setup, NODE, &mut decoder, |d, key, bytes| {
-        if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-            && let Some(slot) = periods.slot(e.seq)
-        {
-            *slot = Some(e.data);
-        }
-        while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
-            let commands = controller.step(&sensors, h);
-            // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
-            let out = CpgOutput {
-                cpg: *controller.cpg_state(),
-                corrective_stepping_response: Leg::ALL.map(|l| {
-                    commands.events.legs[l.index()].contains(Reflex::CorrectiveSteppingResponse)
-                }),
-            };
-            put(
-                &attitude_pub,
-                &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
-            )?;
-            put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
-            put(
-                &commands_pub,
-                &Envelope::new(schema::COMMANDS, robot, k, &commands),
-            )?;
-        }
-        Ok(())
-    })?;
+    serve(
+        &rx,
+        setup,
+        NODE,
+        &mut decoder,
+        &mut controller,
+        &params,
+        |d, controller, key, bytes| {
+            if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
+                && let Some(slot) = periods.slot(e.seq)
+            {
+                *slot = Some(e.data);
+            }
+            while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+                let commands = controller.step(&sensors, h);
+                // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
+                let out = CpgOutput {
+                    cpg: *controller.cpg_state(),
+                    corrective_stepping_response: Leg::ALL.map(|l| {
+                        commands.events.legs[l.index()].contains(Reflex::CorrectiveSteppingResponse)
+                    }),
+                };
+                put(
+                    &attitude_pub,
+                    &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
+                )?;
+                put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
+                put(
+                    &commands_pub,
+                    &Envelope::new(schema::COMMANDS, robot, k, &commands),
+                )?;
+            }
+            Ok(())
+        },
+    )?;
     report_dropped(NODE, &decoder);
     drop(presence);
     session.close().wait().map_err(err)
@@ -626,13 +859,15 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
         k_.plant_state(),
         k_.events(),
     ];
-    let (_subs, rx) = subscribe(&session, &topics)?;
+    let (_subs, _tx, rx) = subscribe(&session, &topics)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
     let mut periods: Gather<Partial> = Gather::new();
     let mut end = None;
     while end.is_none_or(|n| periods.next < n) {
-        let (key, bytes) = recv(&rx, setup, NODE, "messages")?;
+        let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "messages")? else {
+            continue;
+        };
         if key == topics[5] {
             if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
                 let RunEvent::End { periods, .. } = e.data;

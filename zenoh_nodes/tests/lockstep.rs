@@ -266,3 +266,158 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Waits (on the liveliness events, not a clock) until `nodes` have their `ready` tokens up.
+fn wait_ready(session: &zenoh::Session, robot: &str, nodes: &[&str]) {
+    use std::collections::BTreeSet;
+    use std::time::Duration;
+    use zenoh::Wait;
+    let sub = session
+        .liveliness()
+        .declare_subscriber(format!("spinal/{robot}/ready/*"))
+        .history(true)
+        .wait()
+        .unwrap();
+    let mut up = BTreeSet::new();
+    while !nodes.iter().all(|n| up.contains(*n)) {
+        let sample = sub
+            .recv_timeout(Duration::from_secs(60))
+            .unwrap()
+            .unwrap_or_else(|| panic!("{nodes:?} not ready in 60 s (up: {up:?})"));
+        if sample.kind() == zenoh::sample::SampleKind::Put
+            && let Some(name) = sample.key_expr().as_str().rsplit('/').next()
+        {
+            up.insert(name.to_string());
+        }
+    }
+}
+
+/// One get: the single reply's JSON, `Ok` for a reply, `Err` for an error reply.
+fn get_json(
+    session: &zenoh::Session,
+    selector: &str,
+    payload: Option<&str>,
+) -> Result<serde_json::Value, serde_json::Value> {
+    use std::time::Duration;
+    use zenoh::Wait;
+    let mut get = session.get(selector).timeout(Duration::from_secs(10));
+    if let Some(p) = payload {
+        get = get.payload(p.as_bytes().to_vec());
+    }
+    let replies: Vec<_> = get.wait().unwrap().iter().collect();
+    assert_eq!(replies.len(), 1, "{selector}: {} replies", replies.len());
+    match replies[0].result() {
+        Ok(s) => Ok(serde_json::from_slice(&s.payload().to_bytes()).unwrap()),
+        Err(e) => Err(serde_json::from_slice(&e.payload().to_bytes()).unwrap()),
+    }
+}
+
+#[test]
+fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
+    use std::process::Stdio;
+    use zenoh::Wait;
+
+    let dir = temp_dir("parameters");
+    let scenario = short_scenario(&dir, 0.2);
+    let port = ports(3);
+    let robot = "params";
+    let launch = Command::new(EXE)
+        .args([
+            "launch",
+            "--robot",
+            robot,
+            "--timeout",
+            "60",
+            "--wait-for",
+            "probe",
+        ])
+        .arg("--port")
+        .arg(port.to_string())
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(dir.join("launch.mcap"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let session = probe_session(port, 5);
+    // The plant waits for the probe: the controller nodes are up and serving before step 0.
+    wait_ready(&session, robot, &["vestibular", "cpg", "reflex"]);
+    let params = format!("spinal/{robot}/parameters");
+    let gain = "reflex.spring_damper.fore.knee_c_gain";
+
+    let all = get_json(&session, &params, None).unwrap();
+    let before = all["reflex"]["spring_damper"]["fore"]["knee_c_gain"]
+        .as_f64()
+        .unwrap();
+    assert_ne!(before, 20.0);
+    assert!(
+        all["vestibular"]["filter"]["crossover"].is_number(),
+        "{all}"
+    );
+
+    // Set by payload.
+    let set = get_json(&session, &params, Some(&format!("{gain}=20"))).unwrap();
+    assert_eq!(set, serde_json::json!({"key": gain, "value": 20.0}));
+    let all = get_json(&session, &params, None).unwrap();
+    assert_eq!(all["reflex"]["spring_damper"]["fore"]["knee_c_gain"], 20.0);
+
+    // Set by selector parameters; the change reaches the vestibular node's own copy.
+    let crossover = "vestibular.filter.crossover";
+    let set = get_json(&session, &format!("{params}?{crossover}=0.75"), None).unwrap();
+    assert_eq!(set["value"], 0.75);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        let copy = get_json(&session, &format!("{params}/vestibular"), None).unwrap();
+        if copy["vestibular"]["filter"]["crossover"] == 0.75 {
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "not propagated: {copy}"
+        );
+    }
+
+    // Refused, by key and reason; nothing changed.
+    let cases = [
+        (format!("{gain}=-1"), gain, "must be"),
+        (format!("{gain}=\"stiff\""), gain, "expected float"),
+        (
+            "reflex.no_such.gain=1".to_string(),
+            "reflex.no_such.gain",
+            "no such parameter",
+        ),
+        (
+            "knee_c_gain".to_string(),
+            "knee_c_gain",
+            "expected KEY=VALUE",
+        ),
+    ];
+    for (request, key, reason) in &cases {
+        let e = get_json(&session, &params, Some(request)).unwrap_err();
+        assert_eq!(e["key"], *key, "{request}: {e}");
+        assert!(
+            e["reason"].as_str().unwrap().contains(reason),
+            "{request}: {e}"
+        );
+        assert!(e["error"].as_str().unwrap().contains(key), "{request}: {e}");
+    }
+    let all = get_json(&session, &params, None).unwrap();
+    assert_eq!(all["reflex"]["spring_damper"]["fore"]["knee_c_gain"], 20.0);
+
+    // The run then goes ahead and ends normally.
+    let _token = session
+        .liveliness()
+        .declare_token(format!("spinal/{robot}/alive/probe"))
+        .wait()
+        .unwrap();
+    let out = launch.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "spinal launch failed:\n{log}");
+    assert!(
+        log.contains(&format!("[cpg] cpg: parameters: set {crossover} = 0.75")),
+        "{log}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
