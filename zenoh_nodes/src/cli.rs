@@ -50,13 +50,7 @@ pub fn deployment(combined: bool) -> &'static [Role] {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Mode {
-    /// Deterministic, in the one schedule: the trace equals `spinal run`'s exactly.
-    Lockstep,
-    /// The plant on the wall clock (not implemented yet).
-    Realtime,
-}
+pub use crate::nodes::Mode;
 
 /// Options every node and the launcher share.
 #[derive(Clone, Debug, clap::Args)]
@@ -81,6 +75,15 @@ pub struct Common {
     /// The controller as one node (`controller`) instead of the vestibular, cpg and reflex nodes.
     #[arg(long)]
     pub combined: bool,
+    /// Real time: the plant's watchdog takes over when the newest commands are older than this, s.
+    #[arg(long, default_value_t = 0.1)]
+    pub stale_after: f64,
+    /// Real time: the safe posture's stiffness toward the standing pose, N m/rad.
+    #[arg(long, default_value_t = 10.0)]
+    pub safe_kp: f64,
+    /// Real time: the safe posture's damping, N m s/rad.
+    #[arg(long, default_value_t = 0.1)]
+    pub safe_kd: f64,
 }
 
 #[derive(Clone, Debug, clap::Args)]
@@ -145,8 +148,17 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
 
 /// `spinal node ROLE …`.
 pub fn node(args: NodeArgs) -> Result<(), String> {
-    if args.common.mode == Mode::Realtime {
-        return Err("--mode realtime is not implemented yet (lockstep only)".into());
+    let c = &args.common;
+    for (name, value) in [
+        ("--stale-after", c.stale_after),
+        ("--safe-kp", c.safe_kp),
+        ("--safe-kd", c.safe_kd),
+    ] {
+        if !value.is_finite() || value < 0.0 || (name == "--stale-after" && value == 0.0) {
+            return Err(format!(
+                "{name} {value}: must be a finite number > 0 (>= 0 for gains)"
+            ));
+        }
     }
     // Negated so that NaN is refused too.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -160,6 +172,12 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
         timeout: Duration::from_secs_f64(args.common.timeout),
         wait_for: args.common.wait_for.clone(),
         combined: args.common.combined,
+        mode: args.common.mode,
+        watchdog: nodes::Watchdog {
+            stale_after: Duration::from_secs_f64(args.common.stale_after),
+            kp: args.common.safe_kp,
+            kd: args.common.safe_kd,
+        },
     };
     match args.role {
         Role::Plant => nodes::run_plant(&setup),
@@ -184,7 +202,11 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
         "--robot".into(),
         c.robot.clone(),
         "--mode".into(),
-        "lockstep".into(),
+        match c.mode {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+        .into(),
         "--timeout".into(),
         c.timeout.to_string(),
     ];
@@ -201,6 +223,13 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
         for w in &c.wait_for {
             a.extend(["--wait-for".into(), w.clone()]);
         }
+        for (flag, value) in [
+            ("--stale-after", c.stale_after),
+            ("--safe-kp", c.safe_kp),
+            ("--safe-kd", c.safe_kd),
+        ] {
+            a.extend([flag.into(), value.to_string()]);
+        }
     }
     a.extend(["--listen".into(), ep(at)]);
     for i in 0..at {
@@ -215,9 +244,6 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
 /// `spinal launch`: the nodes of [`deployment`] as child processes of `exe` (a binary with the `node` command),
 /// their output forwarded line by line behind their names; when one fails the others are stopped.
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
-    if args.common.mode == Mode::Realtime {
-        return Err("--mode realtime is not implemented yet (lockstep only)".into());
-    }
     let nodes = deployment(args.common.combined);
     if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
         return Err(format!(

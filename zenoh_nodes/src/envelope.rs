@@ -60,7 +60,31 @@ pub enum RunEvent {
     End {
         periods: u64,
         stopped: Option<String>,
+        /// What the wall clock did to a real-time run.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        realtime: Option<RealtimeReport>,
     },
+    /// Real time: the plant's watchdog holds the joints in the damped standing posture from `period` on.
+    SafePosture {
+        period: u64,
+        time: f64,
+        reason: String,
+    },
+    /// Real time: fresh commands again, from every controller-side node; the plant holds them from `period` on.
+    Resumed { period: u64, time: f64 },
+}
+
+/// The deadline statistics of a real-time run, counted by the plant.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RealtimeReport {
+    /// Periods whose own commands had not arrived by the period's deadline (older ones were held).
+    pub late_commands: u64,
+    /// Periods the plant itself began after their deadline (its own step overran the clock).
+    pub overruns: u64,
+    /// Periods in the safe posture.
+    pub safe_periods: u64,
+    /// The largest lag of the plant behind the wall clock at a period's start, s.
+    pub max_lag: f64,
 }
 
 /// Decodes envelopes and keeps count of what it dropped: a malformed or wrong-version payload is counted, logged

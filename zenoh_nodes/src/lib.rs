@@ -13,6 +13,18 @@
 //! over [t_k, t_k + h] and publishes its state at t_k + h for the recorder. Every message carries its period k, so
 //! nothing is matched by arrival order.
 //!
+//! **Real time** (`--mode realtime`): the plant steps on the wall clock, period k starting at k h after step 0;
+//! it publishes `Sensors_k`, takes commands as they arrive until the period's deadline and holds the newest. The
+//! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped).
+//! The plant counts the periods whose own commands were late and its own overruns, and reports them at the end
+//! (log and the `end` event). Its watchdog ([`nodes::Watchdog`]) holds the joints in a damped PD at the robot's
+//! standing pose (`--safe-kp`, `--safe-kd`) while the newest commands are older than `--stale-after` or a
+//! controller-side node's `alive` token is gone (also before the first commands), publishes `safe_posture` and
+//! `resumed` events on `spinal/<robot>/events`, and resumes by itself when the node is back: a restarted node
+//! rejoins without restarting the others (the peers reconnect to their configured endpoints). `spinal launch`
+//! still stops every node when one fails; to kill and restart a node, start the nodes one by one with
+//! `spinal node` (as the real-time test does with [`cli::node_args`]).
+//!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client
 //! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`). A payload that is not an
 //! envelope, has another schema version or schema, or data that does not decode is dropped, counted per key and

@@ -16,14 +16,15 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::query::{Query, Queryable};
+use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 use spinal_controller::{Controller, CpgOutput, ReflexFeedback};
-use spinal_msgs::{Attitude, Commands, Leg, Reflex, Sensors};
-use spinal_plant::PlantSnapshot;
+use spinal_msgs::{Attitude, Commands, Leg, LegJoint, Reflex, Sensors};
+use spinal_plant::{Plant, PlantSnapshot};
 use spinal_runner::{Period, RunRecorder, Scenario};
 
-use crate::envelope::{Decoder, Envelope, RunEvent, schema};
+use crate::envelope::{Decoder, Envelope, RealtimeReport, RunEvent, schema};
 use crate::keys::{self, Keys};
 
 /// What every node is started with.
@@ -38,6 +39,27 @@ pub struct NodeSetup {
     pub wait_for: Vec<String>,
     /// The controller runs as one node (`controller`) instead of the vestibular, cpg and reflex stages.
     pub combined: bool,
+    pub mode: Mode,
+    pub watchdog: Watchdog,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// Deterministic, in the one schedule: the trace equals `spinal run`'s exactly.
+    Lockstep,
+    /// The plant steps on the wall clock every control period; the other nodes run on arrival.
+    Realtime,
+}
+
+/// The real-time plant's watchdog: when the newest commands are older than `stale_after`, or a controller-side
+/// node's liveliness token is gone, the joints are held by a damped PD at the robot's standing pose.
+#[derive(Clone, Copy, Debug)]
+pub struct Watchdog {
+    pub stale_after: Duration,
+    /// Stiffness toward the standing pose, N m/rad (N/m for prismatic joints).
+    pub kp: f64,
+    /// Damping, N m s/rad.
+    pub kd: f64,
 }
 
 impl NodeSetup {
@@ -100,10 +122,7 @@ type Queue = (Vec<Subscriber<()>>, Sender<Input>, Receiver<Input>);
 
 /// Subscribes the keys into one queue, so a node reads its inputs in arrival order from a single place (the
 /// sender is for the queries of the same node).
-fn subscribe(
-    session: &Session,
-    keys: &[String],
-) -> Result<Queue, String> {
+fn subscribe(session: &Session, keys: &[String]) -> Result<Queue, String> {
     let (tx, rx) = channel();
     let mut subs = Vec::new();
     for key in keys {
@@ -221,13 +240,18 @@ fn announce(session: &Session, setup: &NodeSetup, node: &str) -> Result<Presence
 struct Gather<P> {
     pending: BTreeMap<u64, P>,
     next: u64,
+    in_order: bool,
 }
 
+/// In real time, the periods kept waiting for their last input before they count as lost.
+const MAX_PENDING: usize = 64;
+
 impl<P: Default> Gather<P> {
-    fn new() -> Self {
+    fn new(mode: Mode) -> Self {
         Gather {
             pending: BTreeMap::new(),
             next: 0,
+            in_order: mode == Mode::Lockstep,
         }
     }
 
@@ -236,13 +260,23 @@ impl<P: Default> Gather<P> {
         (seq >= self.next).then(|| self.pending.entry(seq).or_default())
     }
 
-    /// The next period in order, once `complete`.
+    /// Lock-step: the next period in order, once `complete`. Real time: the newest complete period; the older
+    /// ones are stale and dropped.
     fn take(&mut self, complete: impl Fn(u64, &P) -> bool) -> Option<(u64, P)> {
-        let k = self.next;
-        if !self.pending.get(&k).is_some_and(|p| complete(k, p)) {
-            return None;
-        }
+        let k = if self.in_order {
+            let k = self.next;
+            self.pending
+                .get(&k)
+                .is_some_and(|p| complete(k, p))
+                .then_some(k)?
+        } else {
+            while self.pending.len() > MAX_PENDING {
+                self.pending.pop_first();
+            }
+            *self.pending.iter().rev().find(|(k, p)| complete(**k, p))?.0
+        };
         let p = self.pending.remove(&k)?;
+        self.pending = self.pending.split_off(&(k + 1));
         self.next = k + 1;
         Some((k, p))
     }
@@ -269,7 +303,9 @@ fn serve(
             Input::Sample(key, bytes) => (key, bytes),
         };
         if key == events {
-            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
+            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
+                && let RunEvent::End { .. } = e.data
+            {
                 log(node, &format!("run over: {:?}", e.data));
                 return Ok(e.data);
             }
@@ -477,18 +513,36 @@ fn periods(s: &Scenario) -> u64 {
     (s.duration / s.control_period).round() as u64
 }
 
-/// The plant node, lock-step: publish `Sensors_k`, wait for `Commands_k`, hold them over [t_k, t_k + h], publish the
-/// state at t_k + h. It starts step 0 once every node is ready, and ends the run when they have left.
+/// The plant node. Lock-step: publish `Sensors_k`, wait for `Commands_k`, hold them over [t_k, t_k + h], publish
+/// the state at t_k + h. Real time: the same on the wall clock, holding the newest commands at each period's
+/// deadline, under the watchdog ([`Watchdog`]). It starts step 0 once every node is ready, and ends the run when
+/// they have left.
 pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     const NODE: &str = keys::PLANT;
     let mut plant = setup.scenario.build().map_err(err)?.plant;
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
     let session = open(setup, NODE)?;
-    let sensors_pub = publisher(&session, k_.sensors())?;
-    let state_pub = publisher(&session, k_.plant_state())?;
-    let events_pub = publisher(&session, k_.events())?;
+    let out = PlantOutputs {
+        sensors: publisher(&session, k_.sensors())?,
+        state: publisher(&session, k_.plant_state())?,
+        events: publisher(&session, k_.events())?,
+        robot: k_.robot.clone(),
+    };
     let (_subs, _tx, rx) = subscribe(&session, &[k_.commands()])?;
+    // Declared before step 0, so every later change of the controller-side nodes' liveliness is an event here.
+    let (alive_tx, alive_rx) = channel();
+    let alive_prefix = k_.alive("");
+    let _liveliness = session
+        .liveliness()
+        .declare_subscriber(k_.alive_all())
+        .callback(move |s| {
+            if let Some(name) = s.key_expr().as_str().strip_prefix(&alive_prefix) {
+                let _ = alive_tx.send((name.to_string(), s.kind() == SampleKind::Put));
+            }
+        })
+        .wait()
+        .map_err(err)?;
     let _presence = announce(&session, setup, NODE)?;
     let mut ready: Vec<&str> = setup.controller_nodes().to_vec();
     ready.push(keys::RECORDER);
@@ -499,21 +553,111 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let steps = periods(&setup.scenario);
     log(
         NODE,
-        &format!("peers up; lock-step for {steps} periods of {h} s"),
+        &format!(
+            "peers up; {} for {steps} periods of {h} s",
+            match setup.mode {
+                Mode::Lockstep => "lock-step",
+                Mode::Realtime => "real time",
+            }
+        ),
     );
     let mut decoder = Decoder::new(NODE);
-    let robot = &k_.robot;
     let started = Instant::now();
-    let mut stopped = None;
-    let mut done = 0;
-    'run: for k in 0..steps {
+    let (done, stopped, realtime) = match setup.mode {
+        Mode::Lockstep => {
+            let (done, stopped) =
+                plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps)?;
+            (done, stopped, None)
+        }
+        Mode::Realtime => {
+            let mut watch = Liveliness {
+                rx: alive_rx,
+                watched: setup.controller_nodes(),
+                lost: BTreeSet::new(),
+            };
+            let (done, stopped, report) = plant_realtime(
+                setup,
+                &mut plant,
+                &out,
+                &rx,
+                &mut watch,
+                &mut decoder,
+                steps,
+            )?;
+            (done, stopped, Some(report))
+        }
+    };
+    let wall = started.elapsed().as_secs_f64();
+    log(
+        NODE,
+        &format!(
+            "{done} periods in {wall:.3} s wall ({:.0} cycles/s){}",
+            done as f64 / wall.max(1e-9),
+            stopped
+                .as_ref()
+                .map_or(String::new(), |s| format!("; stopped: {s}"))
+        ),
+    );
+    if let Some(r) = &realtime {
+        log(
+            NODE,
+            &format!(
+                "real time: deadline misses: {} periods with late commands ({:.1} %), {} plant overruns, \
+                 max lag {:.2} ms; {} periods in the safe posture",
+                r.late_commands,
+                100.0 * r.late_commands as f64 / done.max(1) as f64,
+                r.overruns,
+                r.max_lag * 1e3,
+                r.safe_periods
+            ),
+        );
+    }
+    report_dropped(NODE, &decoder);
+    let end = RunEvent::End {
+        periods: done,
+        stopped: stopped.clone(),
+        realtime,
+    };
+    put(
+        &out.events,
+        &Envelope::new(schema::EVENT, &out.robot, done, end),
+    )?;
+    // The peers leave once they have all they need; closing before would drop what is still queued for them.
+    wait_peers(&session, setup, NODE, Token::Alive, &ready, true)?;
+    session.close().wait().map_err(err)?;
+    match stopped {
+        Some(s) => Err(format!("{NODE}: the run stopped early: {s}")),
+        None => Ok(()),
+    }
+}
+
+struct PlantOutputs {
+    sensors: Publisher<'static>,
+    state: Publisher<'static>,
+    events: Publisher<'static>,
+    robot: String,
+}
+
+/// Lock-step periods; returns how many were done and why the run stopped early, if it did.
+fn plant_lockstep(
+    setup: &NodeSetup,
+    plant: &mut Plant,
+    out: &PlantOutputs,
+    rx: &Receiver<Input>,
+    decoder: &mut Decoder,
+    steps: u64,
+) -> Result<(u64, Option<String>), String> {
+    const NODE: &str = keys::PLANT;
+    let h = setup.scenario.control_period;
+    let robot = &out.robot;
+    for k in 0..steps {
         let sensors = plant.sensors();
         put(
-            &sensors_pub,
+            &out.sensors,
             &Envelope::new(schema::SENSORS, robot, k, &sensors),
         )?;
         let commands = loop {
-            let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "commands")? else {
+            let Input::Sample(key, bytes) = recv(rx, setup, NODE, "commands")? else {
                 continue;
             };
             match decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes) {
@@ -526,43 +670,176 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             }
         };
         if let Err(e) = plant.hold_commands(&commands) {
-            stopped = Some(e.to_string());
-            break 'run;
+            return Ok((k, Some(e.to_string())));
         }
         if let Err(e) = plant.advance(h) {
-            stopped = Some(e.to_string());
-            break 'run;
+            return Ok((k, Some(e.to_string())));
         }
         put(
-            &state_pub,
+            &out.state,
             &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
         )?;
-        done = k + 1;
     }
-    let wall = started.elapsed().as_secs_f64();
-    log(
-        NODE,
-        &format!(
-            "{done} periods in {wall:.3} s wall ({:.0} cycles/s){}",
-            done as f64 / wall.max(1e-9),
-            stopped
-                .as_ref()
-                .map_or(String::new(), |s| format!("; stopped: {s}"))
-        ),
-    );
-    report_dropped(NODE, &decoder);
-    let end = RunEvent::End {
-        periods: done,
-        stopped: stopped.clone(),
+    Ok((steps, None))
+}
+
+/// The controller-side nodes' liveliness as the plant's watchdog sees it.
+struct Liveliness {
+    rx: Receiver<(String, bool)>,
+    watched: &'static [&'static str],
+    lost: BTreeSet<String>,
+}
+
+impl Liveliness {
+    fn update(&mut self) {
+        while let Ok((name, up)) = self.rx.try_recv() {
+            if !self.watched.contains(&name.as_str()) {
+                continue;
+            }
+            if up {
+                self.lost.remove(&name);
+            } else {
+                self.lost.insert(name);
+            }
+        }
+    }
+}
+
+/// The damped safe posture: a PD on every actuated leg joint toward the robot's standing pose, from the sensors
+/// (what a real robot's bridge has too).
+pub fn safe_posture(
+    robot: &spinal_plant::robot::Robot,
+    sensors: &Sensors,
+    w: &Watchdog,
+) -> Commands {
+    let mut c = Commands {
+        time: sensors.time,
+        ..Default::default()
     };
-    put(&events_pub, &Envelope::new(schema::EVENT, robot, done, end))?;
-    // The peers leave once they have all they need; closing before would drop what is still queued for them.
-    wait_peers(&session, setup, NODE, Token::Alive, &ready, true)?;
-    session.close().wait().map_err(err)?;
-    match stopped {
-        Some(s) => Err(format!("{NODE}: the run stopped early: {s}")),
-        None => Ok(()),
+    for leg in Leg::ALL {
+        for slot in LegJoint::ALL {
+            if let Some(j) = robot.leg_joint(leg, slot)
+                && robot.model.joint(j).actuated
+            {
+                let r = sensors.leg(leg).joint(slot);
+                *c.legs[leg.index()].torque_mut(slot) =
+                    w.kp * (robot.standing_pose[j] - r.angle) - w.kd * r.rate;
+            }
+        }
     }
+    c
+}
+
+/// Real-time periods: period k starts at `start + k h` on the wall clock; the plant publishes `Sensors_k`, takes
+/// commands as they arrive until the period's deadline, then holds the newest (or the safe posture) over the
+/// period. Returns the periods done, why the run stopped early, and the deadline statistics.
+fn plant_realtime(
+    setup: &NodeSetup,
+    plant: &mut Plant,
+    out: &PlantOutputs,
+    rx: &Receiver<Input>,
+    watch: &mut Liveliness,
+    decoder: &mut Decoder,
+    steps: u64,
+) -> Result<(u64, Option<String>, RealtimeReport), String> {
+    const NODE: &str = keys::PLANT;
+    let h = setup.scenario.control_period;
+    let period = Duration::from_secs_f64(h);
+    let robot = &out.robot;
+    let w = setup.watchdog;
+    let mut report = RealtimeReport::default();
+    // The newest commands: their period and when they arrived.
+    let mut newest: Option<(u64, Commands, Instant)> = None;
+    let mut safe = false;
+    let start = Instant::now();
+    for k in 0..steps {
+        let begin = start + period * k as u32;
+        let deadline = begin + period;
+        let now = Instant::now();
+        let lag = now.saturating_duration_since(begin).as_secs_f64();
+        report.max_lag = report.max_lag.max(lag);
+        if now > deadline {
+            report.overruns += 1;
+        }
+        let sensors = plant.sensors();
+        put(
+            &out.sensors,
+            &Envelope::new(schema::SENSORS, robot, k, &sensors),
+        )?;
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            match rx.recv_timeout(deadline - now) {
+                Ok(Input::Sample(key, bytes)) => {
+                    if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
+                        && newest.as_ref().is_none_or(|(seq, _, _)| e.seq >= *seq)
+                    {
+                        newest = Some((e.seq, e.data, Instant::now()));
+                    }
+                }
+                Ok(Input::Query(_)) => {}
+                Err(RecvTimeoutError::Timeout) => break,
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(format!("{NODE}: the session closed"));
+                }
+            }
+        }
+        watch.update();
+        if newest.as_ref().is_none_or(|(seq, _, _)| *seq != k) {
+            report.late_commands += 1;
+        }
+        let age = Instant::now().saturating_duration_since(newest.as_ref().map_or(start, |n| n.2));
+        let reason = if !watch.lost.is_empty() {
+            Some(format!(
+                "the liveliness of {} is lost",
+                watch.lost.iter().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        } else if age > w.stale_after {
+            Some(format!(
+                "the newest commands are {:.1} ms old (> {:.1} ms)",
+                age.as_secs_f64() * 1e3,
+                w.stale_after.as_secs_f64() * 1e3
+            ))
+        } else {
+            None
+        };
+        if reason.is_some() != safe {
+            safe = reason.is_some();
+            let event = match reason {
+                Some(reason) => RunEvent::SafePosture {
+                    period: k,
+                    time: sensors.time,
+                    reason,
+                },
+                None => RunEvent::Resumed {
+                    period: k,
+                    time: sensors.time,
+                },
+            };
+            log(NODE, &format!("watchdog: {event:?}"));
+            put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
+        }
+        let commands = match (&newest, safe) {
+            (Some((_, c, _)), false) => *c,
+            _ => {
+                report.safe_periods += 1;
+                safe_posture(plant.robot(), &sensors, &w)
+            }
+        };
+        if let Err(e) = plant.hold_commands(&commands) {
+            return Ok((k, Some(e.to_string()), report));
+        }
+        if let Err(e) = plant.advance(h) {
+            return Ok((k, Some(e.to_string()), report));
+        }
+        put(
+            &out.state,
+            &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
+        )?;
+    }
+    Ok((steps, None, report))
 }
 
 /// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
@@ -580,7 +857,7 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
-    let mut periods: Gather<Option<Sensors>> = Gather::new();
+    let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     let robot = &k_.robot;
     serve(
         &rx,
@@ -634,9 +911,12 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
-    let mut periods: Gather<CpgInputs> = Gather::new();
+    let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
     let initial = controller.reflex_feedback();
+    // In real time, the newest feedback there is (a restarted cpg, or one whose feedback is late, goes on).
+    let mut latest = initial;
+    let realtime = setup.mode == Mode::Realtime;
     let robot = &k_.robot;
     serve(
         &rx,
@@ -662,21 +942,26 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
                     }
                 }
                 Some(2) => {
-                    if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes)
-                        && let Some(slot) = periods.slot(e.seq + 1)
-                    {
-                        slot.feedback = Some(e.data);
+                    if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
+                        latest = e.data;
+                        if let Some(slot) = periods.slot(e.seq + 1) {
+                            slot.feedback = Some(e.data);
+                        }
                     }
                 }
                 _ => {}
             }
             while let Some((k, p)) = periods.take(|k, p| {
-                p.sensors.is_some() && p.attitude.is_some() && (k == 0 || p.feedback.is_some())
+                p.sensors.is_some()
+                    && p.attitude.is_some()
+                    && (k == 0 || realtime || p.feedback.is_some())
             }) {
                 let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
                     unreachable!("taken complete")
                 };
-                let feedback = p.feedback.unwrap_or(initial);
+                let feedback = p
+                    .feedback
+                    .unwrap_or(if realtime { latest } else { initial });
                 let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
                 put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
             }
@@ -712,7 +997,7 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
     let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
-    let mut periods: Gather<ReflexInputs> = Gather::new();
+    let mut periods: Gather<ReflexInputs> = Gather::new(setup.mode);
     let robot = &k_.robot;
     serve(
         &rx,
@@ -788,7 +1073,7 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     let params = Parameters::declare(&session, setup, NODE, &tx)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
-    let mut periods: Gather<Option<Sensors>> = Gather::new();
+    let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     let robot = &k_.robot;
     serve(
         &rx,
@@ -862,15 +1147,20 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     let (_subs, _tx, rx) = subscribe(&session, &topics)?;
     let presence = announce(&session, setup, NODE)?;
     let mut decoder = Decoder::new(NODE);
-    let mut periods: Gather<Partial> = Gather::new();
+    let mut periods: Gather<Partial> = Gather::new(setup.mode);
     let mut end = None;
     while end.is_none_or(|n| periods.next < n) {
         let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "messages")? else {
             continue;
         };
         if key == topics[5] {
-            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes) {
-                let RunEvent::End { periods, .. } = e.data;
+            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
+                && let RunEvent::End { periods, .. } = e.data
+            {
+                if setup.mode == Mode::Realtime {
+                    // Periods with a lost input never complete: what is complete has been written.
+                    break;
+                }
                 end = Some(periods);
             }
             continue;

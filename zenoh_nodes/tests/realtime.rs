@@ -1,0 +1,289 @@
+//! Real time on loopback: the plant's watchdog takes the joints to the damped standing posture when the cpg node
+//! is killed (measured from the liveliness loss), commands resume when it is restarted without restarting the
+//! others, and the recorder killed with SIGKILL leaves a readable trace.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use zenoh::Wait;
+use zenoh::sample::SampleKind;
+
+use spinal_msgs::{Leg, LegJoint, Sensors};
+use spinal_runner::Scenario;
+use spinal_zenoh::cli::{Common, LaunchArgs, Mode, Role, deployment, node_args};
+use spinal_zenoh::envelope::{Envelope, RunEvent};
+
+const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("spinal-zenoh-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn scenario(dir: &Path, duration: f64) -> PathBuf {
+    let text = spinal_runner::DEFAULT_SCENARIO.replacen(
+        "duration = 10.0",
+        &format!("duration = {duration}"),
+        1,
+    );
+    assert_ne!(text, spinal_runner::DEFAULT_SCENARIO);
+    let path = dir.join("realtime.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// One node as `spinal launch` would start it, its log in `dir/<node>.log`.
+fn start(args: &LaunchArgs, role: Role, dir: &Path, run: usize) -> Child {
+    let log = std::fs::File::create(dir.join(format!("{}-{run}.log", role.name()))).unwrap();
+    Command::new(EXE)
+        .args(node_args(args, role))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .unwrap()
+}
+
+/// Received samples stamped with the test's clock on arrival.
+fn stamped<T: Send + 'static>(
+    session: &zenoh::Session,
+    key: String,
+    decode: impl Fn(&zenoh::sample::Sample) -> Option<T> + Send + Sync + 'static,
+) -> (zenoh::pubsub::Subscriber<()>, Receiver<(Instant, T)>) {
+    let (tx, rx) = channel();
+    let sub = session
+        .declare_subscriber(key)
+        .callback(move |s| {
+            if let Some(v) = decode(&s) {
+                let _ = tx.send((Instant::now(), v));
+            }
+        })
+        .wait()
+        .unwrap();
+    (sub, rx)
+}
+
+fn envelope<T: serde::de::DeserializeOwned>(s: &zenoh::sample::Sample) -> Option<Envelope<T>> {
+    serde_json::from_slice(&s.payload().to_bytes()).ok()
+}
+
+/// The largest distance of an actuated leg joint from the standing pose, rad.
+fn posture_error(robot: &spinal_plant::robot::Robot, s: &Sensors) -> f64 {
+    let mut worst = 0.0f64;
+    for leg in Leg::ALL {
+        for slot in LegJoint::ALL {
+            if let Some(j) = robot.leg_joint(leg, slot)
+                && robot.model.joint(j).actuated
+            {
+                worst = worst.max((s.leg(leg).joint(slot).angle - robot.standing_pose[j]).abs());
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
+    let dir = temp_dir("realtime");
+    let port = 20000 + ((std::process::id() % 2000) as u16 * 16 + 12) % 40000;
+    let robot = "rt";
+    let out = dir.join("realtime.mcap");
+    let args = LaunchArgs {
+        common: Common {
+            robot: robot.into(),
+            config: None,
+            scenario: Some(scenario(&dir, 12.0)),
+            mode: Mode::Realtime,
+            timeout: 60.0,
+            wait_for: vec!["probe".into()],
+            combined: false,
+            stale_after: 0.1,
+            safe_kp: 10.0,
+            safe_kd: 0.1,
+        },
+        out: out.clone(),
+        port,
+    };
+    let stand = Scenario::load(args.common.scenario.as_ref().unwrap())
+        .unwrap()
+        .build()
+        .unwrap()
+        .plant
+        .robot()
+        .clone();
+    let mut nodes: Vec<(Role, Child)> = deployment(false)
+        .iter()
+        .map(|&r| (r, start(&args, r, &dir, 0)))
+        .collect();
+
+    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
+    let connect: Vec<String> = (0..5)
+        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
+        .collect();
+    config.insert_json5("listen/endpoints", "[]").unwrap();
+    config
+        .insert_json5(
+            "connect/endpoints",
+            &serde_json::to_string(&connect).unwrap(),
+        )
+        .unwrap();
+    let session = zenoh::open(config).wait().unwrap();
+    let (_e, events) = stamped(&session, format!("spinal/{robot}/events"), |s| {
+        envelope::<RunEvent>(s).map(|e| e.data)
+    });
+    let (_c, commands) = stamped(&session, format!("spinal/{robot}/commands"), |s| {
+        envelope::<serde_json::Value>(s).map(|e| e.seq)
+    });
+    let (_s, sensors) = stamped(&session, format!("spinal/{robot}/sensors"), |s| {
+        envelope::<Sensors>(s).map(|e| (e.seq, e.data))
+    });
+    let (ltx, liveliness) = channel();
+    let _l = session
+        .liveliness()
+        .declare_subscriber(format!("spinal/{robot}/alive/*"))
+        .callback(move |s| {
+            let _ = ltx.send((Instant::now(), s.key_expr().to_string(), s.kind()));
+        })
+        .wait()
+        .unwrap();
+    let _probe = session
+        .liveliness()
+        .declare_token(format!("spinal/{robot}/alive/probe"))
+        .wait()
+        .unwrap();
+
+    let wait = Duration::from_secs(60);
+    // Running: commands of period 300 have come back.
+    while commands.recv_timeout(wait).unwrap().1 < 300 {}
+
+    // kill -9 the cpg node; the plant must be in the safe posture within 50 ms of its liveliness loss.
+    let cpg = nodes.iter().position(|(r, _)| *r == Role::Cpg).unwrap();
+    nodes[cpg].1.kill().unwrap();
+    nodes[cpg].1.wait().unwrap();
+    let alive_cpg = format!("spinal/{robot}/alive/cpg");
+    let lost = loop {
+        let (t, key, kind) = liveliness.recv_timeout(wait).unwrap();
+        if key == alive_cpg && kind == SampleKind::Delete {
+            break t;
+        }
+    };
+    let (safe_at, safe_period) = loop {
+        match events.recv_timeout(wait).unwrap() {
+            (t, RunEvent::SafePosture { period, reason, .. }) => {
+                eprintln!("safe posture at period {period}: {reason}");
+                break (t, period);
+            }
+            (_, e) => eprintln!("event {e:?}"),
+        }
+    };
+    let latency = safe_at.saturating_duration_since(lost);
+    eprintln!("safe posture reported {latency:?} after the liveliness loss");
+    assert!(latency < Duration::from_millis(50), "{latency:?}");
+
+    // The posture is reached: the joints settle at the standing pose.
+    let mut first = None;
+    let last = loop {
+        let (_, (seq, s)) = sensors.recv_timeout(wait).unwrap();
+        if seq < safe_period {
+            continue;
+        }
+        let e = posture_error(&stand, &s);
+        first.get_or_insert(e);
+        if seq > safe_period + 1000 {
+            break e;
+        }
+    };
+    eprintln!(
+        "posture error: {:?} at the onset, {last} rad 1 s later",
+        first
+    );
+    assert!(
+        last < 0.1,
+        "the joints are {last} rad off the standing pose after 1 s"
+    );
+
+    // Restart the cpg node alone: the plant resumes the commands.
+    let restarted_at = Instant::now();
+    nodes[cpg].1 = start(&args, Role::Cpg, &dir, 1);
+    let resumed = loop {
+        match events.recv_timeout(wait).unwrap() {
+            (_, RunEvent::Resumed { period, .. }) => break period,
+            (_, e) => eprintln!("event {e:?}"),
+        }
+    };
+    eprintln!(
+        "resumed at period {resumed}, {:?} after the restart",
+        restarted_at.elapsed()
+    );
+    let mut fresh = BTreeSet::new();
+    while fresh.len() < 100 {
+        let (_, seq) = commands.recv_timeout(wait).unwrap();
+        if seq >= resumed {
+            fresh.insert(seq);
+        }
+    }
+    for (role, child) in nodes.iter_mut() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the {} node is no longer running",
+            role.name()
+        );
+    }
+
+    // The recorder killed with SIGKILL leaves a trace that reads up to its last complete chunk.
+    let rec = nodes
+        .iter()
+        .position(|(r, _)| *r == Role::Recorder)
+        .unwrap();
+    nodes[rec].1.kill().unwrap();
+    nodes[rec].1.wait().unwrap();
+    let (trace, truncated) = spinal_trace::read_trace(&out).unwrap();
+    eprintln!(
+        "killed recorder's trace: truncated {truncated}, topics {:?}",
+        trace
+            .topics
+            .iter()
+            .map(|(t, m)| (t.clone(), m.len()))
+            .collect::<Vec<_>>()
+    );
+    assert!(truncated, "a killed writer cannot have finished the file");
+    let sensors_topic = trace
+        .topics
+        .iter()
+        .find(|(t, _)| t.contains("sensors"))
+        .map(|(_, m)| m.len())
+        .unwrap_or(0);
+    assert!(sensors_topic > 100, "{sensors_topic} sensor messages");
+
+    // The others finish the run; the plant reports its deadline misses.
+    let end = loop {
+        if let (
+            _,
+            RunEvent::End {
+                realtime, stopped, ..
+            },
+        ) = events.recv_timeout(wait).unwrap()
+        {
+            assert!(stopped.is_none(), "{stopped:?}");
+            break realtime.expect("a real-time run reports its deadlines");
+        }
+    };
+    eprintln!("{end:?}");
+    assert!(end.safe_periods >= 1000);
+    for (role, mut child) in nodes {
+        if role != Role::Recorder {
+            let status = child.wait().unwrap();
+            assert!(status.success(), "{}: {status}", role.name());
+        }
+    }
+    let plant_log = std::fs::read_to_string(dir.join("plant-0.log")).unwrap();
+    assert!(
+        plant_log.contains("real time: deadline misses: "),
+        "{plant_log}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
