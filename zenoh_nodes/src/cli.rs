@@ -113,6 +113,48 @@ pub struct LaunchArgs {
     /// recorder (with --combined: plant, controller, recorder).
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
+    /// Route through this router instead of a peer mesh: every node connects to it alone and listens nowhere
+    /// (use with a client config, e.g. zenoh_config/client.json5, and `spinal router`).
+    #[arg(long)]
+    pub router: Option<String>,
+}
+
+#[derive(Clone, Debug, clap::Args)]
+pub struct RouterArgs {
+    /// A zenoh router config (JSON5); without one, the built-in copy of zenoh_config/router.json5.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Endpoints to listen on (replace the config's), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    pub listen: Vec<String>,
+}
+
+/// `spinal router`: a zenoh session in router mode that routes between the nodes (clients) until killed. It
+/// stands in for `zenohd` (see zenoh_config/README.md).
+pub fn router(args: RouterArgs) -> Result<(), String> {
+    use zenoh::Wait;
+    let mut config = match &args.config {
+        Some(p) => zenoh::Config::from_file(p).map_err(|e| format!("{}: {e}", p.display()))?,
+        None => zenoh::Config::from_json5(crate::DEFAULT_ROUTER_CONFIG)
+            .map_err(|e| format!("zenoh_config/router.json5: {e}"))?,
+    };
+    if !args.listen.is_empty() {
+        let list = serde_json::to_string(&args.listen).expect("strings serialize");
+        config
+            .insert_json5("listen/endpoints", &list)
+            .map_err(|e| format!("--listen: {e}"))?;
+    }
+    config
+        .insert_json5("mode", "\"router\"")
+        .map_err(|e| format!("mode: {e}"))?;
+    let session = zenoh::open(config)
+        .wait()
+        .map_err(|e| format!("router: cannot open the zenoh session: {e}"))?;
+    eprintln!("router: {} routing", session.zid());
+    loop {
+        // Nothing to do but route, which zenoh's own threads do; the session lives until the process ends.
+        std::thread::park();
+    }
 }
 
 fn zenoh_config(
@@ -231,9 +273,14 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
             a.extend([flag.into(), value.to_string()]);
         }
     }
-    a.extend(["--listen".into(), ep(at)]);
-    for i in 0..at {
-        a.extend(["--connect".into(), ep(i)]);
+    match &launch.router {
+        Some(router) => a.extend(["--connect".into(), router.clone()]),
+        None => {
+            a.extend(["--listen".into(), ep(at)]);
+            for i in 0..at {
+                a.extend(["--connect".into(), ep(i)]);
+            }
+        }
     }
     if role == Role::Recorder {
         a.extend(["--out".into(), launch.out.display().to_string()]);

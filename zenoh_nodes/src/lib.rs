@@ -52,3 +52,6 @@ pub use envelope::{Decoder, Envelope};
 
 /// The peer config of `zenoh_config/peer.json5`, used when a node is given no `--config`.
 pub const DEFAULT_PEER_CONFIG: &str = include_str!("../../zenoh_config/peer.json5");
+
+/// The router config of `zenoh_config/router.json5`, used by `spinal router` when given no `--config`.
+pub const DEFAULT_ROUTER_CONFIG: &str = include_str!("../../zenoh_config/router.json5");

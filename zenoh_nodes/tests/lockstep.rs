@@ -46,20 +46,43 @@ fn in_process(scenario: &Path, out: &Path) {
 
 /// A port range of this test's own (tests of other runs may be listening too), `slot` apart per test.
 fn ports(slot: u16) -> u16 {
-    20000 + ((std::process::id() % 2000) as u16 * 16 + slot * 8) % 40000
+    20000 + ((std::process::id() % 500) as u16 * 64 + slot * 8) % 40000
 }
+
+const PEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/peer.json5");
+const CLIENT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/client.json5");
 
 #[test]
 fn lockstep_trace_equals_in_process_exactly() {
-    lockstep_equals_in_process("lockstep", 0, &[]);
+    lockstep_equals_in_process("lockstep", 0, PEER, &[]);
 }
 
 #[test]
 fn combined_controller_lockstep_trace_equals_in_process_exactly() {
-    lockstep_equals_in_process("combined", 1, &["--combined"]);
+    lockstep_equals_in_process("combined", 1, PEER, &["--combined"]);
 }
 
-fn lockstep_equals_in_process(name: &str, slot: u16, extra: &[&str]) {
+/// Every node a client of one router (`spinal router`), none listening: all traffic goes through the router.
+#[test]
+fn lockstep_through_a_router_with_clients_equals_in_process_exactly() {
+    let router_at = format!("tcp/127.0.0.1:{}", ports(4));
+    let mut router = Command::new(EXE)
+        .args(["router", "--listen", &router_at])
+        .spawn()
+        .unwrap();
+    let result = std::panic::catch_unwind(|| {
+        lockstep_equals_in_process("routed", 5, CLIENT, &["--router", &router_at])
+    });
+    // The router stops only when killed; it must have kept running through the whole run.
+    assert!(router.try_wait().unwrap().is_none(), "the router exited");
+    router.kill().unwrap();
+    router.wait().unwrap();
+    if let Err(panic) = result {
+        std::panic::resume_unwind(panic);
+    }
+}
+
+fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str]) {
     let dir = temp_dir(name);
     let scenario = short_scenario(&dir, 0.5);
     let reference = dir.join("run.mcap");
@@ -75,10 +98,7 @@ fn lockstep_equals_in_process(name: &str, slot: u16, extra: &[&str]) {
         .arg("--out")
         .arg(&lockstep)
         .arg("--config")
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../zenoh_config/peer.json5"
-        ))
+        .arg(config)
         .status()
         .unwrap();
     assert!(status.success(), "spinal launch failed: {status}");

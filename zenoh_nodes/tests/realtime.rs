@@ -107,6 +107,7 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
         },
         out: out.clone(),
         port,
+        router: None,
     };
     let stand = Scenario::load(args.common.scenario.as_ref().unwrap())
         .unwrap()
