@@ -84,6 +84,10 @@ pub struct Common {
     /// Real time: the safe posture's damping, N m s/rad.
     #[arg(long, default_value_t = 0.1)]
     pub safe_kd: f64,
+    /// A file of `user:password` lines: the node authenticates as the user named like itself (the secured set,
+    /// zenoh_config/secure/).
+    #[arg(long)]
+    pub credentials: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, clap::Args)]
@@ -124,6 +128,9 @@ pub struct RouterArgs {
     /// A zenoh router config (JSON5); without one, the built-in copy of zenoh_config/router.json5.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// The `user:password` file the router checks every client against.
+    #[arg(long)]
+    pub credentials: Option<PathBuf>,
     /// Endpoints to listen on (replace the config's), e.g. tcp/127.0.0.1:7447.
     #[arg(long)]
     pub listen: Vec<String>,
@@ -147,6 +154,16 @@ pub fn router(args: RouterArgs) -> Result<(), String> {
     config
         .insert_json5("mode", "\"router\"")
         .map_err(|e| format!("mode: {e}"))?;
+    if let Some(file) = &args.credentials {
+        // Read once here so that a bad file is named now, not at the first client's connection.
+        read_credentials(file)?;
+        config
+            .insert_json5(
+                "transport/auth/usrpwd/dictionary_file",
+                &serde_json::to_string(&file.display().to_string()).expect("strings serialize"),
+            )
+            .map_err(|e| format!("--credentials: {e}"))?;
+    }
     let session = zenoh::open(config)
         .wait()
         .map_err(|e| format!("router: cannot open the zenoh session: {e}"))?;
@@ -181,6 +198,48 @@ fn zenoh_config(
     Ok(config)
 }
 
+/// The `user:password` lines of a credentials file.
+fn read_credentials(file: &Path) -> Result<Vec<(String, String)>, String> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| format!("--credentials {}: cannot read: {e}", file.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            l.split_once(':')
+                .map(|(u, p)| (u.to_string(), p.to_string()))
+                .ok_or_else(|| {
+                    format!(
+                        "--credentials {} line {}: expected user:password",
+                        file.display(),
+                        i + 1
+                    )
+                })
+        })
+        .collect()
+}
+
+/// Sets the node's user (its name) and password from the credentials file.
+fn authenticate(config: &mut zenoh::Config, file: &Path, user: &str) -> Result<(), String> {
+    let password = read_credentials(file)?
+        .into_iter()
+        .find(|(u, _)| u == user)
+        .map(|(_, p)| p)
+        .ok_or_else(|| {
+            format!(
+                "--credentials {}: no line for user '{user}'",
+                file.display()
+            )
+        })?;
+    let json = |v: &str| serde_json::to_string(v).expect("strings serialize");
+    config
+        .insert_json5("transport/auth/usrpwd/user", &json(user))
+        .map_err(|e| format!("--credentials: {e}"))?;
+    config
+        .insert_json5("transport/auth/usrpwd/password", &json(&password))
+        .map_err(|e| format!("--credentials: {e}"))
+}
+
 fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
     match path {
         Some(p) => Scenario::load(p).map_err(|e| e.to_string()),
@@ -207,10 +266,14 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
     if !(args.common.timeout > 0.0) {
         return Err("--timeout must be > 0".into());
     }
+    let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
+    if let Some(file) = &args.common.credentials {
+        authenticate(&mut zenoh, file, args.role.name())?;
+    }
     let setup = NodeSetup {
         keys: Keys::new(&args.common.robot)?,
         scenario: scenario(args.common.scenario.as_deref())?,
-        zenoh: zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?,
+        zenoh,
         timeout: Duration::from_secs_f64(args.common.timeout),
         wait_for: args.common.wait_for.clone(),
         combined: args.common.combined,
@@ -260,6 +323,9 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     }
     if c.combined {
         a.push("--combined".into());
+    }
+    if let Some(p) = &c.credentials {
+        a.extend(["--credentials".into(), p.display().to_string()]);
     }
     if role == Role::Plant {
         for w in &c.wait_for {

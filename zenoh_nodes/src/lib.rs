@@ -39,6 +39,10 @@
 //! between two periods of its own, so a run with changes is no longer comparable with an in-process run, and a
 //! restarted node starts from the scenario's parameters.
 //!
+//! **Topologies** (zenoh_config/README.md): a full mesh of peers on loopback (`spinal launch`), or every node a
+//! client of one router (`spinal router`, `spinal launch --router E`), optionally the secured set (user/password
+//! per node with `--credentials`, and the ACL under which only the reflex node may put commands).
+//!
 //! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|reflex/feedback|events|
 //! plant/state`, and the liveliness tokens `spinal/<robot>/alive/<node>` (the node runs) and
 //! `spinal/<robot>/ready/<node>` (it sees every consumer of its outputs).

@@ -441,3 +441,161 @@ fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+const SECURE_ROUTER: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../zenoh_config/secure/router.json5"
+);
+const SECURE_CLIENT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../zenoh_config/secure/client.json5"
+);
+
+/// A client session of the secured router as `user`, failing fast instead of retrying.
+fn secure_client(router_at: &str, user: &str, password: &str) -> zenoh::Result<zenoh::Session> {
+    use zenoh::Wait;
+    let mut config = zenoh::Config::from_file(SECURE_CLIENT).unwrap();
+    let json = |v: &str| serde_json::to_string(v).unwrap();
+    config
+        .insert_json5("connect/endpoints", &format!("[{}]", json(router_at)))
+        .unwrap();
+    config.insert_json5("connect/timeout_ms", "5000").unwrap();
+    config
+        .insert_json5("connect/exit_on_failure", "true")
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/user", &json(user))
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/password", &json(password))
+        .unwrap();
+    zenoh::open(config).wait()
+}
+
+/// The secured set: user/password on every node and the ACL under which only the reflex node may put on the
+/// commands. The lock-step run through it still equals the in-process one; a wrong password is refused; the
+/// probe's puts on `events` reach the nodes while its puts on `commands` are stopped at the router.
+#[test]
+fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
+    use std::process::Stdio;
+    use std::time::Duration;
+    use zenoh::Wait;
+
+    let dir = temp_dir("secure");
+    let scenario = short_scenario(&dir, 0.5);
+    let reference = dir.join("run.mcap");
+    let lockstep = dir.join("lockstep.mcap");
+    in_process(&scenario, &reference);
+    // Passwords of this run only, never committed.
+    let seed = std::process::id();
+    let users = ["plant", "vestibular", "cpg", "reflex", "recorder", "probe"];
+    let lines: Vec<String> = users
+        .iter()
+        .enumerate()
+        .map(|(i, u)| format!("{u}:pw-{seed}-{i}-{u}"))
+        .collect();
+    let credentials = dir.join("credentials.txt");
+    std::fs::write(&credentials, lines.join("\n") + "\n").unwrap();
+    let password = |u: &str| {
+        format!(
+            "pw-{seed}-{}-{u}",
+            users.iter().position(|x| *x == u).unwrap()
+        )
+    };
+
+    let router_at = format!("tcp/127.0.0.1:{}", ports(6));
+    let mut router = Command::new(EXE)
+        .args(["router", "--config", SECURE_ROUTER, "--listen", &router_at])
+        .arg("--credentials")
+        .arg(&credentials)
+        .spawn()
+        .unwrap();
+    let result = std::panic::catch_unwind(|| {
+        // A wrong password, or a user the router does not know, gets no session.
+        assert!(secure_client(&router_at, "probe", "wrong").is_err());
+        assert!(secure_client(&router_at, "intruder", "x").is_err());
+
+        let robot = "secure";
+        let launch = Command::new(EXE)
+            .args([
+                "launch",
+                "--robot",
+                robot,
+                "--timeout",
+                "60",
+                "--wait-for",
+                "probe",
+            ])
+            .args(["--config", SECURE_CLIENT, "--router", &router_at])
+            .arg("--credentials")
+            .arg(&credentials)
+            .arg("--scenario")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&lockstep)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let session = secure_client(&router_at, "probe", &password("probe")).unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let _sensors = session
+            .declare_subscriber(format!("spinal/{robot}/sensors"))
+            .callback(move |s| {
+                let _ = tx.send(s.payload().to_bytes().into_owned());
+            })
+            .wait()
+            .unwrap();
+        let _token = session
+            .liveliness()
+            .declare_token(format!("spinal/{robot}/alive/probe"))
+            .wait()
+            .unwrap();
+        loop {
+            let bytes = rx.recv_timeout(Duration::from_secs(60)).unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            if v["seq"] == 10 {
+                break;
+            }
+        }
+        for suffix in ["commands", "events"] {
+            for _ in 0..3 {
+                session
+                    .put(format!("spinal/{robot}/{suffix}"), b"\x00garbage{".to_vec())
+                    .wait()
+                    .unwrap();
+            }
+        }
+        let out = launch.wait_with_output().unwrap();
+        let log = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "spinal launch failed:\n{log}");
+        // The allowed puts arrived (the probe did reach the nodes) ...
+        assert!(
+            log.contains(&format!(
+                "[recorder] recorder: dropped a malformed message on spinal/{robot}/events"
+            )),
+            "{log}"
+        );
+        // ... the commands did not, at the plant or the recorder.
+        assert!(
+            !log.contains(&format!("malformed message on spinal/{robot}/commands")),
+            "a non-reflex put on commands got through:\n{log}"
+        );
+        let (a, _) = read_trace(&reference).unwrap();
+        let (b, cut) = read_trace(&lockstep).unwrap();
+        assert!(!cut);
+        let report = compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None);
+        assert!(
+            report.pass && report.only_in_first.is_empty() && report.only_in_second.is_empty(),
+            "first divergence: {:?}",
+            report.first_divergence()
+        );
+    });
+    assert!(router.try_wait().unwrap().is_none(), "the router exited");
+    router.kill().unwrap();
+    router.wait().unwrap();
+    if let Err(panic) = result {
+        std::panic::resume_unwind(panic);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
