@@ -88,6 +88,10 @@ pub struct Common {
     /// zenoh_config/secure/).
     #[arg(long)]
     pub credentials: Option<PathBuf>,
+    /// A directory with `ca.pem` and the node's `<node>.pem` / `<node>.key`: the node connects over TLS with its
+    /// own certificate (mTLS; the secured set).
+    #[arg(long)]
+    pub tls: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, clap::Args)]
@@ -131,6 +135,10 @@ pub struct RouterArgs {
     /// The `user:password` file the router checks every client against.
     #[arg(long)]
     pub credentials: Option<PathBuf>,
+    /// A directory with `ca.pem`, `router.pem` and `router.key`: the router's TLS identity, and the CA every
+    /// client's certificate must be signed by (mTLS).
+    #[arg(long)]
+    pub tls: Option<PathBuf>,
     /// Endpoints to listen on (replace the config's), e.g. tcp/127.0.0.1:7447.
     #[arg(long)]
     pub listen: Vec<String>,
@@ -163,6 +171,9 @@ pub fn router(args: RouterArgs) -> Result<(), String> {
                 &serde_json::to_string(&file.display().to_string()).expect("strings serialize"),
             )
             .map_err(|e| format!("--credentials: {e}"))?;
+    }
+    if let Some(dir) = &args.tls {
+        use_tls(&mut config, dir, "router", "listen")?;
     }
     let session = zenoh::open(config)
         .wait()
@@ -240,6 +251,29 @@ fn authenticate(config: &mut zenoh::Config, file: &Path, user: &str) -> Result<(
         .map_err(|e| format!("--credentials: {e}"))
 }
 
+/// TLS with mutual authentication: `name`'s certificate and key from `dir` on the `side` (`listen` for the
+/// router, `connect` for a node), and `ca.pem` to verify the other end by.
+fn use_tls(config: &mut zenoh::Config, dir: &Path, name: &str, side: &str) -> Result<(), String> {
+    let file = |f: String| -> Result<String, String> {
+        let path = dir.join(&f);
+        if !path.is_file() {
+            return Err(format!("--tls {}: no {f}", dir.display()));
+        }
+        Ok(serde_json::to_string(&path.display().to_string()).expect("strings serialize"))
+    };
+    for (key, value) in [
+        ("root_ca_certificate".to_string(), file("ca.pem".into())?),
+        (format!("{side}_certificate"), file(format!("{name}.pem"))?),
+        (format!("{side}_private_key"), file(format!("{name}.key"))?),
+        ("enable_mtls".to_string(), "true".to_string()),
+    ] {
+        config
+            .insert_json5(&format!("transport/link/tls/{key}"), &value)
+            .map_err(|e| format!("--tls: {key}: {e}"))?;
+    }
+    Ok(())
+}
+
 fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
     match path {
         Some(p) => Scenario::load(p).map_err(|e| e.to_string()),
@@ -269,6 +303,9 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
     let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
     if let Some(file) = &args.common.credentials {
         authenticate(&mut zenoh, file, args.role.name())?;
+    }
+    if let Some(dir) = &args.common.tls {
+        use_tls(&mut zenoh, dir, args.role.name(), "connect")?;
     }
     let setup = NodeSetup {
         keys: Keys::new(&args.common.robot)?,
@@ -326,6 +363,9 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     }
     if let Some(p) = &c.credentials {
         a.extend(["--credentials".into(), p.display().to_string()]);
+    }
+    if let Some(p) = &c.tls {
+        a.extend(["--tls".into(), p.display().to_string()]);
     }
     if role == Role::Plant {
         for w in &c.wait_for {

@@ -40,8 +40,9 @@
 //! restarted node starts from the scenario's parameters.
 //!
 //! **Topologies** (zenoh_config/README.md): a full mesh of peers on loopback (`spinal launch`), or every node a
-//! client of one router (`spinal router`, `spinal launch --router E`), optionally the secured set (user/password
-//! per node with `--credentials`, and the ACL under which only the reflex node may put commands).
+//! client of one router (`spinal router`, `spinal launch --router E`), optionally the secured set (TLS with mTLS,
+//! `--tls DIR`; user/password per node, `--credentials FILE`; the ACL under which only the reflex node may put
+//! commands).
 //!
 //! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|reflex/feedback|events|
 //! plant/state`, and the liveliness tokens `spinal/<robot>/alive/<node>` (the node runs) and

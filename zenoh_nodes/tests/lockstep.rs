@@ -451,11 +451,42 @@ const SECURE_CLIENT: &str = concat!(
     "/../zenoh_config/secure/client.json5"
 );
 
-/// A client session of the secured router as `user`, failing fast instead of retrying.
-fn secure_client(router_at: &str, user: &str, password: &str) -> zenoh::Result<zenoh::Session> {
+/// A CA and, signed by it, a certificate and key per name in `dir` (`ca.pem`, `<name>.pem`, `<name>.key`), the
+/// common name the name, valid for 127.0.0.1 and localhost. Made per run: no private key is committed.
+fn make_certificates(dir: &Path, names: &[&str]) {
+    use rcgen::{BasicConstraints, CertificateParams, DnType, IsCa, Issuer, KeyPair};
+    std::fs::create_dir_all(dir).unwrap();
+    let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca.distinguished_name
+        .push(DnType::CommonName, "spinal test CA");
+    let ca_key = KeyPair::generate().unwrap();
+    let ca_cert = ca.self_signed(&ca_key).unwrap();
+    std::fs::write(dir.join("ca.pem"), ca_cert.pem()).unwrap();
+    let issuer = Issuer::new(ca, ca_key);
+    for name in names {
+        let mut p =
+            CertificateParams::new(vec!["127.0.0.1".to_string(), "localhost".to_string()]).unwrap();
+        p.distinguished_name.push(DnType::CommonName, *name);
+        let key = KeyPair::generate().unwrap();
+        let cert = p.signed_by(&key, &issuer).unwrap();
+        std::fs::write(dir.join(format!("{name}.pem")), cert.pem()).unwrap();
+        std::fs::write(dir.join(format!("{name}.key")), key.serialize_pem()).unwrap();
+    }
+}
+
+/// A client session of the secured router as `user`, with the certificate `tls.1` of the directory `tls.0` (or
+/// none), failing fast instead of retrying.
+fn secure_client(
+    router_at: &str,
+    user: &str,
+    password: &str,
+    tls: (&Path, Option<&str>),
+) -> zenoh::Result<zenoh::Session> {
     use zenoh::Wait;
     let mut config = zenoh::Config::from_file(SECURE_CLIENT).unwrap();
     let json = |v: &str| serde_json::to_string(v).unwrap();
+    let path = |f: String| json(&tls.0.join(f).display().to_string());
     config
         .insert_json5("connect/endpoints", &format!("[{}]", json(router_at)))
         .unwrap();
@@ -469,12 +500,68 @@ fn secure_client(router_at: &str, user: &str, password: &str) -> zenoh::Result<z
     config
         .insert_json5("transport/auth/usrpwd/password", &json(password))
         .unwrap();
+    config
+        .insert_json5(
+            "transport/link/tls/root_ca_certificate",
+            &path("ca.pem".into()),
+        )
+        .unwrap();
+    if let Some(name) = tls.1 {
+        config
+            .insert_json5(
+                "transport/link/tls/connect_certificate",
+                &path(format!("{name}.pem")),
+            )
+            .unwrap();
+        config
+            .insert_json5(
+                "transport/link/tls/connect_private_key",
+                &path(format!("{name}.key")),
+            )
+            .unwrap();
+    }
     zenoh::open(config).wait()
 }
 
-/// The secured set: user/password on every node and the ACL under which only the reflex node may put on the
-/// commands. The lock-step run through it still equals the in-process one; a wrong password is refused; the
-/// probe's puts on `events` reach the nodes while its puts on `commands` are stopped at the router.
+/// A TLS client that offers no certificate at all.
+fn secure_client_without_mtls(
+    router_at: &str,
+    user: &str,
+    password: &str,
+    tls: &Path,
+) -> zenoh::Result<zenoh::Session> {
+    use zenoh::Wait;
+    let mut config = zenoh::Config::from_file(SECURE_CLIENT).unwrap();
+    let json = |v: &str| serde_json::to_string(v).unwrap();
+    config
+        .insert_json5("connect/endpoints", &format!("[{}]", json(router_at)))
+        .unwrap();
+    config.insert_json5("connect/timeout_ms", "5000").unwrap();
+    config
+        .insert_json5("connect/exit_on_failure", "true")
+        .unwrap();
+    config
+        .insert_json5("transport/link/tls/enable_mtls", "false")
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/user", &json(user))
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/password", &json(password))
+        .unwrap();
+    config
+        .insert_json5(
+            "transport/link/tls/root_ca_certificate",
+            &json(&tls.join("ca.pem").display().to_string()),
+        )
+        .unwrap();
+    zenoh::open(config).wait()
+}
+
+/// The secured set: TLS with mTLS, user/password on every node and the ACL under which only the reflex node may
+/// put on the commands. The lock-step run through it still equals the in-process one; a wrong password, an
+/// unknown user, no client certificate and a certificate of another CA are refused; the probe's puts on `events`
+/// reach the nodes while its puts on `commands` are stopped at the router.
 #[test]
 fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     use std::process::Stdio;
@@ -503,17 +590,51 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
         )
     };
 
-    let router_at = format!("tcp/127.0.0.1:{}", ports(6));
+    let tls = dir.join("tls");
+    make_certificates(
+        &tls,
+        &[
+            "router",
+            "plant",
+            "vestibular",
+            "cpg",
+            "reflex",
+            "recorder",
+            "probe",
+        ],
+    );
+    let rogue = dir.join("rogue");
+    make_certificates(&rogue, &["probe"]);
+    std::fs::copy(tls.join("ca.pem"), rogue.join("trusted-ca.pem")).unwrap();
+
+    let router_at = format!("tls/127.0.0.1:{}", ports(6));
     let mut router = Command::new(EXE)
         .args(["router", "--config", SECURE_ROUTER, "--listen", &router_at])
         .arg("--credentials")
         .arg(&credentials)
+        .arg("--tls")
+        .arg(&tls)
         .spawn()
         .unwrap();
     let result = std::panic::catch_unwind(|| {
-        // A wrong password, or a user the router does not know, gets no session.
-        assert!(secure_client(&router_at, "probe", "wrong").is_err());
-        assert!(secure_client(&router_at, "intruder", "x").is_err());
+        // Every credential right: a session (the router is up). Then each one wrong in turn: none.
+        let pw = password("probe");
+        secure_client(&router_at, "probe", &pw, (&tls, Some("probe")))
+            .expect("the probe with its password and certificate")
+            .close()
+            .wait()
+            .unwrap();
+        assert!(secure_client(&router_at, "probe", "wrong", (&tls, Some("probe"))).is_err());
+        assert!(secure_client(&router_at, "intruder", "x", (&tls, Some("probe"))).is_err());
+        // The client's own TLS set-up is whole (enable_mtls off on its side): the router refuses it.
+        let no_cert = secure_client_without_mtls(&router_at, "probe", &pw, &tls);
+        assert!(no_cert.is_err(), "no client certificate");
+        // A certificate of another CA (the client itself trusts the router's CA).
+        std::fs::copy(rogue.join("trusted-ca.pem"), rogue.join("ca.pem")).unwrap();
+        assert!(
+            secure_client(&router_at, "probe", &pw, (&rogue, Some("probe"))).is_err(),
+            "a certificate of another CA"
+        );
 
         let robot = "secure";
         let launch = Command::new(EXE)
@@ -529,6 +650,8 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
             .args(["--config", SECURE_CLIENT, "--router", &router_at])
             .arg("--credentials")
             .arg(&credentials)
+            .arg("--tls")
+            .arg(&tls)
             .arg("--scenario")
             .arg(&scenario)
             .arg("--out")
@@ -537,7 +660,7 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        let session = secure_client(&router_at, "probe", &password("probe")).unwrap();
+        let session = secure_client(&router_at, "probe", &pw, (&tls, Some("probe"))).unwrap();
         let (tx, rx) = std::sync::mpsc::channel();
         let _sensors = session
             .declare_subscriber(format!("spinal/{robot}/sensors"))

@@ -105,6 +105,7 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
             safe_kp: 10.0,
             safe_kd: 0.1,
             credentials: None,
+            tls: None,
         },
         out: out.clone(),
         port,
