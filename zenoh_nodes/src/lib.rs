@@ -16,6 +16,7 @@
 //! **Real time** (`--mode realtime`): the plant steps on the wall clock, period k starting at k h after step 0;
 //! it publishes `Sensors_k`, takes commands as they arrive until the period's deadline and holds the newest. The
 //! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped).
+//! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing).
 //! The plant counts the periods whose own commands were late and its own overruns, and reports them at the end
 //! (log and the `end` event). Its watchdog ([`nodes::Watchdog`]) holds the joints in a damped PD at the robot's
 //! standing pose (`--safe-kp`, `--safe-kd`) while the newest commands are older than `--stale-after` or a

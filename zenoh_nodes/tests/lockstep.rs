@@ -214,6 +214,7 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
         "reflex/feedback",
         "plant/state",
         "events",
+        "parameters/changed",
     ];
     for suffix in subscribed {
         let key = format!("spinal/{robot}/{suffix}");
@@ -238,8 +239,17 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     // Who subscribes to what: each drops every bad payload, logs each kind once and counts all three.
     let subscribers: &[(&str, &[&str])] = &[
         ("plant", &["commands"]),
-        ("vestibular", &["sensors", "events"]),
-        ("cpg", &["sensors", "attitude", "reflex/feedback", "events"]),
+        ("vestibular", &["sensors", "events", "parameters/changed"]),
+        (
+            "cpg",
+            &[
+                "sensors",
+                "attitude",
+                "reflex/feedback",
+                "events",
+                "parameters/changed",
+            ],
+        ),
         ("reflex", &["sensors", "attitude", "cpg", "events"]),
         (
             "recorder",
