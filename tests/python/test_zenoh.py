@@ -3,6 +3,9 @@
 The client connects to the plant's endpoint in client mode, subscribes to `spinal/<robot>/sensors`, raises the
 liveliness token the plant was told to wait for (`--wait-for probe`) so it misses no message, and decodes every
 sample with the standard `json` module: the envelope {schema, version, robot, seq, data}.
+
+A second client, a peer connected to every node, reads the controller parameters from the
+`spinal/<robot>/parameters` queryable and sets one by its dotted key, valid and invalid, before step 0.
 """
 
 import json
