@@ -17,6 +17,9 @@
 //! it publishes `Sensors_k`, takes commands as they arrive until the period's deadline and holds the newest. The
 //! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped).
 //! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing).
+//! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods
+//! (two real-time deployments on 2 cores: every period late), the simulated closed loop can diverge, and the
+//! plant then stops the run with the divergence's joint and reason.
 //! The plant counts the periods whose own commands were late and its own overruns, and reports them at the end
 //! (log and the `end` event). Its watchdog ([`nodes::Watchdog`]) holds the joints in a damped PD at the robot's
 //! standing pose (`--safe-kp`, `--safe-kd`) while the newest commands are older than `--stale-after` or a

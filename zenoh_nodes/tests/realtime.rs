@@ -18,6 +18,14 @@ use spinal_zenoh::envelope::{Envelope, RunEvent};
 
 const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
 
+/// One real-time deployment at a time: two of them on a small machine lag each other's commands by several
+/// periods, and the closed loop under such delays diverges (the plant then stops the run, as it should).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("spinal-zenoh-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -88,6 +96,7 @@ fn posture_error(robot: &spinal_plant::robot::Robot, s: &Sensors) -> f64 {
 
 #[test]
 fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
+    let _exclusive = exclusive();
     let dir = temp_dir("realtime");
     let port = 20000 + ((std::process::id() % 2000) as u16 * 16 + 12) % 40000;
     let robot = "rt";
@@ -288,5 +297,121 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
         plant_log.contains("real time: deadline misses: "),
         "{plant_log}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A node that stops answering but keeps its liveliness (SIGSTOP: the process and its links stay) is caught by
+/// the commands' age: the safe posture comes once the newest commands are older than `--stale-after`, and goes
+/// when the node continues (SIGCONT).
+#[test]
+fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
+    let _exclusive = exclusive();
+    let dir = temp_dir("stale");
+    let port = 20000 + ((std::process::id() % 2000) as u16 * 16 + 4) % 40000;
+    let robot = "stale";
+    let stale_after = 0.05;
+    let args = LaunchArgs {
+        common: Common {
+            robot: robot.into(),
+            config: None,
+            scenario: Some(scenario(&dir, 6.0)),
+            mode: Mode::Realtime,
+            timeout: 60.0,
+            wait_for: vec!["probe".into()],
+            combined: true,
+            stale_after,
+            safe_kp: 10.0,
+            safe_kd: 0.1,
+            credentials: None,
+            tls: None,
+        },
+        out: dir.join("stale.mcap"),
+        port,
+        router: None,
+    };
+    let mut nodes: Vec<(Role, Child)> = deployment(true)
+        .iter()
+        .map(|&r| (r, start(&args, r, &dir, 0)))
+        .collect();
+    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
+    let connect: Vec<String> = (0..3)
+        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
+        .collect();
+    config.insert_json5("listen/endpoints", "[]").unwrap();
+    config
+        .insert_json5(
+            "connect/endpoints",
+            &serde_json::to_string(&connect).unwrap(),
+        )
+        .unwrap();
+    let session = zenoh::open(config).wait().unwrap();
+    let (_e, events) = stamped(&session, format!("spinal/{robot}/events"), |s| {
+        envelope::<RunEvent>(s).map(|e| e.data)
+    });
+    let (_c, commands) = stamped(&session, format!("spinal/{robot}/commands"), |s| {
+        envelope::<serde_json::Value>(s).map(|e| e.seq)
+    });
+    let _probe = session
+        .liveliness()
+        .declare_token(format!("spinal/{robot}/alive/probe"))
+        .wait()
+        .unwrap();
+    let wait = Duration::from_secs(60);
+    while commands.recv_timeout(wait).unwrap().1 < 300 {}
+    let controller = nodes
+        .iter()
+        .position(|(r, _)| *r == Role::Controller)
+        .unwrap();
+    let pid = nodes[controller].1.id().to_string();
+    let signal = |s: &str| {
+        assert!(
+            Command::new("kill")
+                .args([s, &pid])
+                .status()
+                .unwrap()
+                .success()
+        );
+    };
+    signal("-STOP");
+    let stopped = Instant::now();
+    // The last commands may still be in flight: the age counts from the newest that arrived.
+    let (safe_at, reason) = loop {
+        match events.recv_timeout(wait).unwrap() {
+            (t, RunEvent::SafePosture { reason, .. }) => break (t, reason),
+            (_, e) => eprintln!("event {e:?}"),
+        }
+    };
+    let after = safe_at.saturating_duration_since(stopped);
+    eprintln!("safe posture {after:?} after SIGSTOP: {reason}");
+    assert!(reason.contains("old"), "{reason}");
+    assert!(
+        after >= Duration::from_secs_f64(stale_after * 0.9),
+        "{after:?}"
+    );
+    assert!(
+        after < Duration::from_secs_f64(stale_after + 0.1),
+        "{after:?}"
+    );
+    // The outage under test lasts 300 ms more (a duration, not a wait for an event); the posture must hold.
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        events.try_recv().is_err(),
+        "the plant left the safe posture while the node was stopped"
+    );
+    signal("-CONT");
+    match events.recv_timeout(wait).unwrap() {
+        (_, RunEvent::Resumed { period, .. }) => eprintln!("resumed at period {period}"),
+        (_, e) => panic!("expected the plant to resume, got {e:?}"),
+    }
+    let end = loop {
+        if let (_, RunEvent::End { realtime, .. }) = events.recv_timeout(wait).unwrap() {
+            break realtime.unwrap();
+        }
+    };
+    assert!(end.safe_periods >= 250, "{end:?}");
+    for (role, child) in nodes.iter_mut() {
+        let status = child.wait().unwrap();
+        assert!(status.success(), "{}: {status}", role.name());
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
