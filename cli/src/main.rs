@@ -44,10 +44,14 @@ enum Command {
         #[command(subcommand)]
         command: fmu_cmd::FmuCommand,
     },
-    /// One Zenoh node of a distributed deployment: plant, controller or recorder (lock-step).
+    /// One Zenoh node of a distributed deployment: plant, vestibular, cpg, reflex, controller (the three in one) or
+    /// recorder.
     Node(node_cmd::NodeArgs),
-    /// Starts the plant, controller and recorder nodes on loopback and records the run (`--out`, launch.mcap).
+    /// Starts the plant, vestibular, cpg, reflex and recorder nodes (`--combined`: one controller node) on loopback
+    /// and records the run (`--out`, launch.mcap).
     Launch(launch_cmd::LaunchArgs),
+    /// A zenoh router (router-mode session) on loopback for the nodes as clients; runs until killed.
+    Router(spinal_zenoh::cli::RouterArgs),
 }
 
 fn main() -> ExitCode {
@@ -61,6 +65,7 @@ fn main() -> ExitCode {
         Command::Fmu { command } => fmu_cmd::run(command),
         Command::Node(args) => node_cmd::execute(args),
         Command::Launch(args) => launch_cmd::execute(args),
+        Command::Router(args) => spinal_zenoh::cli::router(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

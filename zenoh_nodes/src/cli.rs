@@ -14,6 +14,10 @@ use crate::nodes::{self, NodeSetup};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Role {
     Plant,
+    Vestibular,
+    Cpg,
+    Reflex,
+    /// Vestibular, cpg and reflex in one node (`Controller::step`).
     Controller,
     Recorder,
 }
@@ -22,19 +26,31 @@ impl Role {
     pub fn name(self) -> &'static str {
         match self {
             Role::Plant => crate::keys::PLANT,
+            Role::Vestibular => crate::keys::VESTIBULAR,
+            Role::Cpg => crate::keys::CPG,
+            Role::Reflex => crate::keys::REFLEX,
             Role::Controller => crate::keys::CONTROLLER,
             Role::Recorder => crate::keys::RECORDER,
         }
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Mode {
-    /// Deterministic, in the one schedule: the trace equals `spinal run`'s exactly.
-    Lockstep,
-    /// The plant on the wall clock (not implemented yet).
-    Realtime,
+/// The nodes `spinal launch` starts, in the order they listen on PORT, PORT+1, …; each connects to those before it.
+pub fn deployment(combined: bool) -> &'static [Role] {
+    if combined {
+        &[Role::Plant, Role::Controller, Role::Recorder]
+    } else {
+        &[
+            Role::Plant,
+            Role::Vestibular,
+            Role::Cpg,
+            Role::Reflex,
+            Role::Recorder,
+        ]
+    }
 }
+
+pub use crate::nodes::Mode;
 
 /// Options every node and the launcher share.
 #[derive(Clone, Debug, clap::Args)]
@@ -56,6 +72,26 @@ pub struct Common {
     /// More liveliness tokens (`spinal/<ROBOT>/alive/NAME`) the plant waits for before step 0 (repeatable).
     #[arg(long = "wait-for")]
     pub wait_for: Vec<String>,
+    /// The controller as one node (`controller`) instead of the vestibular, cpg and reflex nodes.
+    #[arg(long)]
+    pub combined: bool,
+    /// Real time: the plant's watchdog takes over when the newest commands are older than this, s.
+    #[arg(long, default_value_t = 0.1)]
+    pub stale_after: f64,
+    /// Real time: the safe posture's stiffness toward the standing pose, N m/rad.
+    #[arg(long, default_value_t = 10.0)]
+    pub safe_kp: f64,
+    /// Real time: the safe posture's damping, N m s/rad.
+    #[arg(long, default_value_t = 0.1)]
+    pub safe_kd: f64,
+    /// A file of `user:password` lines: the node authenticates as the user named like itself (the secured set,
+    /// zenoh_config/secure/).
+    #[arg(long)]
+    pub credentials: Option<PathBuf>,
+    /// A directory with `ca.pem` and the node's `<node>.pem` / `<node>.key`: the node connects over TLS with its
+    /// own certificate (mTLS; the secured set).
+    #[arg(long)]
+    pub tls: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, clap::Args)]
@@ -81,9 +117,72 @@ pub struct LaunchArgs {
     /// The recorder's MCAP trace.
     #[arg(long, default_value = "launch.mcap")]
     pub out: PathBuf,
-    /// The first of three loopback ports: plant, controller, recorder listen on PORT, PORT+1, PORT+2.
+    /// The first loopback port: the nodes listen on PORT, PORT+1, … in the order plant, vestibular, cpg, reflex,
+    /// recorder (with --combined: plant, controller, recorder).
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
+    /// Route through this router instead of a peer mesh: every node connects to it alone and listens nowhere
+    /// (use with a client config, e.g. zenoh_config/client.json5, and `spinal router`).
+    #[arg(long)]
+    pub router: Option<String>,
+}
+
+#[derive(Clone, Debug, clap::Args)]
+pub struct RouterArgs {
+    /// A zenoh router config (JSON5); without one, the built-in copy of zenoh_config/router.json5.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The `user:password` file the router checks every client against.
+    #[arg(long)]
+    pub credentials: Option<PathBuf>,
+    /// A directory with `ca.pem`, `router.pem` and `router.key`: the router's TLS identity, and the CA every
+    /// client's certificate must be signed by (mTLS).
+    #[arg(long)]
+    pub tls: Option<PathBuf>,
+    /// Endpoints to listen on (replace the config's), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    pub listen: Vec<String>,
+}
+
+/// `spinal router`: a zenoh session in router mode that routes between the nodes (clients) until killed. It
+/// stands in for `zenohd` (see zenoh_config/README.md).
+pub fn router(args: RouterArgs) -> Result<(), String> {
+    use zenoh::Wait;
+    let mut config = match &args.config {
+        Some(p) => zenoh::Config::from_file(p).map_err(|e| format!("{}: {e}", p.display()))?,
+        None => zenoh::Config::from_json5(crate::DEFAULT_ROUTER_CONFIG)
+            .map_err(|e| format!("zenoh_config/router.json5: {e}"))?,
+    };
+    if !args.listen.is_empty() {
+        let list = serde_json::to_string(&args.listen).expect("strings serialize");
+        config
+            .insert_json5("listen/endpoints", &list)
+            .map_err(|e| format!("--listen: {e}"))?;
+    }
+    config
+        .insert_json5("mode", "\"router\"")
+        .map_err(|e| format!("mode: {e}"))?;
+    if let Some(file) = &args.credentials {
+        // Read once here so that a bad file is named now, not at the first client's connection.
+        read_credentials(file)?;
+        config
+            .insert_json5(
+                "transport/auth/usrpwd/dictionary_file",
+                &serde_json::to_string(&file.display().to_string()).expect("strings serialize"),
+            )
+            .map_err(|e| format!("--credentials: {e}"))?;
+    }
+    if let Some(dir) = &args.tls {
+        use_tls(&mut config, dir, "router", "listen")?;
+    }
+    let session = zenoh::open(config)
+        .wait()
+        .map_err(|e| format!("router: cannot open the zenoh session: {e}"))?;
+    eprintln!("router: {} routing", session.zid());
+    loop {
+        // Nothing to do but route, which zenoh's own threads do; the session lives until the process ends.
+        std::thread::park();
+    }
 }
 
 fn zenoh_config(
@@ -110,6 +209,71 @@ fn zenoh_config(
     Ok(config)
 }
 
+/// The `user:password` lines of a credentials file.
+fn read_credentials(file: &Path) -> Result<Vec<(String, String)>, String> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| format!("--credentials {}: cannot read: {e}", file.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            l.split_once(':')
+                .map(|(u, p)| (u.to_string(), p.to_string()))
+                .ok_or_else(|| {
+                    format!(
+                        "--credentials {} line {}: expected user:password",
+                        file.display(),
+                        i + 1
+                    )
+                })
+        })
+        .collect()
+}
+
+/// Sets the node's user (its name) and password from the credentials file.
+fn authenticate(config: &mut zenoh::Config, file: &Path, user: &str) -> Result<(), String> {
+    let password = read_credentials(file)?
+        .into_iter()
+        .find(|(u, _)| u == user)
+        .map(|(_, p)| p)
+        .ok_or_else(|| {
+            format!(
+                "--credentials {}: no line for user '{user}'",
+                file.display()
+            )
+        })?;
+    let json = |v: &str| serde_json::to_string(v).expect("strings serialize");
+    config
+        .insert_json5("transport/auth/usrpwd/user", &json(user))
+        .map_err(|e| format!("--credentials: {e}"))?;
+    config
+        .insert_json5("transport/auth/usrpwd/password", &json(&password))
+        .map_err(|e| format!("--credentials: {e}"))
+}
+
+/// TLS with mutual authentication: `name`'s certificate and key from `dir` on the `side` (`listen` for the
+/// router, `connect` for a node), and `ca.pem` to verify the other end by.
+fn use_tls(config: &mut zenoh::Config, dir: &Path, name: &str, side: &str) -> Result<(), String> {
+    let file = |f: String| -> Result<String, String> {
+        let path = dir.join(&f);
+        if !path.is_file() {
+            return Err(format!("--tls {}: no {f}", dir.display()));
+        }
+        Ok(serde_json::to_string(&path.display().to_string()).expect("strings serialize"))
+    };
+    for (key, value) in [
+        ("root_ca_certificate".to_string(), file("ca.pem".into())?),
+        (format!("{side}_certificate"), file(format!("{name}.pem"))?),
+        (format!("{side}_private_key"), file(format!("{name}.key"))?),
+        ("enable_mtls".to_string(), "true".to_string()),
+    ] {
+        config
+            .insert_json5(&format!("transport/link/tls/{key}"), &value)
+            .map_err(|e| format!("--tls: {key}: {e}"))?;
+    }
+    Ok(())
+}
+
 fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
     match path {
         Some(p) => Scenario::load(p).map_err(|e| e.to_string()),
@@ -119,38 +283,72 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
 
 /// `spinal node ROLE …`.
 pub fn node(args: NodeArgs) -> Result<(), String> {
-    if args.common.mode == Mode::Realtime {
-        return Err("--mode realtime is not implemented yet (lockstep only)".into());
+    let c = &args.common;
+    for (name, value) in [
+        ("--stale-after", c.stale_after),
+        ("--safe-kp", c.safe_kp),
+        ("--safe-kd", c.safe_kd),
+    ] {
+        if !value.is_finite() || value < 0.0 || (name == "--stale-after" && value == 0.0) {
+            return Err(format!(
+                "{name} {value}: must be a finite number > 0 (>= 0 for gains)"
+            ));
+        }
     }
+    // Negated so that NaN is refused too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(args.common.timeout > 0.0) {
         return Err("--timeout must be > 0".into());
+    }
+    let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
+    if let Some(file) = &args.common.credentials {
+        authenticate(&mut zenoh, file, args.role.name())?;
+    }
+    if let Some(dir) = &args.common.tls {
+        use_tls(&mut zenoh, dir, args.role.name(), "connect")?;
     }
     let setup = NodeSetup {
         keys: Keys::new(&args.common.robot)?,
         scenario: scenario(args.common.scenario.as_deref())?,
-        zenoh: zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?,
+        zenoh,
         timeout: Duration::from_secs_f64(args.common.timeout),
         wait_for: args.common.wait_for.clone(),
+        combined: args.common.combined,
+        mode: args.common.mode,
+        watchdog: nodes::Watchdog {
+            stale_after: Duration::from_secs_f64(args.common.stale_after),
+            kp: args.common.safe_kp,
+            kd: args.common.safe_kd,
+        },
     };
     match args.role {
         Role::Plant => nodes::run_plant(&setup),
+        Role::Vestibular => nodes::run_vestibular(&setup),
+        Role::Cpg => nodes::run_cpg(&setup),
+        Role::Reflex => nodes::run_reflex(&setup),
         Role::Controller => nodes::run_controller(&setup),
         Role::Recorder => nodes::run_recorder(&setup, &args.out),
     }
 }
 
-/// The topology `spinal launch` starts on loopback: every node listens on its own port; the controller connects
-/// to the plant, the recorder to both.
+/// The topology `spinal launch` starts on loopback: every node listens on its own port and connects to the nodes
+/// before it in [`deployment`] (peers do not route for each other: the links are a full mesh).
 pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
-    let ep = |i: u16| format!("tcp/127.0.0.1:{}", launch.port + i);
+    let ep = |i: usize| format!("tcp/127.0.0.1:{}", launch.port as usize + i);
     let c = &launch.common;
+    let nodes = deployment(c.combined);
+    let at = nodes.iter().position(|r| *r == role).unwrap_or(nodes.len());
     let mut a: Vec<String> = vec![
         "node".into(),
         role.name().into(),
         "--robot".into(),
         c.robot.clone(),
         "--mode".into(),
-        "lockstep".into(),
+        match c.mode {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+        .into(),
         "--timeout".into(),
         c.timeout.to_string(),
     ];
@@ -160,19 +358,35 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     if let Some(p) = &c.scenario {
         a.extend(["--scenario".into(), p.display().to_string()]);
     }
+    if c.combined {
+        a.push("--combined".into());
+    }
+    if let Some(p) = &c.credentials {
+        a.extend(["--credentials".into(), p.display().to_string()]);
+    }
+    if let Some(p) = &c.tls {
+        a.extend(["--tls".into(), p.display().to_string()]);
+    }
     if role == Role::Plant {
         for w in &c.wait_for {
             a.extend(["--wait-for".into(), w.clone()]);
         }
+        for (flag, value) in [
+            ("--stale-after", c.stale_after),
+            ("--safe-kp", c.safe_kp),
+            ("--safe-kd", c.safe_kd),
+        ] {
+            a.extend([flag.into(), value.to_string()]);
+        }
     }
-    let (listen, connect) = match role {
-        Role::Plant => (ep(0), vec![]),
-        Role::Controller => (ep(1), vec![ep(0)]),
-        Role::Recorder => (ep(2), vec![ep(0), ep(1)]),
-    };
-    a.extend(["--listen".into(), listen]);
-    for c in connect {
-        a.extend(["--connect".into(), c]);
+    match &launch.router {
+        Some(router) => a.extend(["--connect".into(), router.clone()]),
+        None => {
+            a.extend(["--listen".into(), ep(at)]);
+            for i in 0..at {
+                a.extend(["--connect".into(), ep(i)]);
+            }
+        }
     }
     if role == Role::Recorder {
         a.extend(["--out".into(), launch.out.display().to_string()]);
@@ -180,18 +394,20 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     a
 }
 
-/// `spinal launch`: the plant, controller and recorder as child processes of `exe` (a binary with the `node`
-/// command), their output forwarded line by line behind their names; when one fails the others are stopped.
+/// `spinal launch`: the nodes of [`deployment`] as child processes of `exe` (a binary with the `node` command),
+/// their output forwarded line by line behind their names; when one fails the others are stopped.
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
-    if args.common.mode == Mode::Realtime {
-        return Err("--mode realtime is not implemented yet (lockstep only)".into());
-    }
-    if args.port > u16::MAX - 2 {
-        return Err("--port must leave room for three ports".into());
+    let nodes = deployment(args.common.combined);
+    if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
+        return Err(format!(
+            "--port {} leaves no room for {} ports",
+            args.port,
+            nodes.len()
+        ));
     }
     let mut children: Vec<(Role, Child)> = Vec::new();
     let mut forwarders = Vec::new();
-    for role in [Role::Plant, Role::Controller, Role::Recorder] {
+    for &role in nodes {
         let spawned = Command::new(exe)
             .args(node_args(&args, role))
             .stdin(Stdio::null())

@@ -1,19 +1,56 @@
 //! # spinal-zenoh
 //!
-//! The spinal deployment over Zenoh (DESIGN.md §8): the plant, the controller and the recorder as processes. Each
-//! node is a thin adapter around its sans-IO core (`spinal_plant::Plant`, `spinal_controller::Controller`,
-//! `spinal_runner::RunRecorder`): no locomotion logic lives here.
+//! The spinal deployment over Zenoh (DESIGN.md §8): the plant, the vestibular, cpg and reflex stages of the
+//! controller (or the whole controller in one node, `--combined`) and the recorder as processes. Each node is a
+//! thin adapter around its sans-IO core (`spinal_plant::Plant`, the stages of `spinal_controller::Controller`,
+//! `spinal_runner::RunRecorder`): no locomotion logic lives here. Each stage node owns a controller of its own
+//! and updates only its stage's part of the state.
 //!
 //! **Lock-step** follows the one schedule of `spinal_runner::ClosedLoop::step` across processes: at t_k the plant
-//! publishes `Sensors_k`, the controller answers with `Attitude_k`, `CpgState_k` and `Commands_k`, the plant holds
-//! `Commands_k` over [t_k, t_k + h] and publishes its state at t_k + h for the recorder. Every message carries its
-//! period k, so nothing is matched by arrival order.
+//! publishes `Sensors_k`; vestibular answers with `Attitude_k`; cpg, from `Sensors_k`, `Attitude_k` and the
+//! reflex's feedback of period k − 1, with the cpg output (`CpgState_k` and the legs the corrective stepping
+//! response raised); reflex with its feedback for period k + 1 and `Commands_k`; the plant holds `Commands_k`
+//! over [t_k, t_k + h] and publishes its state at t_k + h for the recorder. Every message carries its period k, so
+//! nothing is matched by arrival order.
+//!
+//! **Real time** (`--mode realtime`): the plant steps on the wall clock, period k starting at k h after step 0;
+//! it publishes `Sensors_k`, takes commands as they arrive until the period's deadline and holds the newest. The
+//! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped).
+//! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing).
+//! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods
+//! (two real-time deployments on 2 cores: every period late), the simulated closed loop can diverge, and the
+//! plant then stops the run with the divergence's joint and reason.
+//! The plant counts the periods whose own commands were late and its own overruns, and reports them at the end
+//! (log and the `end` event). Its watchdog ([`nodes::Watchdog`]) holds the joints in a damped PD at the robot's
+//! standing pose (`--safe-kp`, `--safe-kd`) while the newest commands are older than `--stale-after` or a
+//! controller-side node's `alive` token is gone (also before the first commands), publishes `safe_posture` and
+//! `resumed` events on `spinal/<robot>/events`, and resumes by itself when the node is back: a restarted node
+//! rejoins without restarting the others (the peers reconnect to their configured endpoints). `spinal launch`
+//! still stops every node when one fails; to kill and restart a node, start the nodes one by one with
+//! `spinal node` (as the real-time test does with [`cli::node_args`]).
 //!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client
-//! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`).
+//! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`). A payload that is not an
+//! envelope, has another schema version or schema, or data that does not decode is dropped, counted per key and
+//! kind, logged once per kind, and the counts are printed when the node ends ([`Decoder`]): the run goes on.
 //!
-//! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|events|plant/state`, and the
-//! liveliness tokens `spinal/<robot>/alive/<node>`.
+//! **Parameters** at run time: `spinal/<robot>/parameters` is answered by the node that emits the commands
+//! (reflex, or the combined controller). A get returns the controller parameters as JSON; a get with `KEY=VALUE`
+//! as payload or selector parameters (`spinal/r1/parameters?reflex.spring_damper.fore.knee_c_gain=20`, the dotted
+//! key of the TOML dump, the value in TOML/JSON syntax) sets one, validated like a parameter file: the reply is
+//! `{"key", "value"}`, or an error reply `{"key", "reason", "error"}`. Accepted changes go to the other nodes on
+//! `parameters/changed`; `parameters/<node>` answers with that node's own copy. Each node applies a change
+//! between two periods of its own, so a run with changes is no longer comparable with an in-process run, and a
+//! restarted node starts from the scenario's parameters.
+//!
+//! **Topologies** (zenoh_config/README.md): a full mesh of peers on loopback (`spinal launch`), or every node a
+//! client of one router (`spinal router`, `spinal launch --router E`), optionally the secured set (TLS with mTLS,
+//! `--tls DIR`; user/password per node, `--credentials FILE`; the ACL under which only the reflex node may put
+//! commands).
+//!
+//! **Key expressions** ([`keys`]): `spinal/<robot>/sensors|attitude|cpg|commands|reflex/feedback|events|
+//! plant/state`, and the liveliness tokens `spinal/<robot>/alive/<node>` (the node runs) and
+//! `spinal/<robot>/ready/<node>` (it sees every consumer of its outputs).
 
 pub mod cli;
 pub mod envelope;
@@ -24,3 +61,6 @@ pub use envelope::{Decoder, Envelope};
 
 /// The peer config of `zenoh_config/peer.json5`, used when a node is given no `--config`.
 pub const DEFAULT_PEER_CONFIG: &str = include_str!("../../zenoh_config/peer.json5");
+
+/// The router config of `zenoh_config/router.json5`, used by `spinal router` when given no `--config`.
+pub const DEFAULT_ROUTER_CONFIG: &str = include_str!("../../zenoh_config/router.json5");

@@ -1,5 +1,6 @@
-//! Lock-step over Zenoh, three processes on loopback, against the in-process run of the same scenario: the traces
-//! must be equal at zero tolerance (`spinal compare` semantics).
+//! Lock-step over Zenoh on loopback against the in-process run of the same scenario: the traces must be equal at
+//! zero tolerance (`spinal compare` semantics), with the controller split into its vestibular, cpg and reflex
+//! nodes and with it combined in one node.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -43,31 +44,61 @@ fn in_process(scenario: &Path, out: &Path) {
     recorder.finish().unwrap();
 }
 
-/// A port range of this test's own (tests of other runs may be listening too).
-fn ports() -> u16 {
-    20000 + (std::process::id() % 10000) as u16 * 3 % 30000
+/// A port range of this test's own (tests of other runs may be listening too), `slot` apart per test.
+fn ports(slot: u16) -> u16 {
+    20000 + ((std::process::id() % 500) as u16 * 64 + slot * 8) % 40000
 }
+
+const PEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/peer.json5");
+const CLIENT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/client.json5");
 
 #[test]
 fn lockstep_trace_equals_in_process_exactly() {
-    let dir = temp_dir("lockstep");
+    lockstep_equals_in_process("lockstep", 0, PEER, &[]);
+}
+
+#[test]
+fn combined_controller_lockstep_trace_equals_in_process_exactly() {
+    lockstep_equals_in_process("combined", 1, PEER, &["--combined"]);
+}
+
+/// Every node a client of one router (`spinal router`), none listening: all traffic goes through the router.
+#[test]
+fn lockstep_through_a_router_with_clients_equals_in_process_exactly() {
+    let router_at = format!("tcp/127.0.0.1:{}", ports(4));
+    let mut router = Command::new(EXE)
+        .args(["router", "--listen", &router_at])
+        .spawn()
+        .unwrap();
+    let result = std::panic::catch_unwind(|| {
+        lockstep_equals_in_process("routed", 5, CLIENT, &["--router", &router_at])
+    });
+    // The router stops only when killed; it must have kept running through the whole run.
+    assert!(router.try_wait().unwrap().is_none(), "the router exited");
+    router.kill().unwrap();
+    router.wait().unwrap();
+    if let Err(panic) = result {
+        std::panic::resume_unwind(panic);
+    }
+}
+
+fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str]) {
+    let dir = temp_dir(name);
     let scenario = short_scenario(&dir, 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
     in_process(&scenario, &reference);
 
     let status = Command::new(EXE)
-        .args(["launch", "--robot", "test1", "--timeout", "60", "--port"])
-        .arg(ports().to_string())
+        .args(["launch", "--robot", name, "--timeout", "60", "--port"])
+        .arg(ports(slot).to_string())
+        .args(extra)
         .arg("--scenario")
         .arg(&scenario)
         .arg("--out")
         .arg(&lockstep)
         .arg("--config")
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../zenoh_config/peer.json5"
-        ))
+        .arg(config)
         .status()
         .unwrap();
     assert!(status.success(), "spinal launch failed: {status}");
@@ -91,5 +122,613 @@ fn lockstep_trace_equals_in_process_exactly() {
         "first divergence: {:?}",
         report.first_divergence()
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A peer session of the test's own on the deployment at `port`: it connects to every node (peers do not route for
+/// each other) and listens nowhere.
+fn probe_session(port: u16, nodes: u16) -> zenoh::Session {
+    use zenoh::Wait;
+    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
+    let connect: Vec<String> = (0..nodes)
+        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
+        .collect();
+    config.insert_json5("listen/endpoints", "[]").unwrap();
+    config
+        .insert_json5(
+            "connect/endpoints",
+            &serde_json::to_string(&connect).unwrap(),
+        )
+        .unwrap();
+    zenoh::open(config).wait().unwrap()
+}
+
+#[test]
+fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
+    use std::process::Stdio;
+    use std::time::Duration;
+    use zenoh::Wait;
+
+    let dir = temp_dir("garbage");
+    let scenario = short_scenario(&dir, 0.5);
+    let reference = dir.join("run.mcap");
+    let lockstep = dir.join("lockstep.mcap");
+    in_process(&scenario, &reference);
+    let port = ports(2);
+    let robot = "garbage";
+    let launch = Command::new(EXE)
+        .args([
+            "launch",
+            "--robot",
+            robot,
+            "--timeout",
+            "60",
+            "--wait-for",
+            "probe",
+        ])
+        .arg("--port")
+        .arg(port.to_string())
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&lockstep)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+
+    let session = probe_session(port, 5);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let _sensors = session
+        .declare_subscriber(format!("spinal/{robot}/sensors"))
+        .callback(move |s| {
+            let _ = tx.send(s.payload().to_bytes().into_owned());
+        })
+        .wait()
+        .unwrap();
+    let _token = session
+        .liveliness()
+        .declare_token(format!("spinal/{robot}/alive/probe"))
+        .wait()
+        .unwrap();
+    // Mid-run: a real sensors envelope of period 10.
+    let real = loop {
+        let bytes = rx.recv_timeout(Duration::from_secs(60)).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        if v["seq"] == 10 {
+            break v;
+        }
+    };
+    let mut wrong_version = real.clone();
+    wrong_version["version"] = 99.into();
+    // An end-of-run event of the wrong version must not end the run.
+    let mut wrong_end = serde_json::json!({
+        "schema": "spinal.RunEvent", "version": 99, "robot": robot, "seq": 10,
+        "data": {"kind": "end", "periods": 11, "stopped": null}
+    });
+    let subscribed = [
+        "sensors",
+        "attitude",
+        "cpg",
+        "commands",
+        "reflex/feedback",
+        "plant/state",
+        "events",
+        "parameters/changed",
+    ];
+    for suffix in subscribed {
+        let key = format!("spinal/{robot}/{suffix}");
+        let versioned = if suffix == "events" {
+            &mut wrong_end
+        } else {
+            &mut wrong_version
+        };
+        for _ in 0..3 {
+            session.put(&key, b"\x00garbage{".to_vec()).wait().unwrap();
+            session
+                .put(&key, serde_json::to_vec(versioned).unwrap())
+                .wait()
+                .unwrap();
+        }
+    }
+    let out = launch.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "spinal launch failed:\n{log}");
+    drop(session);
+
+    // Who subscribes to what: each drops every bad payload, logs each kind once and counts all three.
+    let subscribers: &[(&str, &[&str])] = &[
+        ("plant", &["commands"]),
+        ("vestibular", &["sensors", "events", "parameters/changed"]),
+        (
+            "cpg",
+            &[
+                "sensors",
+                "attitude",
+                "reflex/feedback",
+                "events",
+                "parameters/changed",
+            ],
+        ),
+        ("reflex", &["sensors", "attitude", "cpg", "events"]),
+        (
+            "recorder",
+            &[
+                "sensors",
+                "attitude",
+                "cpg",
+                "commands",
+                "plant/state",
+                "events",
+            ],
+        ),
+    ];
+    for (node, keys) in subscribers {
+        let summary = log
+            .lines()
+            .find(|l| l.starts_with(&format!("[{node}] {node}: dropped: ")))
+            .unwrap_or_else(|| panic!("{node} reported no drops:\n{log}"));
+        for suffix in *keys {
+            let key = format!("spinal/{robot}/{suffix}");
+            for kind in ["malformed", "wrong version"] {
+                let line = format!("[{node}] {node}: dropped a {kind} message on {key} ");
+                let logged = log.lines().filter(|l| l.starts_with(&line)).count();
+                assert_eq!(
+                    logged, 1,
+                    "{node} logged {kind} on {key} {logged} times:\n{log}"
+                );
+                assert!(
+                    summary.contains(&format!("\"{key}: {kind}\": 3")),
+                    "{node}: {summary}"
+                );
+            }
+        }
+    }
+
+    let (a, _) = read_trace(&reference).unwrap();
+    let (b, cut) = read_trace(&lockstep).unwrap();
+    assert!(!cut);
+    let report = compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None);
+    assert!(
+        report.pass && report.only_in_first.is_empty() && report.only_in_second.is_empty(),
+        "first divergence: {:?}",
+        report.first_divergence()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Waits (on the liveliness events, not a clock) until `nodes` have their `ready` tokens up.
+fn wait_ready(session: &zenoh::Session, robot: &str, nodes: &[&str]) {
+    use std::collections::BTreeSet;
+    use std::time::Duration;
+    use zenoh::Wait;
+    let sub = session
+        .liveliness()
+        .declare_subscriber(format!("spinal/{robot}/ready/*"))
+        .history(true)
+        .wait()
+        .unwrap();
+    let mut up = BTreeSet::new();
+    while !nodes.iter().all(|n| up.contains(*n)) {
+        let sample = sub
+            .recv_timeout(Duration::from_secs(60))
+            .unwrap()
+            .unwrap_or_else(|| panic!("{nodes:?} not ready in 60 s (up: {up:?})"));
+        if sample.kind() == zenoh::sample::SampleKind::Put
+            && let Some(name) = sample.key_expr().as_str().rsplit('/').next()
+        {
+            up.insert(name.to_string());
+        }
+    }
+}
+
+/// One get: the single reply's JSON, `Ok` for a reply, `Err` for an error reply.
+fn get_json(
+    session: &zenoh::Session,
+    selector: &str,
+    payload: Option<&str>,
+) -> Result<serde_json::Value, serde_json::Value> {
+    use std::time::Duration;
+    use zenoh::Wait;
+    let mut get = session.get(selector).timeout(Duration::from_secs(10));
+    if let Some(p) = payload {
+        get = get.payload(p.as_bytes().to_vec());
+    }
+    let replies: Vec<_> = get.wait().unwrap().iter().collect();
+    assert_eq!(replies.len(), 1, "{selector}: {} replies", replies.len());
+    match replies[0].result() {
+        Ok(s) => Ok(serde_json::from_slice(&s.payload().to_bytes()).unwrap()),
+        Err(e) => Err(serde_json::from_slice(&e.payload().to_bytes()).unwrap()),
+    }
+}
+
+#[test]
+fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
+    use std::process::Stdio;
+    use zenoh::Wait;
+
+    let dir = temp_dir("parameters");
+    let scenario = short_scenario(&dir, 0.2);
+    let port = ports(3);
+    let robot = "params";
+    let launch = Command::new(EXE)
+        .args([
+            "launch",
+            "--robot",
+            robot,
+            "--timeout",
+            "60",
+            "--wait-for",
+            "probe",
+        ])
+        .arg("--port")
+        .arg(port.to_string())
+        .arg("--scenario")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(dir.join("launch.mcap"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let session = probe_session(port, 5);
+    // The plant waits for the probe: the controller nodes are up and serving before step 0.
+    wait_ready(&session, robot, &["vestibular", "cpg", "reflex"]);
+    let params = format!("spinal/{robot}/parameters");
+    let gain = "reflex.spring_damper.fore.knee_c_gain";
+
+    let all = get_json(&session, &params, None).unwrap();
+    let before = all["reflex"]["spring_damper"]["fore"]["knee_c_gain"]
+        .as_f64()
+        .unwrap();
+    assert_ne!(before, 20.0);
+    assert!(
+        all["vestibular"]["filter"]["crossover"].is_number(),
+        "{all}"
+    );
+
+    // Set by payload.
+    let set = get_json(&session, &params, Some(&format!("{gain}=20"))).unwrap();
+    assert_eq!(set, serde_json::json!({"key": gain, "value": 20.0}));
+    let all = get_json(&session, &params, None).unwrap();
+    assert_eq!(all["reflex"]["spring_damper"]["fore"]["knee_c_gain"], 20.0);
+
+    // Set by selector parameters; the change reaches the vestibular node's own copy.
+    let crossover = "vestibular.filter.crossover";
+    let set = get_json(&session, &format!("{params}?{crossover}=0.75"), None).unwrap();
+    assert_eq!(set["value"], 0.75);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    loop {
+        let copy = get_json(&session, &format!("{params}/vestibular"), None).unwrap();
+        if copy["vestibular"]["filter"]["crossover"] == 0.75 {
+            break;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "not propagated: {copy}"
+        );
+    }
+
+    // Refused, by key and reason; nothing changed.
+    let cases = [
+        (format!("{gain}=-1"), gain, "must be"),
+        (format!("{gain}=\"stiff\""), gain, "expected float"),
+        (
+            "reflex.no_such.gain=1".to_string(),
+            "reflex.no_such.gain",
+            "no such parameter",
+        ),
+        (
+            "knee_c_gain".to_string(),
+            "knee_c_gain",
+            "expected KEY=VALUE",
+        ),
+    ];
+    for (request, key, reason) in &cases {
+        let e = get_json(&session, &params, Some(request)).unwrap_err();
+        assert_eq!(e["key"], *key, "{request}: {e}");
+        assert!(
+            e["reason"].as_str().unwrap().contains(reason),
+            "{request}: {e}"
+        );
+        assert!(e["error"].as_str().unwrap().contains(key), "{request}: {e}");
+    }
+    let all = get_json(&session, &params, None).unwrap();
+    assert_eq!(all["reflex"]["spring_damper"]["fore"]["knee_c_gain"], 20.0);
+
+    // The run then goes ahead and ends normally.
+    let _token = session
+        .liveliness()
+        .declare_token(format!("spinal/{robot}/alive/probe"))
+        .wait()
+        .unwrap();
+    let out = launch.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "spinal launch failed:\n{log}");
+    assert!(
+        log.contains(&format!("[cpg] cpg: parameters: set {crossover} = 0.75")),
+        "{log}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+const SECURE_ROUTER: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../zenoh_config/secure/router.json5"
+);
+const SECURE_CLIENT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../zenoh_config/secure/client.json5"
+);
+
+/// A CA and, signed by it, a certificate and key per name in `dir` (`ca.pem`, `<name>.pem`, `<name>.key`), the
+/// common name the name, valid for 127.0.0.1 and localhost. Made per run: no private key is committed.
+fn make_certificates(dir: &Path, names: &[&str]) {
+    use rcgen::{BasicConstraints, CertificateParams, DnType, IsCa, Issuer, KeyPair};
+    std::fs::create_dir_all(dir).unwrap();
+    let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca.distinguished_name
+        .push(DnType::CommonName, "spinal test CA");
+    let ca_key = KeyPair::generate().unwrap();
+    let ca_cert = ca.self_signed(&ca_key).unwrap();
+    std::fs::write(dir.join("ca.pem"), ca_cert.pem()).unwrap();
+    let issuer = Issuer::new(ca, ca_key);
+    for name in names {
+        let mut p =
+            CertificateParams::new(vec!["127.0.0.1".to_string(), "localhost".to_string()]).unwrap();
+        p.distinguished_name.push(DnType::CommonName, *name);
+        let key = KeyPair::generate().unwrap();
+        let cert = p.signed_by(&key, &issuer).unwrap();
+        std::fs::write(dir.join(format!("{name}.pem")), cert.pem()).unwrap();
+        std::fs::write(dir.join(format!("{name}.key")), key.serialize_pem()).unwrap();
+    }
+}
+
+/// A client session of the secured router as `user`, with the certificate `tls.1` of the directory `tls.0` (or
+/// none), failing fast instead of retrying.
+fn secure_client(
+    router_at: &str,
+    user: &str,
+    password: &str,
+    tls: (&Path, Option<&str>),
+) -> zenoh::Result<zenoh::Session> {
+    use zenoh::Wait;
+    let mut config = zenoh::Config::from_file(SECURE_CLIENT).unwrap();
+    let json = |v: &str| serde_json::to_string(v).unwrap();
+    let path = |f: String| json(&tls.0.join(f).display().to_string());
+    config
+        .insert_json5("connect/endpoints", &format!("[{}]", json(router_at)))
+        .unwrap();
+    config.insert_json5("connect/timeout_ms", "5000").unwrap();
+    config
+        .insert_json5("connect/exit_on_failure", "true")
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/user", &json(user))
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/password", &json(password))
+        .unwrap();
+    config
+        .insert_json5(
+            "transport/link/tls/root_ca_certificate",
+            &path("ca.pem".into()),
+        )
+        .unwrap();
+    if let Some(name) = tls.1 {
+        config
+            .insert_json5(
+                "transport/link/tls/connect_certificate",
+                &path(format!("{name}.pem")),
+            )
+            .unwrap();
+        config
+            .insert_json5(
+                "transport/link/tls/connect_private_key",
+                &path(format!("{name}.key")),
+            )
+            .unwrap();
+    }
+    zenoh::open(config).wait()
+}
+
+/// A TLS client that offers no certificate at all.
+fn secure_client_without_mtls(
+    router_at: &str,
+    user: &str,
+    password: &str,
+    tls: &Path,
+) -> zenoh::Result<zenoh::Session> {
+    use zenoh::Wait;
+    let mut config = zenoh::Config::from_file(SECURE_CLIENT).unwrap();
+    let json = |v: &str| serde_json::to_string(v).unwrap();
+    config
+        .insert_json5("connect/endpoints", &format!("[{}]", json(router_at)))
+        .unwrap();
+    config.insert_json5("connect/timeout_ms", "5000").unwrap();
+    config
+        .insert_json5("connect/exit_on_failure", "true")
+        .unwrap();
+    config
+        .insert_json5("transport/link/tls/enable_mtls", "false")
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/user", &json(user))
+        .unwrap();
+    config
+        .insert_json5("transport/auth/usrpwd/password", &json(password))
+        .unwrap();
+    config
+        .insert_json5(
+            "transport/link/tls/root_ca_certificate",
+            &json(&tls.join("ca.pem").display().to_string()),
+        )
+        .unwrap();
+    zenoh::open(config).wait()
+}
+
+/// The secured set: TLS with mTLS, user/password on every node and the ACL under which only the reflex node may
+/// put on the commands. The lock-step run through it still equals the in-process one; a wrong password, an
+/// unknown user, no client certificate and a certificate of another CA are refused; the probe's puts on `events`
+/// reach the nodes while its puts on `commands` are stopped at the router.
+#[test]
+fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
+    use std::process::Stdio;
+    use std::time::Duration;
+    use zenoh::Wait;
+
+    let dir = temp_dir("secure");
+    let scenario = short_scenario(&dir, 0.5);
+    let reference = dir.join("run.mcap");
+    let lockstep = dir.join("lockstep.mcap");
+    in_process(&scenario, &reference);
+    // Passwords of this run only, never committed.
+    let seed = std::process::id();
+    let users = ["plant", "vestibular", "cpg", "reflex", "recorder", "probe"];
+    let lines: Vec<String> = users
+        .iter()
+        .enumerate()
+        .map(|(i, u)| format!("{u}:pw-{seed}-{i}-{u}"))
+        .collect();
+    let credentials = dir.join("credentials.txt");
+    std::fs::write(&credentials, lines.join("\n") + "\n").unwrap();
+    let password = |u: &str| {
+        format!(
+            "pw-{seed}-{}-{u}",
+            users.iter().position(|x| *x == u).unwrap()
+        )
+    };
+
+    let tls = dir.join("tls");
+    make_certificates(
+        &tls,
+        &[
+            "router",
+            "plant",
+            "vestibular",
+            "cpg",
+            "reflex",
+            "recorder",
+            "probe",
+        ],
+    );
+    let rogue = dir.join("rogue");
+    make_certificates(&rogue, &["probe"]);
+    std::fs::copy(tls.join("ca.pem"), rogue.join("trusted-ca.pem")).unwrap();
+
+    let router_at = format!("tls/127.0.0.1:{}", ports(6));
+    let mut router = Command::new(EXE)
+        .args(["router", "--config", SECURE_ROUTER, "--listen", &router_at])
+        .arg("--credentials")
+        .arg(&credentials)
+        .arg("--tls")
+        .arg(&tls)
+        .spawn()
+        .unwrap();
+    let result = std::panic::catch_unwind(|| {
+        // Every credential right: a session (the router is up). Then each one wrong in turn: none.
+        let pw = password("probe");
+        secure_client(&router_at, "probe", &pw, (&tls, Some("probe")))
+            .expect("the probe with its password and certificate")
+            .close()
+            .wait()
+            .unwrap();
+        assert!(secure_client(&router_at, "probe", "wrong", (&tls, Some("probe"))).is_err());
+        assert!(secure_client(&router_at, "intruder", "x", (&tls, Some("probe"))).is_err());
+        // The client's own TLS set-up is whole (enable_mtls off on its side): the router refuses it.
+        let no_cert = secure_client_without_mtls(&router_at, "probe", &pw, &tls);
+        assert!(no_cert.is_err(), "no client certificate");
+        // A certificate of another CA (the client itself trusts the router's CA).
+        std::fs::copy(rogue.join("trusted-ca.pem"), rogue.join("ca.pem")).unwrap();
+        assert!(
+            secure_client(&router_at, "probe", &pw, (&rogue, Some("probe"))).is_err(),
+            "a certificate of another CA"
+        );
+
+        let robot = "secure";
+        let launch = Command::new(EXE)
+            .args([
+                "launch",
+                "--robot",
+                robot,
+                "--timeout",
+                "60",
+                "--wait-for",
+                "probe",
+            ])
+            .args(["--config", SECURE_CLIENT, "--router", &router_at])
+            .arg("--credentials")
+            .arg(&credentials)
+            .arg("--tls")
+            .arg(&tls)
+            .arg("--scenario")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&lockstep)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let session = secure_client(&router_at, "probe", &pw, (&tls, Some("probe"))).unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let _sensors = session
+            .declare_subscriber(format!("spinal/{robot}/sensors"))
+            .callback(move |s| {
+                let _ = tx.send(s.payload().to_bytes().into_owned());
+            })
+            .wait()
+            .unwrap();
+        let _token = session
+            .liveliness()
+            .declare_token(format!("spinal/{robot}/alive/probe"))
+            .wait()
+            .unwrap();
+        loop {
+            let bytes = rx.recv_timeout(Duration::from_secs(60)).unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            if v["seq"] == 10 {
+                break;
+            }
+        }
+        for suffix in ["commands", "events"] {
+            for _ in 0..3 {
+                session
+                    .put(format!("spinal/{robot}/{suffix}"), b"\x00garbage{".to_vec())
+                    .wait()
+                    .unwrap();
+            }
+        }
+        let out = launch.wait_with_output().unwrap();
+        let log = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "spinal launch failed:\n{log}");
+        // The allowed puts arrived (the probe did reach the nodes) ...
+        assert!(
+            log.contains(&format!(
+                "[recorder] recorder: dropped a malformed message on spinal/{robot}/events"
+            )),
+            "{log}"
+        );
+        // ... the commands did not, at the plant or the recorder.
+        assert!(
+            !log.contains(&format!("malformed message on spinal/{robot}/commands")),
+            "a non-reflex put on commands got through:\n{log}"
+        );
+        let (a, _) = read_trace(&reference).unwrap();
+        let (b, cut) = read_trace(&lockstep).unwrap();
+        assert!(!cut);
+        let report = compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None);
+        assert!(
+            report.pass && report.only_in_first.is_empty() && report.only_in_second.is_empty(),
+            "first divergence: {:?}",
+            report.first_divergence()
+        );
+    });
+    assert!(router.try_wait().unwrap().is_none(), "the router exited");
+    router.kill().unwrap();
+    router.wait().unwrap();
+    if let Err(panic) = result {
+        std::panic::resume_unwind(panic);
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
