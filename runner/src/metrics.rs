@@ -68,14 +68,24 @@ pub fn duty_factor(stances: &[Stance]) -> Option<f64> {
     Some(stance / (stances[stances.len() - 1].touchdown - stances[0].touchdown))
 }
 
-/// When, as a share of `period`, `other` touches down after `reference` (in [0, 1)), over the last strides.
+/// When, as a share of `period`, `other` touches down after `reference` (in [0, 1)): the circular mean over every
+/// stride of `reference` of the first touchdown of `other` in the period after it. One stride alone would let a
+/// single late or skipped step decide the gait.
 pub fn relative_phase(reference: &[Stance], other: &[Stance], period: f64) -> Option<f64> {
-    let last = reference.last()?;
-    let next = other
-        .iter()
-        .rev()
-        .find(|s| s.touchdown <= last.touchdown + 0.999 * period)?;
-    Some(((next.touchdown - last.touchdown) / period).rem_euclid(1.0))
+    let (mut sin, mut cos, mut n) = (0.0, 0.0, 0usize);
+    for r in reference {
+        let Some(next) = other
+            .iter()
+            .find(|s| s.touchdown >= r.touchdown && s.touchdown < r.touchdown + period)
+        else {
+            continue;
+        };
+        let angle = std::f64::consts::TAU * (next.touchdown - r.touchdown) / period;
+        sin += angle.sin();
+        cos += angle.cos();
+        n += 1;
+    }
+    (n > 0).then(|| (sin.atan2(cos) / std::f64::consts::TAU).rem_euclid(1.0))
 }
 
 /// Hildebrand's diagonality, %, from the phase of LH after LF (cycles): how far into the stride the left fore foot
@@ -498,6 +508,34 @@ mod tests {
         assert_eq!(s.len(), 2, "{s:?}");
         assert!((s[0].touchdown - 0.100).abs() < 1.5e-3 && (s[0].liftoff - 0.300).abs() < 1.5e-3);
         assert!((s[1].touchdown - 0.350).abs() < 1.5e-3);
+    }
+
+    #[test]
+    fn relative_phase_is_the_circular_mean_over_the_strides() {
+        // RH lands 0.02 of a cycle after or before LF (the mean wraps around 0), and once 0.4 late.
+        let period = 0.3;
+        let lf: Vec<Stance> = (0..10)
+            .map(|k| Stance {
+                touchdown: k as f64 * period,
+                liftoff: k as f64 * period + 0.15,
+            })
+            .collect();
+        let rh: Vec<Stance> = (0..10)
+            .map(|k| {
+                let after = match k {
+                    5 => 0.4,
+                    k if k % 2 == 0 => 0.02,
+                    _ => 0.98,
+                };
+                let td = (k as f64 + after) * period;
+                Stance {
+                    touchdown: td,
+                    liftoff: td + 0.15,
+                }
+            })
+            .collect();
+        let phase = relative_phase(&lf, &rh, period).unwrap();
+        assert!(cyclic_distance(phase, 0.0) < 0.06, "{phase}");
     }
 
     #[test]
