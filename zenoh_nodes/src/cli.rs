@@ -78,11 +78,12 @@ pub struct Common {
     /// Real time: the plant's watchdog takes over when the newest commands are older than this, s.
     #[arg(long, default_value_t = 0.1)]
     pub stale_after: f64,
-    /// Real time: the safe posture's stiffness toward the standing pose, N m/rad.
-    #[arg(long, default_value_t = 10.0)]
+    /// Real time: the safe posture's stiffness toward the standing pose, N m/rad. As stiff as tekken2-trot's stance
+    /// knees (21–33): at 10 the joints sag 0.2 rad under the trunk's weight.
+    #[arg(long, default_value_t = 30.0)]
     pub safe_kp: f64,
-    /// Real time: the safe posture's damping, N m s/rad.
-    #[arg(long, default_value_t = 0.1)]
+    /// Real time: the safe posture's damping, N m s/rad (tekken2-trot's D gain).
+    #[arg(long, default_value_t = 0.25)]
     pub safe_kd: f64,
     /// A file of `user:password` lines: the node authenticates as the user named like itself (the secured set,
     /// zenoh_config/secure/).

@@ -32,13 +32,17 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
+/// The default scenario for `duration`, with the plant at a 1e-4 s step: these tests are about the watchdog, and
+/// after a restart the light feet can land hard enough to diverge at the default 2e-4 s (plant/README.md, "Not
+/// yet"), which would end the run before the watchdog has been seen through.
 fn scenario(dir: &Path, duration: f64) -> PathBuf {
-    let text = spinal_runner::DEFAULT_SCENARIO.replacen(
+    let mut text = spinal_runner::DEFAULT_SCENARIO.replacen(
         "duration = 10.0",
         &format!("duration = {duration}"),
         1,
     );
     assert_ne!(text, spinal_runner::DEFAULT_SCENARIO);
+    text.push_str("\n[plant]\ninternal_step = 1e-4\n");
     let path = dir.join("realtime.toml");
     std::fs::write(&path, text).unwrap();
     path
@@ -111,8 +115,8 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
             wait_for: vec!["probe".into()],
             combined: false,
             stale_after: 0.1,
-            safe_kp: 10.0,
-            safe_kd: 0.1,
+            safe_kp: 30.0,
+            safe_kd: 0.25,
             credentials: None,
             tls: None,
         },
@@ -320,8 +324,8 @@ fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
             wait_for: vec!["probe".into()],
             combined: true,
             stale_after,
-            safe_kp: 10.0,
-            safe_kd: 0.1,
+            safe_kp: 30.0,
+            safe_kd: 0.25,
             credentials: None,
             tls: None,
         },
