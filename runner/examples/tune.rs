@@ -1,7 +1,7 @@
-//! Random search over controller parameters on a scenario: each sample sets every `--vary KEY=LO:HI` to a value
-//! drawn uniformly in its range (both girdles when the key names `reflex.spring_damper.girdle`), runs the closed
-//! loop, and scores it (survived time, then forward distance). Prints the best samples as `--set` arguments for
-//! the `diagnose` example, so a candidate can be inspected at once.
+//! Search over controller parameters on scenarios: each sample sets every `--vary KEY=LO:HI` to a value in its
+//! range (both girdles when the key names `reflex.spring_damper.girdle`), runs the closed loop, and scores it
+//! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
+//! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE] [--seconds S] [--samples N]
 //!  [--seed N] [--threads N] [--generations G] [--elite K] [--gait trot|pace|bound|pronk] [--set KEY=VALUE]... --vary KEY=LO:HI...`
@@ -9,7 +9,7 @@
 //! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
 //!
-//! This is how the gains in the presets that differ from the papers were found; the provenance table says which.
+//! This is how tekken2-trot's gains that differ from the papers were found; components/README.md lists them.
 
 use spinal_runner::{Scenario, fallen};
 
@@ -250,7 +250,15 @@ fn main() {
         let sets: Vec<String> = vary
             .iter()
             .zip(&o.values)
-            .map(|((k, _, _), v)| format!("--set {k}={v}"))
+            .map(|((k, _, _), v)| {
+                if k.contains(".girdle.") {
+                    ["fore", "hind"]
+                        .map(|g| format!("--set {}={v}", k.replace(".girdle.", &format!(".{g}."))))
+                        .join(" ")
+                } else {
+                    format!("--set {k}={v}")
+                }
+            })
             .collect();
         println!(
             "score {:.3} fell {} distance {:+.3} drift {:+.3}\n  {}",
