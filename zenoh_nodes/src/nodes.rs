@@ -260,6 +260,23 @@ impl<P: Default> Gather<P> {
         (seq >= self.next).then(|| self.pending.entry(seq).or_default())
     }
 
+    /// Decodes one input and files it in its period's slot (`field` picks the input's place); what does not
+    /// decode is the decoder's to count, a period already done drops it.
+    fn fill<T: serde::de::DeserializeOwned>(
+        &mut self,
+        decoder: &mut Decoder,
+        key: &str,
+        schema: &str,
+        bytes: &[u8],
+        field: impl FnOnce(&mut P) -> &mut Option<T>,
+    ) {
+        if let Some(e) = decoder.decode::<T>(key, schema, bytes)
+            && let Some(slot) = self.slot(e.seq)
+        {
+            *field(slot) = Some(e.data);
+        }
+    }
+
     /// Lock-step: the next period in order, once `complete`. Real time: the newest complete period; the older
     /// ones are stale and dropped.
     fn take(&mut self, complete: impl Fn(u64, &P) -> bool) -> Option<(u64, P)> {
@@ -867,11 +884,7 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
         &mut controller,
         &params,
         |d, controller, key, bytes| {
-            if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-                && let Some(slot) = periods.slot(e.seq)
-            {
-                *slot = Some(e.data);
-            }
+            periods.fill(d, key, schema::SENSORS, bytes, |p| p);
             while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
                 let attitude = controller.vestibular_stage(&sensors, h);
                 put(
@@ -928,18 +941,10 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
         |d, controller, key, bytes| {
             match inputs.iter().position(|t| t == key) {
                 Some(0) => {
-                    if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-                        && let Some(slot) = periods.slot(e.seq)
-                    {
-                        slot.sensors = Some(e.data);
-                    }
+                    periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors);
                 }
                 Some(1) => {
-                    if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
-                        && let Some(slot) = periods.slot(e.seq)
-                    {
-                        slot.attitude = Some(e.data);
-                    }
+                    periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude);
                 }
                 Some(2) => {
                     if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
@@ -1009,25 +1014,13 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
         |d, controller, key, bytes| {
             match inputs.iter().position(|t| t == key) {
                 Some(0) => {
-                    if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-                        && let Some(slot) = periods.slot(e.seq)
-                    {
-                        slot.sensors = Some(e.data);
-                    }
+                    periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors);
                 }
                 Some(1) => {
-                    if let Some(e) = d.decode::<Attitude>(key, schema::ATTITUDE, bytes)
-                        && let Some(slot) = periods.slot(e.seq)
-                    {
-                        slot.attitude = Some(e.data);
-                    }
+                    periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude);
                 }
                 Some(2) => {
-                    if let Some(e) = d.decode::<CpgOutput>(key, schema::CPG, bytes)
-                        && let Some(slot) = periods.slot(e.seq)
-                    {
-                        slot.cpg = Some(e.data);
-                    }
+                    periods.fill(d, key, schema::CPG, bytes, |p| &mut p.cpg);
                 }
                 _ => {}
             }
@@ -1083,11 +1076,7 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
         &mut controller,
         &params,
         |d, controller, key, bytes| {
-            if let Some(e) = d.decode::<Sensors>(key, schema::SENSORS, bytes)
-                && let Some(slot) = periods.slot(e.seq)
-            {
-                *slot = Some(e.data);
-            }
+            periods.fill(d, key, schema::SENSORS, bytes, |p| p);
             while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
                 let commands = controller.step(&sensors, h);
                 // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
@@ -1165,21 +1154,20 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
             }
             continue;
         }
-        macro_rules! take {
-            ($ty:ty, $schema:expr, $field:ident) => {
-                if let Some(e) = decoder.decode::<$ty>(&key, $schema, &bytes)
-                    && let Some(slot) = periods.slot(e.seq)
-                {
-                    slot.$field = Some(e.data);
-                }
-            };
-        }
         match topics.iter().position(|t| *t == key) {
-            Some(0) => take!(Sensors, schema::SENSORS, sensors),
-            Some(1) => take!(Attitude, schema::ATTITUDE, attitude),
-            Some(2) => take!(CpgOutput, schema::CPG, cpg),
-            Some(3) => take!(Commands, schema::COMMANDS, commands),
-            Some(4) => take!(PlantSnapshot, schema::PLANT_STATE, state),
+            Some(0) => periods.fill(&mut decoder, &key, schema::SENSORS, &bytes, |p| {
+                &mut p.sensors
+            }),
+            Some(1) => periods.fill(&mut decoder, &key, schema::ATTITUDE, &bytes, |p| {
+                &mut p.attitude
+            }),
+            Some(2) => periods.fill(&mut decoder, &key, schema::CPG, &bytes, |p| &mut p.cpg),
+            Some(3) => periods.fill(&mut decoder, &key, schema::COMMANDS, &bytes, |p| {
+                &mut p.commands
+            }),
+            Some(4) => periods.fill(&mut decoder, &key, schema::PLANT_STATE, &bytes, |p| {
+                &mut p.state
+            }),
             _ => {}
         }
         // Record every complete period, in order.
