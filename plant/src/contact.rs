@@ -1,7 +1,7 @@
 //! Contact springs: a Hunt–Crossley normal force that never pulls, and a tangential spring–damper anchored where
 //! the contact began, limited by the Coulomb cone (the anchor slides along when the cone is exceeded).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::terrain::{Material, Touch};
 
@@ -21,6 +21,10 @@ pub struct ContactForce {
     pub force: Vector3<f64>,
     /// The tangential force sits on the friction cone.
     pub slipping: bool,
+    /// −∂force/∂velocity of the contact point, world (N s/m): what the plant's implicit damping step needs. The
+    /// Hunt–Crossley normal part k λ δ n nᵀ and the tangential damper, scaled down with the force on the cone.
+    #[serde(skip)]
+    pub damping: Matrix3<f64>,
 }
 
 /// Contact force of a sphere whose deepest point moves with `velocity`. `anchor` is the stick point, carried
@@ -52,17 +56,27 @@ pub fn contact_force(
     let magnitude = tangential.norm();
     let mut slipping = false;
     let mut new_anchor = anchor;
+    let mut cone_scale = 1.0;
     if magnitude > limit {
         slipping = true;
-        tangential *= if magnitude > 0.0 {
+        cone_scale = if magnitude > 0.0 {
             limit / magnitude
         } else {
             0.0
         };
+        tangential *= cone_scale;
         // Re-anchor so that the spring alone would give the force on the cone.
         new_anchor = point + tangential / material.tangential_stiffness;
     }
     let force = n * normal_force + tangential;
+    let normal_projection = n * n.transpose();
+    let normal_damping = if normal_force > 0.0 {
+        material.stiffness * touch.depth * material.damping
+    } else {
+        0.0
+    };
+    let damping = normal_projection * normal_damping
+        + (Matrix3::identity() - normal_projection) * (material.tangential_damping * cone_scale);
     (
         ContactForce {
             active: true,
@@ -72,6 +86,7 @@ pub fn contact_force(
             normal_force,
             force,
             slipping,
+            damping,
         },
         Some(new_anchor),
     )
@@ -130,5 +145,26 @@ mod tests {
         // After re-anchoring the spring alone is on the cone.
         let (again, _) = contact_force(&m, touch(0.001), &far, 0.01, &Vector3::zeros(), moved);
         assert!((again.force.x - f.force.x).abs() < 1e-9);
+    }
+
+    #[test]
+    fn damping_is_minus_the_force_derivative_in_velocity() {
+        let m = Material::default();
+        let c = Vector3::new(0.0, 0.0, 0.008);
+        let v = Vector3::new(0.01, -0.02, -0.05);
+        let (f, anchor) = contact_force(&m, touch(0.002), &c, 0.01, &v, None);
+        assert!(!f.slipping);
+        let dv = 1e-7;
+        for k in 0..3 {
+            let mut e = Vector3::zeros();
+            e[k] = dv;
+            let (plus, _) = contact_force(&m, touch(0.002), &c, 0.01, &(v + e), anchor);
+            let derivative = -(plus.force - f.force) / dv;
+            let column = f.damping.column(k);
+            assert!(
+                (derivative - column).norm() < 1e-4 * f.damping.norm(),
+                "column {k}: {derivative} vs {column}"
+            );
+        }
     }
 }

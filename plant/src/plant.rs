@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactForce, contact_force};
 use crate::dynamics::{
-    Acceleration, ArticulatedBodies, Kinematics, State, gravitational_energy, kinetic_energy,
+    Acceleration, ArticulatedBodies, ImplicitDamping, Kinematics, State, gravitational_energy,
+    kinetic_energy,
 };
 use crate::error::{Divergence, InputError};
 use crate::model::{Base, JointKind};
@@ -23,8 +24,13 @@ use spinal_msgs::{Commands, Leg, LegJoint};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Velocities first, then positions with the new velocities: one dynamics evaluation per step, stable for the
-    /// contact springs at the default step; energy error O(h), bounded for conservative motion.
+    /// Semi-implicit Euler whose dampers (contacts and joints) act at the end of the step, linearized (see
+    /// [`crate::dynamics::ImplicitDamping`]): the default, stable for the light feet's contact damping at any
+    /// step the contact springs allow.
+    ImplicitDamping,
+    /// Velocities first, then positions with the new velocities, every force explicit: one dynamics evaluation per
+    /// step; energy error O(h), bounded for conservative motion. Kept to show what the implicit dampers fix: a
+    /// damper whose h·c/m exceeds 2 makes it diverge.
     SemiImplicitEuler,
     /// Classical fourth order: four evaluations per step, for accuracy checks (anchors held over the step).
     Rk4,
@@ -66,7 +72,7 @@ impl Default for PlantConfig {
     fn default() -> Self {
         PlantConfig {
             internal_step: 2.0e-4,
-            integrator: Integrator::SemiImplicitEuler,
+            integrator: Integrator::ImplicitDamping,
             gravity: [0.0, 0.0, -9.81],
             joint_limit_stiffness: 50.0,
             joint_limit_damping: 0.02,
@@ -145,6 +151,7 @@ pub struct Plant {
     kin: Kinematics,
     aba: ArticulatedBodies,
     acc: Acceleration,
+    implicit: ImplicitDamping,
     contacts: Vec<ContactForce>,
     external: Vec<Force>,
     tau: Vec<f64>,
@@ -188,6 +195,7 @@ impl Plant {
         let mut plant = Plant {
             kin: Kinematics::new(model),
             aba: ArticulatedBodies::new(model),
+            implicit: ImplicitDamping::new(model),
             acc: Acceleration {
                 base: Motion::zeros(),
                 qdd: vec![0.0; n_joints],
@@ -403,6 +411,12 @@ impl Plant {
     /// One internal step: the plant pipeline.
     fn substep(&mut self, h: f64) -> Result<(), Divergence> {
         match self.config.integrator {
+            Integrator::ImplicitDamping => {
+                self.actuate();
+                self.accelerate();
+                self.damp_implicitly(h);
+                self.integrate_semi_implicit(h);
+            }
             Integrator::SemiImplicitEuler => {
                 self.actuate();
                 self.accelerate();
@@ -456,6 +470,36 @@ impl Plant {
             &self.gravity,
             &mut self.acc,
         );
+    }
+
+    /// The explicit acceleration becomes the one that takes every damper at the end of the step.
+    fn damp_implicitly(&mut self, h: f64) {
+        let model = &self.robot.model;
+        let s = &self.now.state;
+        self.implicit.clear();
+        if self.config.joint_damping {
+            for (j, joint) in model.joints().enumerate() {
+                let mut c = joint.damping;
+                // The limit damper only while moving further in, as in `actuate`.
+                let over = joint.beyond_limits(s.q[j]);
+                if over != 0.0 && over * s.qd[j] > 0.0 {
+                    c += self.config.joint_limit_damping;
+                }
+                self.implicit.add_joint(model, j, c);
+            }
+        }
+        for (contact, sphere) in self.contacts.iter().zip(&self.robot.contacts) {
+            if contact.active {
+                self.implicit.add_point(
+                    model,
+                    &self.kin,
+                    sphere.body,
+                    &contact.point,
+                    &contact.damping,
+                );
+            }
+        }
+        self.implicit.apply(model, &self.kin, h, &mut self.acc);
     }
 
     fn integrate_semi_implicit(&mut self, h: f64) {

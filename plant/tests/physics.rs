@@ -250,6 +250,9 @@ fn a_diverging_run_names_time_body_and_quantity() {
     let mut spec = TerrainSpec::default();
     spec.material.stiffness = 1e9;
     spec.material.tangential_stiffness = 1e9;
+    // Undamped: the implicit dampers would otherwise hold even these springs down.
+    spec.material.damping = 0.0;
+    spec.material.tangential_damping = 0.0;
     let config = PlantConfig {
         internal_step: 5e-3,
         ..PlantConfig::default()
@@ -434,4 +437,116 @@ fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
     assert!(plant.add_trunk_load(-1.0, load).is_err());
     assert!(plant.add_trunk_load(1.0, [f64::NAN, 0.0, 0.0]).is_err());
     assert!(plant.hold_trunk_force([f64::INFINITY, 0.0, 0.0]).is_err());
+}
+
+/// The implicit damping step against a dense solve built independently: point Jacobians by evaluating the
+/// point's velocity under unit rates of each coordinate, and nalgebra's Cholesky.
+#[test]
+fn implicit_damping_solves_mass_plus_step_times_damping() {
+    use spinal_plant::dynamics::{ImplicitDamping, mass_matrix};
+    let h = 2e-4;
+    for name in Robot::builtin_names() {
+        let robot = Robot::builtin(name).unwrap();
+        let model = &robot.model;
+        let mut kin = Kinematics::new(model);
+        let mut s = State::zero(model);
+        s.position = Vector3::new(0.1, -0.2, 0.3);
+        s.orientation = nalgebra::UnitQuaternion::from_euler_angles(0.2, -0.3, 0.7);
+        for j in 0..model.joint_count() {
+            s.q[j] = (j as f64 * 0.61).sin();
+        }
+        kin.update(model, &s);
+        let base = if model.is_floating() { 6 } else { 0 };
+        let dim = base + model.joint_count();
+        let mut implicit = ImplicitDamping::new(model);
+        implicit.clear();
+        let mut dense = nalgebra::DMatrix::<f64>::zeros(dim, dim);
+        for j in 0..model.joint_count() {
+            let c = 0.01 * (1 + j % 3) as f64;
+            implicit.add_joint(model, j, c);
+            dense[(base + j, base + j)] += c;
+        }
+        for (k, sphere) in robot.contacts.iter().enumerate().take(6) {
+            let point = kin.pose[sphere.body].point_to_world(&sphere.position);
+            let n = Vector3::new(0.1 * k as f64, -0.2, 1.0).normalize();
+            let c = n * n.transpose() * 300.0
+                + (nalgebra::Matrix3::identity() - n * n.transpose()) * 40.0;
+            implicit.add_point(model, &kin, sphere.body, &point, &c);
+            let mut jacobian = nalgebra::DMatrix::<f64>::zeros(3, dim);
+            for col in 0..dim {
+                let mut unit = s.clone();
+                if col < base {
+                    unit.twist[col] = 1.0;
+                } else {
+                    unit.qd[col - base] = 1.0;
+                }
+                let mut unit_kin = Kinematics::new(model);
+                unit_kin.update(model, &unit);
+                let v = unit_kin.point_velocity(sphere.body, &point);
+                jacobian.set_column(col, &v);
+            }
+            dense += jacobian.transpose() * c * &jacobian;
+        }
+        let mut acc = Acceleration {
+            base: Motion::from_fn(|i, _| {
+                if base == 6 {
+                    (i as f64 * 0.9).cos()
+                } else {
+                    0.0
+                }
+            }),
+            qdd: (0..model.joint_count())
+                .map(|j| (j as f64 * 1.7).sin() * 30.0)
+                .collect(),
+        };
+        let explicit = nalgebra::DVector::from_iterator(
+            dim,
+            acc.base.iter().take(base).chain(acc.qdd.iter()).copied(),
+        );
+        let mass = mass_matrix(model, &kin);
+        let expected = (&mass + &dense * h)
+            .cholesky()
+            .unwrap()
+            .solve(&(&mass * &explicit));
+        implicit.apply(model, &kin, h, &mut acc);
+        let got = nalgebra::DVector::from_iterator(
+            dim,
+            acc.base.iter().take(base).chain(acc.qdd.iter()).copied(),
+        );
+        let error = (&got - &expected).amax() / expected.amax();
+        assert!(error < 1e-10, "{name}: relative error {error:e}");
+    }
+}
+
+/// The light passive foot under stiff contact damping: the explicit step overshoots the damper and diverges, the
+/// implicit one lands and settles.
+#[test]
+fn the_light_feet_land_where_explicit_dampers_diverge() {
+    let mut spec = TerrainSpec::default();
+    // Three times the default Hunt–Crossley damping: the explicit step's h·c/I on the foot passes 2.
+    spec.material.damping *= 3.0;
+    let landing = |integrator| {
+        let config = PlantConfig {
+            integrator,
+            ..PlantConfig::default()
+        };
+        let mut plant = Plant::new(
+            Robot::builtin("tekken2").unwrap(),
+            Terrain::new(spec.clone()).unwrap(),
+            config,
+        )
+        .unwrap();
+        let mut s = plant.state().clone();
+        s.position.z += 0.02;
+        plant.set_state(s).unwrap();
+        plant.advance(3.0).map(|_| plant.ground_truth())
+    };
+    let err = landing(Integrator::SemiImplicitEuler).expect_err("explicit dampers should diverge");
+    assert!(matches!(err, PlantError::Diverged(_)), "{err}");
+    let truth = landing(Integrator::ImplicitDamping).expect("implicit dampers land");
+    assert!(
+        truth.kinetic_energy < 1e-2,
+        "settled: {}",
+        truth.kinetic_energy
+    );
 }

@@ -2,14 +2,14 @@
 //! and a dense Cholesky solve. Slower than [`super::ArticulatedBodies`], but built from different equations, so an
 //! agreement between the two tests both.
 
-use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::{Acceleration, Kinematics, velocity_dimension};
 use crate::model::Model;
-use crate::spatial::{Force, Motion, cross_force, spatial};
+use crate::spatial::{Force, Motion, RigidInertia, cross_force, spatial};
 
 /// The velocity columns of body `i`: six for the free base, one for a joint.
-fn columns(model: &Model, i: usize) -> std::ops::Range<usize> {
+pub(super) fn columns(model: &Model, i: usize) -> std::ops::Range<usize> {
     if model.is_floating() {
         if i == 0 { 0..6 } else { 5 + i..6 + i }
     } else {
@@ -17,40 +17,57 @@ fn columns(model: &Model, i: usize) -> std::ops::Range<usize> {
     }
 }
 
-/// Motion subspace of body `i` as 6×k columns.
-fn subspace(model: &Model, kin: &Kinematics, i: usize) -> Vec<Motion> {
-    if model.bodies[i].joint.is_none() {
-        (0..6)
-            .map(|k| {
-                let mut e = Motion::zeros();
-                e[k] = 1.0;
-                e
-            })
-            .collect()
-    } else {
-        vec![kin.subspace[i]]
-    }
+/// Motion subspace of body `i`: six unit twists for the free base, the joint's axis otherwise.
+pub(super) fn subspace(model: &Model, kin: &Kinematics, i: usize) -> impl Iterator<Item = Motion> {
+    let free = model.bodies[i].joint.is_none();
+    let joint_axis = kin.subspace[i];
+    (0..if free { 6 } else { 1 }).map(move |k| {
+        if free {
+            let mut e = Motion::zeros();
+            e[k] = 1.0;
+            e
+        } else {
+            joint_axis
+        }
+    })
 }
 
 /// The joint-space mass matrix H(q).
 pub fn mass_matrix(model: &Model, kin: &Kinematics) -> DMatrix<f64> {
-    let n = model.bodies.len();
-    let mut composite: Vec<Matrix6<f64>> =
-        model.bodies.iter().map(|b| b.inertia.matrix()).collect();
-    for i in (0..n).rev() {
-        if let Some(p) = model.bodies[i].parent {
-            let c = kin.x_up[i].inertia_to_parent(&composite[i]);
-            composite[p] += c;
-        }
-    }
     let dim = velocity_dimension(model);
     let mut h = DMatrix::zeros(dim, dim);
+    mass_matrix_into(model, kin, &mut Vec::new(), &mut h);
+    h
+}
+
+/// [`mass_matrix`] into a caller's buffers (`composite` is scratch), so a per-step caller allocates nothing.
+pub(super) fn mass_matrix_into(
+    model: &Model,
+    kin: &Kinematics,
+    composite: &mut Vec<RigidInertia>,
+    h: &mut DMatrix<f64>,
+) {
+    let n = model.bodies.len();
+    composite.clear();
+    composite.extend(model.bodies.iter().map(|b| b.inertia));
+    // Composites in the mass/centre/inertia form: far cheaper to move up the tree than 6×6 products.
+    for i in (0..n).rev() {
+        if let Some(p) = model.bodies[i].parent {
+            let c = composite[i].expressed_in_parent(&kin.x_up[i]);
+            composite[p] = composite[p].combined(&c);
+        }
+    }
+    h.fill(0.0);
+    let mut forces = [Force::zeros(); 6];
     for i in 0..n {
-        let s_i = subspace(model, kin, i);
         let cols_i = columns(model, i);
-        let mut forces: Vec<Force> = s_i.iter().map(|s| composite[i] * s).collect();
-        for (a, f) in forces.iter().enumerate() {
-            for (b, s) in s_i.iter().enumerate() {
+        let k_i = cols_i.len();
+        let inertia = composite[i].matrix();
+        for (a, s) in subspace(model, kin, i).enumerate() {
+            forces[a] = inertia * s;
+        }
+        for (a, f) in forces[..k_i].iter().enumerate() {
+            for (b, s) in subspace(model, kin, i).enumerate() {
                 h[(cols_i.start + b, cols_i.start + a)] = s.dot(f);
             }
         }
@@ -59,14 +76,13 @@ pub fn mass_matrix(model: &Model, kin: &Kinematics) -> DMatrix<f64> {
         }
         let mut j = i;
         while let Some(p) = model.bodies[j].parent {
-            for f in forces.iter_mut() {
+            for f in forces[..k_i].iter_mut() {
                 *f = kin.x_up[j].inv_apply_force(f);
             }
             j = p;
-            let s_j = subspace(model, kin, j);
             let cols_j = columns(model, j);
-            for (a, f) in forces.iter().enumerate() {
-                for (b, s) in s_j.iter().enumerate() {
+            for (a, f) in forces[..k_i].iter().enumerate() {
+                for (b, s) in subspace(model, kin, j).enumerate() {
                     let v = s.dot(f);
                     h[(cols_j.start + b, cols_i.start + a)] = v;
                     h[(cols_i.start + a, cols_j.start + b)] = v;
@@ -74,7 +90,6 @@ pub fn mass_matrix(model: &Model, kin: &Kinematics) -> DMatrix<f64> {
             }
         }
     }
-    h
 }
 
 /// Generalized bias forces C(q, q̇) (Coriolis, centrifugal, gravity, external) by Newton–Euler with zero
@@ -110,7 +125,7 @@ pub fn bias_forces(
     }
     let mut c = DVector::zeros(velocity_dimension(model));
     for i in (0..n).rev() {
-        for (k, s) in subspace(model, kin, i).iter().enumerate() {
+        for (k, s) in subspace(model, kin, i).enumerate() {
             c[columns(model, i).start + k] = s.dot(&force[i]);
         }
         if let Some(p) = model.bodies[i].parent {

@@ -6,10 +6,12 @@
 
 mod aba;
 mod crba;
+mod damping;
 mod kinematics;
 
 pub use aba::{Acceleration, ArticulatedBodies};
 pub use crba::{bias_forces, forward_dynamics_crba, mass_matrix};
+pub use damping::ImplicitDamping;
 pub use kinematics::{Kinematics, Pose};
 
 use nalgebra::{UnitQuaternion, Vector3};
