@@ -4,7 +4,10 @@
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE] [--seconds S] [--samples N]
-//!  [--seed N] [--threads N] [--generations G] [--elite K] [--gait trot|pace|bound|pronk] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!  [--seed N] [--threads N] [--generations G] [--elite K] [--gait trot|pace|bound|pronk] [--gait-weight W]
+//!  [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!
+//! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
@@ -21,16 +24,25 @@ struct Outcome {
     values: Vec<f64>,
 }
 
+/// The keys one `--vary`/`--set` entry stands for: `A|B|…` is several keys sharing the value (say, the four
+/// diagonal weights of a symmetric network), and a `.girdle.` key is the same key for the fore and the hind girdle.
+fn expand(key: &str) -> Vec<String> {
+    key.split('|')
+        .flat_map(|k| {
+            if k.contains(".girdle.") {
+                ["fore", "hind"]
+                    .iter()
+                    .map(|g| k.replace(".girdle.", &format!(".{g}.")))
+                    .collect()
+            } else {
+                vec![k.to_string()]
+            }
+        })
+        .collect()
+}
+
 fn set_key(value: &mut serde_json::Value, key: &str, v: serde_json::Value) {
-    let keys: Vec<String> = if key.contains(".girdle.") {
-        ["fore", "hind"]
-            .iter()
-            .map(|g| key.replace(".girdle.", &format!(".{g}.")))
-            .collect()
-    } else {
-        vec![key.to_string()]
-    };
-    for key in keys {
+    for key in expand(key) {
         spinal_runner::overrides::set_path(value, &key, v.clone())
             .unwrap_or_else(|e| panic!("{e}"));
     }
@@ -43,6 +55,7 @@ fn evaluate(
     vary: &[(String, f64, f64)],
     values: Vec<f64>,
     gait: Option<[f64; 3]>,
+    gait_weight: f64,
 ) -> Outcome {
     let mut lp = scenario.build().expect("scenario");
     let mut params = serde_json::to_value(lp.controller.params()).expect("params to JSON");
@@ -92,7 +105,7 @@ fn evaluate(
     };
     let score = match fell {
         Some(t) => t,
-        None => seconds + distance - 0.5 * drift.abs() - 10.0 * pattern_error,
+        None => seconds + distance - 0.5 * drift.abs() - gait_weight * pattern_error,
     };
     Outcome {
         score,
@@ -162,6 +175,8 @@ fn main() {
         "pronk" => [0.0, 0.0, 0.0],
         other => panic!("--gait {other}: one of trot, pace, bound, pronk"),
     });
+    // Score points lost per cycle of distance from the wanted pattern (its largest leg error).
+    let gait_weight: f64 = get("--gait-weight").map_or(10.0, |s| s.parse().unwrap());
     let generations: usize = get("--generations").map_or(1, |s| s.parse().unwrap());
     let elite: usize = get("--elite")
         .map_or(samples / 8, |s| s.parse().unwrap())
@@ -223,7 +238,9 @@ fn main() {
                         };
                         let o = scenarios
                             .iter()
-                            .map(|sc| evaluate(sc, seconds, &sets, &vary, values.clone(), gait))
+                            .map(|sc| {
+                                evaluate(sc, seconds, &sets, &vary, values.clone(), gait, gait_weight)
+                            })
                             .min_by(|a, b| a.score.total_cmp(&b.score))
                             .expect("one scenario at least");
                         outcomes.lock().unwrap().push(o);
@@ -251,13 +268,11 @@ fn main() {
             .iter()
             .zip(&o.values)
             .map(|((k, _, _), v)| {
-                if k.contains(".girdle.") {
-                    ["fore", "hind"]
-                        .map(|g| format!("--set {}={v}", k.replace(".girdle.", &format!(".{g}."))))
-                        .join(" ")
-                } else {
-                    format!("--set {k}={v}")
-                }
+                expand(k)
+                    .iter()
+                    .map(|k| format!("--set {k}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
             })
             .collect();
         println!(

@@ -470,20 +470,25 @@ def test_fmpy_closed_loop_reproduces_the_in_process_run(tmp_path, controller_fmu
 # 5. the SSP
 # ------------------------------------------------------------------------------------------------------------
 
-def test_ssp_runs_in_fmpy(fmu_dir):
+def test_ssp_walks_in_fmpy(fmu_dir):
+    """FMPy's own SSP master (which hands each FMU the other's outputs of the previous communication point) runs the
+    packaged system for 5 s of the default course, and the robot walks."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssv
     ssp = str(fmu_dir / "Quadruped.ssp")
     params = read_ssv(ssp, resource="resources/Quadruped.ssv")
     assert {p.name for p in params.parameters} == {"controller.control_period", "plant.internal_step"}
-    res = simulate_ssp(ssp, stop_time=0.5, step_size=H, parameter_set=params)
+    res = simulate_ssp(ssp, stop_time=5.0, step_size=H, parameter_set=params)
     names = res.dtype.names
     assert "plant.truth.position.x" in names and "controller.lf.hip_pitch.torque" in names
-    assert len(res) == 500
+    assert len(res) == 5000
     for n in names:
         if res[n].dtype.kind == "f":
             assert np.all(np.isfinite(res[n])), n
-    assert np.any(res["controller.lf.hip_pitch.torque"] != 0.0)
+    x = res["plant.truth.position.x"]
+    assert x[-1] - x[0] > 1.0, f"walked {x[-1] - x[0]:.3f} m in 5 s"
+    trunk_height = res["plant.truth.position.z"]
+    assert trunk_height.min() > 0.1, f"the trunk came down to {trunk_height.min():.3f} m"
 
 
 def test_ssp_runs_in_omsimulator(fmu_dir, tmp_path):
