@@ -524,38 +524,38 @@ fn tekken2_trot() -> ControllerParams {
     let mut responses = responses_off(-1.06);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 1.70, // tuned; paper 3.0
+        gain: 2.1447, // tuned; paper 3.0
         theta0: -1.06,
     };
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        gain: 11.5, // tuned; paper 2.25: the roll entrainment is what keeps a point-foot trot upright here
+        gain: 12.7426, // tuned; paper 2.25: the roll entrainment is what keeps a point-foot trot upright here
     };
     responses.corrective_stepping_response.enabled = true;
     responses.wsm_tau.enabled = true;
     let fore = GirdleSpringDamper {
-        hip_a_factor: 0.93,  // tuned; paper 1.2
-        hip_a_gain: 14.8,    // tuned; paper 7.0 (G1)
-        hip_b_target: -0.08, // tuned; paper −0.17
+        hip_a_factor: 0.8746, // tuned; paper 1.2
+        hip_a_gain: 12.7881,  // tuned; paper 7.0 (G1)
+        hip_b_target: -0.062, // tuned; paper −0.17
         hip_b_gain: SpeedGain {
             constant: 0.6,
             per_speed: 0.6,
         },
-        hip_c_target: -1.084, // tuned; paper −1.0
+        hip_c_target: -1.1161, // tuned; paper −1.0
         hip_c_gain: SpeedGain {
-            constant: 6.13, // tuned; paper G5 = 1.5–3.0 as the speed command, see `upper.speed`
+            constant: 7.6792, // tuned; paper G5 = 1.5–3.0 as the speed command, see `upper.speed`
             per_speed: 1.0,
         },
-        knee_ab_gain: 5.08,   // tuned; paper 7.0 (G6)
-        knee_c_target: 0.434, // tuned; paper 0.61
-        knee_c_gain: 21.1,    // tuned; paper 2.6 (G7)
+        knee_ab_gain: 6.5473,  // tuned; paper 7.0 (G6)
+        knee_c_target: 0.4697, // tuned; paper 0.61
+        knee_c_gain: 26.2621,  // tuned; paper 2.6 (G7)
         yaw_target: 0.0,
-        yaw_gain: 5.09, // tuned; paper 2.0 (G8)
+        yaw_gain: 4.1782, // tuned; paper 2.0 (G8)
     };
     let hind = GirdleSpringDamper {
-        hip_c_target: -1.240, // tuned
-        knee_c_target: 0.390, // tuned
-        knee_c_gain: 33.4,    // tuned
+        hip_c_target: -1.2288, // tuned
+        knee_c_target: 0.3905, // tuned
+        knee_c_gain: 44.8353,  // tuned
         ..fore
     };
     let mut reflex = reflexes_off(
@@ -569,20 +569,20 @@ fn tekken2_trot() -> ControllerParams {
     reflex.spring_damper = Some(SpringDamperParams {
         fore,
         hind,
-        d_gain: 0.248,       // tuned; paper (Tekken) 0.03
-        swing_height: 0.149, // tuned; paper 0.155 m
+        d_gain: 0.2784,       // tuned; paper (Tekken) 0.03
+        swing_height: 0.1556, // tuned; paper 0.155 m
         speed_command: SpeedCommand::StanceGain,
         a_reach_tolerance: 0.0,
     });
     reflex.stepping_reflex.enabled = true;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {
         enabled: true,
-        hip_gain: 0.854, // tuned; paper 1.0
+        hip_gain: 0.6488, // tuned; paper 1.0
         fore_knee_gain: 0.0,
     };
     reflex.stumble_flexor_reflex.enabled = true;
     reflex.sideways_stepping.enabled = true;
-    reflex.sideways_stepping.gain = 1.38; // tuned; paper 0.9
+    reflex.sideways_stepping.gain = 1.0389; // tuned; paper 0.9
     reflex.corrective_stepping.enabled = true;
     // Seed 001 defines the references as the hip and knee angles "at the landing moment of a swinging leg in the
     // normal case"; these are the normal landings of this gait (knee 0.43–0.46, hip −0.81 ± 0.15 in the papers'
@@ -594,14 +594,14 @@ fn tekken2_trot() -> ControllerParams {
         preset: "tekken2-trot".into(),
         upper: UpperLevelParams {
             u0: 1.0,
-            speed: 3.1, // G5; paper range 1.5–3.0
+            speed: 2.9097, // G5; paper range 1.5–3.0
             turn: 0.0,
         },
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau: 0.0502,      // tuned; paper τ = 0.12·WSM ≈ 0.06
-                tau_prime: 0.434, // tuned; paper (Tekken) 0.6
+                tau: 0.0435,       // tuned; paper τ = 0.12·WSM ≈ 0.06
+                tau_prime: 0.3174, // tuned; paper (Tekken) 0.6
                 ..tekken_oscillator(0.06)
             },
             Weights::tekken_walking(),
