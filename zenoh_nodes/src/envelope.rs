@@ -85,6 +85,15 @@ pub struct RealtimeReport {
     pub safe_periods: u64,
     /// The largest lag of the plant behind the wall clock at a period's start, s.
     pub max_lag: f64,
+    /// The sensor-to-command latency, from publishing a period's sensors to receiving that period's commands
+    /// (the controller's whole round trip: vestibular, cpg and reflex, or the combined node), s: median, 99th
+    /// percentile and largest; `None` when no period's commands came back.
+    #[serde(default)]
+    pub latency_p50: Option<f64>,
+    #[serde(default)]
+    pub latency_p99: Option<f64>,
+    #[serde(default)]
+    pub latency_max: Option<f64>,
 }
 
 /// Decodes envelopes and keeps count of what it dropped: a malformed or wrong-version payload is counted, logged

@@ -108,7 +108,7 @@ fn open(setup: &NodeSetup, node: &str) -> Result<Session, String> {
 }
 
 /// A reliable publisher that blocks rather than drops when the link is congested (lock-step must lose nothing).
-fn publisher(session: &Session, key: String) -> Result<Publisher<'static>, String> {
+pub fn publisher(session: &Session, key: String) -> Result<Publisher<'static>, String> {
     session
         .declare_publisher(key)
         .congestion_control(CongestionControl::Block)
@@ -299,38 +299,83 @@ impl<P: Default> Gather<P> {
     }
 }
 
-/// Reads a controller-side node's inputs until the plant's end-of-run event: parameter queries and changes go to
-/// `params`, every other sample to `on`.
-fn serve(
-    rx: &Receiver<Input>,
-    setup: &NodeSetup,
-    node: &str,
-    decoder: &mut Decoder,
-    controller: &mut Controller,
-    params: &Parameters,
-    mut on: impl FnMut(&mut Decoder, &mut Controller, &str, &[u8]) -> Result<(), String>,
-) -> Result<RunEvent, String> {
-    let events = setup.keys.events();
-    loop {
-        let (key, bytes) = match recv(rx, setup, node, "inputs")? {
-            Input::Query(query) => {
-                params.answer(&query, controller);
-                continue;
-            }
-            Input::Sample(key, bytes) => (key, bytes),
-        };
-        if key == events {
-            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
-                && let RunEvent::End { .. } = e.data
-            {
-                log(node, &format!("run over: {:?}", e.data));
-                return Ok(e.data);
-            }
-        } else if key == params.changed {
-            params.apply(decoder, controller, &key, &bytes);
-        } else {
-            on(decoder, controller, &key, &bytes)?;
+/// A controller-side node (vestibular, cpg, reflex or the combined controller) set up in the order start-up needs:
+/// its session, the subscriptions to its inputs, the end-of-run event and (but for the authority) the parameter
+/// changes, its parameter queryables; the node then declares its publishers, and [`Stage::serve`] announces it.
+struct Stage<'a> {
+    setup: &'a NodeSetup,
+    node: &'static str,
+    /// The node's own copy of the controller; it updates only its stage's part of the state.
+    controller: Controller,
+    session: Session,
+    _subscriptions: Vec<Subscriber<()>>,
+    rx: Receiver<Input>,
+    params: Parameters,
+}
+
+impl<'a> Stage<'a> {
+    fn open(setup: &'a NodeSetup, node: &'static str, inputs: &[String]) -> Result<Self, String> {
+        let controller = setup.scenario.build().map_err(err)?.controller;
+        let session = open(setup, node)?;
+        let k_ = &setup.keys;
+        let mut subscribed = inputs.to_vec();
+        subscribed.push(k_.events());
+        if !Parameters::is_authority(node) {
+            subscribed.push(k_.parameters_changed());
         }
+        let (subscriptions, tx, rx) = subscribe(&session, &subscribed)?;
+        let params = Parameters::declare(&session, setup, node, &tx)?;
+        Ok(Stage {
+            setup,
+            node,
+            controller,
+            session,
+            _subscriptions: subscriptions,
+            rx,
+            params,
+        })
+    }
+
+    fn publisher(&self, key: String) -> Result<Publisher<'static>, String> {
+        publisher(&self.session, key)
+    }
+
+    /// Announces the node, then reads its inputs until the plant's end-of-run event: parameter queries and
+    /// changes go to the parameters, every other sample to `on`; at the end, the drop counts and the session's
+    /// close.
+    fn serve(
+        mut self,
+        mut on: impl FnMut(&mut Decoder, &mut Controller, &str, &[u8]) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let (setup, node) = (self.setup, self.node);
+        let presence = announce(&self.session, setup, node)?;
+        let mut decoder = Decoder::new(node);
+        let events = setup.keys.events();
+        loop {
+            let (key, bytes) = match recv(&self.rx, setup, node, "inputs")? {
+                Input::Query(query) => {
+                    self.params.answer(&query, &mut self.controller);
+                    continue;
+                }
+                Input::Sample(key, bytes) => (key, bytes),
+            };
+            if key == events {
+                if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
+                    && let RunEvent::End { .. } = e.data
+                {
+                    log(node, &format!("run over: {:?}", e.data));
+                    break;
+                }
+            } else if key == self.params.changed {
+                self.params
+                    .apply(&mut decoder, &mut self.controller, &key, &bytes);
+            } else {
+                on(&mut decoder, &mut self.controller, &key, &bytes)?;
+            }
+        }
+        report_dropped(node, &decoder);
+        drop(presence);
+        self.session.close().wait().map_err(err)
     }
 }
 
@@ -355,6 +400,11 @@ struct Parameters {
 }
 
 impl Parameters {
+    /// The node that emits the commands answers `parameters` and publishes the changes.
+    fn is_authority(node: &str) -> bool {
+        node == keys::REFLEX || node == keys::CONTROLLER
+    }
+
     fn declare(
         session: &Session,
         setup: &NodeSetup,
@@ -362,7 +412,7 @@ impl Parameters {
         tx: &Sender<Input>,
     ) -> Result<Parameters, String> {
         let k_ = &setup.keys;
-        let authority = node == keys::REFLEX || node == keys::CONTROLLER;
+        let authority = Parameters::is_authority(node);
         let mut served = vec![k_.parameters_of(node)];
         if authority {
             served.push(k_.parameters());
@@ -620,12 +670,15 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             NODE,
             &format!(
                 "real time: deadline misses: {} periods with late commands ({:.1} %), {} plant overruns, \
-                 max lag {:.2} ms; {} periods in the safe posture",
+                 max lag {:.2} ms; {} periods in the safe posture; sensors to commands: p50 {}, p99 {}, max {}",
                 r.late_commands,
                 100.0 * r.late_commands as f64 / done.max(1) as f64,
                 r.overruns,
                 r.max_lag * 1e3,
-                r.safe_periods
+                r.safe_periods,
+                ms(r.latency_p50),
+                ms(r.latency_p99),
+                ms(r.latency_max),
             ),
         );
     }
@@ -646,6 +699,11 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
         Some(s) => Err(format!("{NODE}: the run stopped early: {s}")),
         None => Ok(()),
     }
+}
+
+/// A latency for the log, ms.
+fn ms(latency: Option<f64>) -> String {
+    latency.map_or("none".into(), |l| format!("{:.3} ms", l * 1e3))
 }
 
 struct PlantOutputs {
@@ -747,6 +805,80 @@ pub fn safe_posture(
     c
 }
 
+/// The sensor-to-command latencies of a real-time run, counted in the plant: from publishing `Sensors_k` to the
+/// first arrival of `Commands_k`, late arrivals included. A histogram, so a run of any length keeps the same
+/// memory.
+struct Latencies {
+    /// When the sensors of the recent periods were published, oldest first.
+    sent: std::collections::VecDeque<(u64, Instant)>,
+    /// The newest period whose commands have been counted (each period once).
+    answered: Option<u64>,
+    /// Counts per bin of `BIN` seconds; the last bin takes everything longer.
+    bins: Vec<u64>,
+    max: f64,
+}
+
+impl Latencies {
+    /// Commands later than this many periods are no longer matched with their sensors (the watchdog took over
+    /// long before).
+    const KEPT: usize = 256;
+    const BIN: f64 = 5e-6;
+    /// 50 ms in 5 µs bins: resolution well under the loopback round trip, a range past the watchdog's default.
+    const BINS: usize = 10_000;
+
+    fn new() -> Latencies {
+        Latencies {
+            sent: std::collections::VecDeque::with_capacity(Self::KEPT),
+            answered: None,
+            bins: vec![0; Self::BINS + 1],
+            max: 0.0,
+        }
+    }
+
+    fn sent(&mut self, k: u64, at: Instant) {
+        if self.sent.len() == Self::KEPT {
+            self.sent.pop_front();
+        }
+        self.sent.push_back((k, at));
+    }
+
+    fn received(&mut self, k: u64, at: Instant) {
+        if self.answered.is_some_and(|a| k <= a) {
+            return;
+        }
+        let Some(&(_, sent)) = self.sent.iter().find(|(seq, _)| *seq == k) else {
+            return;
+        };
+        self.answered = Some(k);
+        let latency = at.saturating_duration_since(sent).as_secs_f64();
+        self.max = self.max.max(latency);
+        self.bins[((latency / Self::BIN) as usize).min(Self::BINS)] += 1;
+    }
+
+    /// The `q` quantile, s: the upper edge of its bin (the largest latency if that is in the overflow bin, or
+    /// below the edge); `None` before any commands came back.
+    fn quantile(&self, q: f64) -> Option<f64> {
+        let counted: u64 = self.bins.iter().sum();
+        let rank = ((q * counted as f64).ceil() as u64).max(1);
+        let mut seen = 0;
+        let bin = self.bins.iter().position(|count| {
+            seen += count;
+            seen >= rank
+        })?;
+        Some(if bin == Self::BINS {
+            self.max
+        } else {
+            ((bin + 1) as f64 * Self::BIN).min(self.max)
+        })
+    }
+
+    fn report(&self, report: &mut RealtimeReport) {
+        report.latency_p50 = self.quantile(0.5);
+        report.latency_p99 = self.quantile(0.99);
+        report.latency_max = report.latency_p50.map(|_| self.max);
+    }
+}
+
 /// Real-time periods: period k starts at `start + k h` on the wall clock; the plant publishes `Sensors_k`, takes
 /// commands as they arrive until the period's deadline, then holds the newest (or the safe posture) over the
 /// period. Returns the periods done, why the run stopped early, and the deadline statistics.
@@ -765,139 +897,128 @@ fn plant_realtime(
     let robot = &out.robot;
     let w = setup.watchdog;
     let mut report = RealtimeReport::default();
+    let mut latencies = Latencies::new();
     // The newest commands: their period and when they arrived.
     let mut newest: Option<(u64, Commands, Instant)> = None;
     let mut safe = false;
     let start = Instant::now();
-    for k in 0..steps {
-        let begin = start + period * k as u32;
-        let deadline = begin + period;
-        let now = Instant::now();
-        let lag = now.saturating_duration_since(begin).as_secs_f64();
-        report.max_lag = report.max_lag.max(lag);
-        if now > deadline {
-            report.overruns += 1;
-        }
-        let sensors = plant.sensors();
-        put(
-            &out.sensors,
-            &Envelope::new(schema::SENSORS, robot, k, &sensors),
-        )?;
-        loop {
+    let (done, stopped) = 'run: {
+        for k in 0..steps {
+            let begin = start + period * k as u32;
+            let deadline = begin + period;
             let now = Instant::now();
-            if now >= deadline {
-                break;
+            let lag = now.saturating_duration_since(begin).as_secs_f64();
+            report.max_lag = report.max_lag.max(lag);
+            if now > deadline {
+                report.overruns += 1;
             }
-            match rx.recv_timeout(deadline - now) {
-                Ok(Input::Sample(key, bytes)) => {
-                    if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
-                        && newest.as_ref().is_none_or(|(seq, _, _)| e.seq >= *seq)
-                    {
-                        newest = Some((e.seq, e.data, Instant::now()));
+            let sensors = plant.sensors();
+            latencies.sent(k, Instant::now());
+            put(
+                &out.sensors,
+                &Envelope::new(schema::SENSORS, robot, k, &sensors),
+            )?;
+            loop {
+                let now = Instant::now();
+                if now >= deadline {
+                    break;
+                }
+                match rx.recv_timeout(deadline - now) {
+                    Ok(Input::Sample(key, bytes)) => {
+                        if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
+                        {
+                            let arrived = Instant::now();
+                            latencies.received(e.seq, arrived);
+                            if newest.as_ref().is_none_or(|(seq, _, _)| e.seq >= *seq) {
+                                newest = Some((e.seq, e.data, arrived));
+                            }
+                        }
+                    }
+                    Ok(Input::Query(_)) => {}
+                    Err(RecvTimeoutError::Timeout) => break,
+                    Err(RecvTimeoutError::Disconnected) => {
+                        return Err(format!("{NODE}: the session closed"));
                     }
                 }
-                Ok(Input::Query(_)) => {}
-                Err(RecvTimeoutError::Timeout) => break,
-                Err(RecvTimeoutError::Disconnected) => {
-                    return Err(format!("{NODE}: the session closed"));
-                }
             }
-        }
-        watch.update();
-        if newest.as_ref().is_none_or(|(seq, _, _)| *seq != k) {
-            report.late_commands += 1;
-        }
-        let age = Instant::now().saturating_duration_since(newest.as_ref().map_or(start, |n| n.2));
-        let reason = if !watch.lost.is_empty() {
-            Some(format!(
-                "the liveliness of {} is lost",
-                watch.lost.iter().cloned().collect::<Vec<_>>().join(", ")
-            ))
-        } else if age > w.stale_after {
-            Some(format!(
-                "the newest commands are {:.1} ms old (> {:.1} ms)",
-                age.as_secs_f64() * 1e3,
-                w.stale_after.as_secs_f64() * 1e3
-            ))
-        } else {
-            None
-        };
-        if reason.is_some() != safe {
-            safe = reason.is_some();
-            let event = match reason {
-                Some(reason) => RunEvent::SafePosture {
-                    period: k,
-                    time: sensors.time,
-                    reason,
-                },
-                None => RunEvent::Resumed {
-                    period: k,
-                    time: sensors.time,
-                },
+            watch.update();
+            if newest.as_ref().is_none_or(|(seq, _, _)| *seq != k) {
+                report.late_commands += 1;
+            }
+            let age =
+                Instant::now().saturating_duration_since(newest.as_ref().map_or(start, |n| n.2));
+            let reason = if !watch.lost.is_empty() {
+                Some(format!(
+                    "the liveliness of {} is lost",
+                    watch.lost.iter().cloned().collect::<Vec<_>>().join(", ")
+                ))
+            } else if age > w.stale_after {
+                Some(format!(
+                    "the newest commands are {:.1} ms old (> {:.1} ms)",
+                    age.as_secs_f64() * 1e3,
+                    w.stale_after.as_secs_f64() * 1e3
+                ))
+            } else {
+                None
             };
-            log(NODE, &format!("watchdog: {event:?}"));
-            put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
-        }
-        let commands = match (&newest, safe) {
-            (Some((_, c, _)), false) => *c,
-            _ => {
-                report.safe_periods += 1;
-                safe_posture(plant.robot(), &sensors, &w)
+            if reason.is_some() != safe {
+                safe = reason.is_some();
+                let event = match reason {
+                    Some(reason) => RunEvent::SafePosture {
+                        period: k,
+                        time: sensors.time,
+                        reason,
+                    },
+                    None => RunEvent::Resumed {
+                        period: k,
+                        time: sensors.time,
+                    },
+                };
+                log(NODE, &format!("watchdog: {event:?}"));
+                put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
             }
-        };
-        if let Err(e) = plant.hold_commands(&commands) {
-            return Ok((k, Some(e.to_string()), report));
+            let commands = match (&newest, safe) {
+                (Some((_, c, _)), false) => *c,
+                _ => {
+                    report.safe_periods += 1;
+                    safe_posture(plant.robot(), &sensors, &w)
+                }
+            };
+            if let Err(e) = plant.hold_commands(&commands) {
+                break 'run (k, Some(e.to_string()));
+            }
+            if let Err(e) = plant.advance(h) {
+                break 'run (k, Some(e.to_string()));
+            }
+            put(
+                &out.state,
+                &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
+            )?;
         }
-        if let Err(e) = plant.advance(h) {
-            return Ok((k, Some(e.to_string()), report));
-        }
-        put(
-            &out.state,
-            &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
-        )?;
-    }
-    Ok((steps, None, report))
+        (steps, None)
+    };
+    latencies.report(&mut report);
+    Ok((done, stopped, report))
 }
 
 /// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
 pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
-    const NODE: &str = keys::VESTIBULAR;
-    let mut controller = setup.scenario.build().map_err(err)?.controller;
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
-    let session = open(setup, NODE)?;
-    let attitude_pub = publisher(&session, k_.attitude())?;
-    let (_subs, tx, rx) = subscribe(
-        &session,
-        &[k_.sensors(), k_.events(), k_.parameters_changed()],
-    )?;
-    let params = Parameters::declare(&session, setup, NODE, &tx)?;
-    let presence = announce(&session, setup, NODE)?;
-    let mut decoder = Decoder::new(NODE);
+    let stage = Stage::open(setup, keys::VESTIBULAR, &[k_.sensors()])?;
+    let attitude_pub = stage.publisher(k_.attitude())?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
-    let robot = &k_.robot;
-    serve(
-        &rx,
-        setup,
-        NODE,
-        &mut decoder,
-        &mut controller,
-        &params,
-        |d, controller, key, bytes| {
-            periods.fill(d, key, schema::SENSORS, bytes, |p| p);
-            while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
-                let attitude = controller.vestibular_stage(&sensors, h);
-                put(
-                    &attitude_pub,
-                    &Envelope::new(schema::ATTITUDE, robot, k, attitude),
-                )?;
-            }
-            Ok(())
-        },
-    )?;
-    report_dropped(NODE, &decoder);
-    drop(presence);
-    session.close().wait().map_err(err)
+    stage.serve(|d, controller, key, bytes| {
+        periods.fill(d, key, schema::SENSORS, bytes, |p| p);
+        while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+            let attitude = controller.vestibular_stage(&sensors, h);
+            put(
+                &attitude_pub,
+                &Envelope::new(schema::ATTITUDE, &k_.robot, k, attitude),
+            )?;
+        }
+        Ok(())
+    })
 }
 
 #[derive(Default)]
@@ -911,71 +1032,47 @@ struct CpgInputs {
 /// The cpg node: `Sensors_k`, `Attitude_k` and the reflex's feedback of period k − 1 in, the cpg output of period
 /// k out (`Controller::cpg_stage`).
 pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
-    const NODE: &str = keys::CPG;
-    let mut controller = setup.scenario.build().map_err(err)?.controller;
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
-    let session = open(setup, NODE)?;
-    let cpg_pub = publisher(&session, k_.cpg())?;
     let inputs = [k_.sensors(), k_.attitude(), k_.feedback()];
-    let mut subscribed = inputs.to_vec();
-    subscribed.extend([k_.events(), k_.parameters_changed()]);
-    let (_subs, tx, rx) = subscribe(&session, &subscribed)?;
-    let params = Parameters::declare(&session, setup, NODE, &tx)?;
-    let presence = announce(&session, setup, NODE)?;
-    let mut decoder = Decoder::new(NODE);
+    let stage = Stage::open(setup, keys::CPG, &inputs)?;
+    let cpg_pub = stage.publisher(k_.cpg())?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
-    let initial = controller.reflex_feedback();
+    let initial = stage.controller.reflex_feedback();
     // In real time, the newest feedback there is (a restarted cpg, or one whose feedback is late, goes on).
     let mut latest = initial;
     let realtime = setup.mode == Mode::Realtime;
-    let robot = &k_.robot;
-    serve(
-        &rx,
-        setup,
-        NODE,
-        &mut decoder,
-        &mut controller,
-        &params,
-        |d, controller, key, bytes| {
-            match inputs.iter().position(|t| t == key) {
-                Some(0) => {
-                    periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors);
-                }
-                Some(1) => {
-                    periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude);
-                }
-                Some(2) => {
-                    if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
-                        latest = e.data;
-                        if let Some(slot) = periods.slot(e.seq + 1) {
-                            slot.feedback = Some(e.data);
-                        }
+    stage.serve(|d, controller, key, bytes| {
+        match inputs.iter().position(|t| t == key) {
+            Some(0) => periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors),
+            Some(1) => periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude),
+            Some(2) => {
+                if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
+                    latest = e.data;
+                    if let Some(slot) = periods.slot(e.seq + 1) {
+                        slot.feedback = Some(e.data);
                     }
                 }
-                _ => {}
             }
-            while let Some((k, p)) = periods.take(|k, p| {
-                p.sensors.is_some()
-                    && p.attitude.is_some()
-                    && (k == 0 || realtime || p.feedback.is_some())
-            }) {
-                let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
-                    unreachable!("taken complete")
-                };
-                let feedback = p
-                    .feedback
-                    .unwrap_or(if realtime { latest } else { initial });
-                let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
-                put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
-            }
-            Ok(())
-        },
-    )?;
-    report_dropped(NODE, &decoder);
-    drop(presence);
-    session.close().wait().map_err(err)
+            _ => {}
+        }
+        while let Some((k, p)) = periods.take(|k, p| {
+            p.sensors.is_some()
+                && p.attitude.is_some()
+                && (k == 0 || realtime || p.feedback.is_some())
+        }) {
+            let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
+                unreachable!("taken complete")
+            };
+            let feedback = p
+                .feedback
+                .unwrap_or(if realtime { latest } else { initial });
+            let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
+            put(&cpg_pub, &Envelope::new(schema::CPG, &k_.robot, k, out))?;
+        }
+        Ok(())
+    })
 }
 
 #[derive(Default)]
@@ -988,120 +1085,77 @@ struct ReflexInputs {
 /// The reflex node: `Sensors_k`, `Attitude_k` and the cpg output of period k in; the feedback for the cpg of
 /// period k + 1 and `Commands_k` out (`Controller::reflex_stage`).
 pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
-    const NODE: &str = keys::REFLEX;
-    let mut controller = setup.scenario.build().map_err(err)?.controller;
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
-    let session = open(setup, NODE)?;
-    let feedback_pub = publisher(&session, k_.feedback())?;
-    let commands_pub = publisher(&session, k_.commands())?;
     let inputs = [k_.sensors(), k_.attitude(), k_.cpg()];
-    let mut subscribed = inputs.to_vec();
-    subscribed.push(k_.events());
-    let (_subs, tx, rx) = subscribe(&session, &subscribed)?;
-    let params = Parameters::declare(&session, setup, NODE, &tx)?;
-    let presence = announce(&session, setup, NODE)?;
-    let mut decoder = Decoder::new(NODE);
+    let stage = Stage::open(setup, keys::REFLEX, &inputs)?;
+    let feedback_pub = stage.publisher(k_.feedback())?;
+    let commands_pub = stage.publisher(k_.commands())?;
     let mut periods: Gather<ReflexInputs> = Gather::new(setup.mode);
     let robot = &k_.robot;
-    serve(
-        &rx,
-        setup,
-        NODE,
-        &mut decoder,
-        &mut controller,
-        &params,
-        |d, controller, key, bytes| {
-            match inputs.iter().position(|t| t == key) {
-                Some(0) => {
-                    periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors);
-                }
-                Some(1) => {
-                    periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude);
-                }
-                Some(2) => {
-                    periods.fill(d, key, schema::CPG, bytes, |p| &mut p.cpg);
-                }
-                _ => {}
-            }
-            while let Some((k, p)) =
-                periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
-            {
-                let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg)
-                else {
-                    unreachable!("taken complete")
-                };
-                let commands = controller.reflex_stage(&sensors, &attitude, &cpg, h);
-                // The feedback first: the plant answers the commands with the next sensors, which the cpg can only
-                // use with this feedback.
-                put(
-                    &feedback_pub,
-                    &Envelope::new(schema::FEEDBACK, robot, k, controller.reflex_feedback()),
-                )?;
-                put(
-                    &commands_pub,
-                    &Envelope::new(schema::COMMANDS, robot, k, &commands),
-                )?;
-            }
-            Ok(())
-        },
-    )?;
-    report_dropped(NODE, &decoder);
-    drop(presence);
-    session.close().wait().map_err(err)
+    stage.serve(|d, controller, key, bytes| {
+        match inputs.iter().position(|t| t == key) {
+            Some(0) => periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors),
+            Some(1) => periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude),
+            Some(2) => periods.fill(d, key, schema::CPG, bytes, |p| &mut p.cpg),
+            _ => {}
+        }
+        while let Some((k, p)) =
+            periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
+        {
+            let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg) else {
+                unreachable!("taken complete")
+            };
+            let commands = controller.reflex_stage(&sensors, &attitude, &cpg, h);
+            // The feedback first: the plant answers the commands with the next sensors, which the cpg can only
+            // use with this feedback.
+            put(
+                &feedback_pub,
+                &Envelope::new(schema::FEEDBACK, robot, k, controller.reflex_feedback()),
+            )?;
+            put(
+                &commands_pub,
+                &Envelope::new(schema::COMMANDS, robot, k, &commands),
+            )?;
+        }
+        Ok(())
+    })
 }
 
 /// The combined controller node: `Sensors_k` in; `Attitude_k`, the cpg output and `Commands_k` out
 /// (`Controller::step`, the stages composed in one process).
 pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
-    const NODE: &str = keys::CONTROLLER;
-    let mut controller = setup.scenario.build().map_err(err)?.controller;
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
-    let session = open(setup, NODE)?;
-    let attitude_pub = publisher(&session, k_.attitude())?;
-    let cpg_pub = publisher(&session, k_.cpg())?;
-    let commands_pub = publisher(&session, k_.commands())?;
-    let (_subs, tx, rx) = subscribe(&session, &[k_.sensors(), k_.events()])?;
-    let params = Parameters::declare(&session, setup, NODE, &tx)?;
-    let presence = announce(&session, setup, NODE)?;
-    let mut decoder = Decoder::new(NODE);
+    let stage = Stage::open(setup, keys::CONTROLLER, &[k_.sensors()])?;
+    let attitude_pub = stage.publisher(k_.attitude())?;
+    let cpg_pub = stage.publisher(k_.cpg())?;
+    let commands_pub = stage.publisher(k_.commands())?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     let robot = &k_.robot;
-    serve(
-        &rx,
-        setup,
-        NODE,
-        &mut decoder,
-        &mut controller,
-        &params,
-        |d, controller, key, bytes| {
-            periods.fill(d, key, schema::SENSORS, bytes, |p| p);
-            while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
-                let commands = controller.step(&sensors, h);
-                // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
-                let out = CpgOutput {
-                    cpg: *controller.cpg_state(),
-                    corrective_stepping_response: Leg::ALL.map(|l| {
-                        commands.events.legs[l.index()].contains(Reflex::CorrectiveSteppingResponse)
-                    }),
-                };
-                put(
-                    &attitude_pub,
-                    &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
-                )?;
-                put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
-                put(
-                    &commands_pub,
-                    &Envelope::new(schema::COMMANDS, robot, k, &commands),
-                )?;
-            }
-            Ok(())
-        },
-    )?;
-    report_dropped(NODE, &decoder);
-    drop(presence);
-    session.close().wait().map_err(err)
+    stage.serve(|d, controller, key, bytes| {
+        periods.fill(d, key, schema::SENSORS, bytes, |p| p);
+        while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+            let commands = controller.step(&sensors, h);
+            // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
+            let out = CpgOutput {
+                cpg: *controller.cpg_state(),
+                corrective_stepping_response: Leg::ALL.map(|l| {
+                    commands.events.legs[l.index()].contains(Reflex::CorrectiveSteppingResponse)
+                }),
+            };
+            put(
+                &attitude_pub,
+                &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
+            )?;
+            put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
+            put(
+                &commands_pub,
+                &Envelope::new(schema::COMMANDS, robot, k, &commands),
+            )?;
+        }
+        Ok(())
+    })
 }
 
 #[derive(Default)]
@@ -1205,4 +1259,38 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     drop(presence);
     session.close().wait().map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Latencies of 1, 2, …, 100 × 100 µs (made from instants, no clock read): the median is the 50th, the 99th
+    /// percentile the 99th, each to its 5 µs bin; a repeated or unmatched period's commands count nothing, and a
+    /// latency past the bins is still the largest.
+    #[test]
+    fn latencies_are_counted_once_per_period_and_read_as_quantiles() {
+        let t0 = Instant::now();
+        let at = |us: u64| t0 + Duration::from_micros(us);
+        let mut l = Latencies::new();
+        assert_eq!(l.quantile(0.5), None);
+        for k in 0..100u64 {
+            l.sent(k, at(k * 10_000));
+            l.received(k, at(k * 10_000 + (k + 1) * 100));
+            // The same period again, later: not counted.
+            l.received(k, at(k * 10_000 + 9_000));
+        }
+        // Commands of a period whose sensors were never sent here.
+        l.received(500, at(2_000_000));
+        let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < Latencies::BIN * 1.01;
+        assert!(close(l.quantile(0.5), 5e-3), "{:?}", l.quantile(0.5));
+        assert!(close(l.quantile(0.99), 9.9e-3), "{:?}", l.quantile(0.99));
+        assert!(close(l.quantile(1.0), 10e-3));
+        l.sent(100, at(3_000_000));
+        l.received(100, at(3_080_000));
+        let mut report = RealtimeReport::default();
+        l.report(&mut report);
+        assert_eq!(report.latency_max, Some(0.08));
+        assert!(close(report.latency_p50, 5.1e-3), "{report:?}");
+    }
 }
