@@ -50,8 +50,6 @@ enum Command {
     /// Starts the plant, vestibular, cpg, reflex and recorder nodes (`--combined`: one controller node) on loopback
     /// and records the run (`--out`, launch.mcap).
     Launch(launch_cmd::LaunchArgs),
-    /// A zenoh router (router-mode session) on loopback for the nodes as clients; runs until killed.
-    Router(spinal_zenoh::cli::RouterArgs),
 }
 
 fn main() -> ExitCode {
@@ -65,7 +63,6 @@ fn main() -> ExitCode {
         Command::Fmu { command } => fmu_cmd::run(command),
         Command::Node(args) => node_cmd::execute(args),
         Command::Launch(args) => launch_cmd::execute(args),
-        Command::Router(args) => spinal_zenoh::cli::router(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -123,67 +123,53 @@ pub struct LaunchArgs {
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
     /// Route through this router instead of a peer mesh: every node connects to it alone and listens nowhere
-    /// (use with a client config, e.g. zenoh_config/client.json5, and `spinal router`).
+    /// (use with a client config, e.g. zenoh_config/client.json5).
     #[arg(long)]
     pub router: Option<String>,
+    /// Start the router too: `zenohd` with this config (e.g. zenoh_config/router.json5), listening on --router,
+    /// with the deployment's --credentials and --tls; stopped when the run ends.
+    #[arg(long, requires = "router")]
+    pub router_config: Option<PathBuf>,
 }
 
-#[derive(Clone, Debug, clap::Args)]
-pub struct RouterArgs {
-    /// A zenoh router config (JSON5); without one, the built-in copy of zenoh_config/router.json5.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// The `user:password` file the router checks every client against.
-    #[arg(long)]
-    pub credentials: Option<PathBuf>,
-    /// A directory with `ca.pem`, `router.pem` and `router.key`: the router's TLS identity, and the CA every
-    /// client's certificate must be signed by (mTLS).
-    #[arg(long)]
-    pub tls: Option<PathBuf>,
-    /// Endpoints to listen on (replace the config's), e.g. tcp/127.0.0.1:7447.
-    #[arg(long)]
-    pub listen: Vec<String>,
-}
-
-/// `spinal router`: a zenoh session in router mode that routes between the nodes (clients) until killed. It
-/// stands in for `zenohd` (see zenoh_config/README.md).
-pub fn router(args: RouterArgs) -> Result<(), String> {
-    use zenoh::Wait;
-    let mut config = match &args.config {
-        Some(p) => zenoh::Config::from_file(p).map_err(|e| format!("{}: {e}", p.display()))?,
-        None => zenoh::Config::from_json5(crate::DEFAULT_ROUTER_CONFIG)
-            .map_err(|e| format!("zenoh_config/router.json5: {e}"))?,
-    };
-    if !args.listen.is_empty() {
-        let list = serde_json::to_string(&args.listen).expect("strings serialize");
-        config
-            .insert_json5("listen/endpoints", &list)
-            .map_err(|e| format!("--listen: {e}"))?;
-    }
-    config
-        .insert_json5("mode", "\"router\"")
-        .map_err(|e| format!("mode: {e}"))?;
-    if let Some(file) = &args.credentials {
+/// The arguments of `zenohd`, the deployment's router (zenoh's own, `cargo install zenohd` of the workspace's
+/// zenoh version, which .ci/run installs): `config` (a zenohd config: the same JSON5 schema as a session's),
+/// listening on `listen` alone, checking the clients against the `user:password` lines of `credentials`, and with
+/// `tls` (a directory with `ca.pem`, `router.pem`, `router.key`) serving TLS and accepting only clients whose
+/// certificate that CA signed (mTLS).
+pub fn zenohd_args(
+    config: &Path,
+    listen: &str,
+    credentials: Option<&Path>,
+    tls: Option<&Path>,
+) -> Result<Vec<String>, String> {
+    let mut settings = Vec::new();
+    if let Some(file) = credentials {
         // Read once here so that a bad file is named now, not at the first client's connection.
         read_credentials(file)?;
-        config
-            .insert_json5(
-                "transport/auth/usrpwd/dictionary_file",
-                &serde_json::to_string(&file.display().to_string()).expect("strings serialize"),
-            )
-            .map_err(|e| format!("--credentials: {e}"))?;
+        settings.push((
+            "transport/auth/usrpwd/dictionary_file".to_string(),
+            json(&file.display().to_string()),
+        ));
     }
-    if let Some(dir) = &args.tls {
-        use_tls(&mut config, dir, "router", "listen")?;
+    if let Some(dir) = tls {
+        settings.extend(tls_settings(dir, "router", "listen")?);
     }
-    let session = zenoh::open(config)
-        .wait()
-        .map_err(|e| format!("router: cannot open the zenoh session: {e}"))?;
-    eprintln!("router: {} routing", session.zid());
-    loop {
-        // Nothing to do but route, which zenoh's own threads do; the session lives until the process ends.
-        std::thread::park();
+    let mut args = vec![
+        "--config".to_string(),
+        config.display().to_string(),
+        "--listen".to_string(),
+        listen.to_string(),
+    ];
+    for (key, value) in settings {
+        args.push(format!("--cfg={key}:{value}"));
     }
+    Ok(args)
+}
+
+/// A string as a JSON5 value.
+fn json(v: &str) -> String {
+    serde_json::to_string(v).expect("strings serialize")
 }
 
 fn zenoh_config(
@@ -196,7 +182,7 @@ fn zenoh_config(
         None => zenoh::Config::from_json5(crate::DEFAULT_PEER_CONFIG)
             .map_err(|e| format!("zenoh_config/peer.json5: {e}"))?,
     };
-    let list = |v: &[String]| serde_json::to_string(v).expect("strings serialize");
+    let list = |v: &[String]| serde_json::to_string(v).expect("string lists serialize");
     if !listen.is_empty() {
         config
             .insert_json5("listen/endpoints", &list(listen))
@@ -243,7 +229,6 @@ fn authenticate(config: &mut zenoh::Config, file: &Path, user: &str) -> Result<(
                 file.display()
             )
         })?;
-    let json = |v: &str| serde_json::to_string(v).expect("strings serialize");
     config
         .insert_json5("transport/auth/usrpwd/user", &json(user))
         .map_err(|e| format!("--credentials: {e}"))?;
@@ -252,27 +237,25 @@ fn authenticate(config: &mut zenoh::Config, file: &Path, user: &str) -> Result<(
         .map_err(|e| format!("--credentials: {e}"))
 }
 
-/// TLS with mutual authentication: `name`'s certificate and key from `dir` on the `side` (`listen` for the
-/// router, `connect` for a node), and `ca.pem` to verify the other end by.
-fn use_tls(config: &mut zenoh::Config, dir: &Path, name: &str, side: &str) -> Result<(), String> {
+/// TLS with mutual authentication, as config keys and JSON5 values: `name`'s certificate and key from `dir` on
+/// the `side` (`listen` for the router, `connect` for a node), and `ca.pem` to verify the other end by.
+fn tls_settings(dir: &Path, name: &str, side: &str) -> Result<Vec<(String, String)>, String> {
     let file = |f: String| -> Result<String, String> {
         let path = dir.join(&f);
         if !path.is_file() {
             return Err(format!("--tls {}: no {f}", dir.display()));
         }
-        Ok(serde_json::to_string(&path.display().to_string()).expect("strings serialize"))
+        Ok(json(&path.display().to_string()))
     };
-    for (key, value) in [
+    Ok([
         ("root_ca_certificate".to_string(), file("ca.pem".into())?),
         (format!("{side}_certificate"), file(format!("{name}.pem"))?),
         (format!("{side}_private_key"), file(format!("{name}.key"))?),
         ("enable_mtls".to_string(), "true".to_string()),
-    ] {
-        config
-            .insert_json5(&format!("transport/link/tls/{key}"), &value)
-            .map_err(|e| format!("--tls: {key}: {e}"))?;
-    }
-    Ok(())
+    ]
+    .into_iter()
+    .map(|(key, value)| (format!("transport/link/tls/{key}"), value))
+    .collect())
 }
 
 fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
@@ -306,7 +289,11 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
         authenticate(&mut zenoh, file, args.role.name())?;
     }
     if let Some(dir) = &args.common.tls {
-        use_tls(&mut zenoh, dir, args.role.name(), "connect")?;
+        for (key, value) in tls_settings(dir, args.role.name(), "connect")? {
+            zenoh
+                .insert_json5(&key, &value)
+                .map_err(|e| format!("--tls: {key}: {e}"))?;
+        }
     }
     let setup = NodeSetup {
         keys: Keys::new(&args.common.robot)?,
@@ -396,7 +383,8 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
 }
 
 /// `spinal launch`: the nodes of [`deployment`] as child processes of `exe` (a binary with the `node` command),
-/// their output forwarded line by line behind their names; when one fails the others are stopped.
+/// after `zenohd` if the deployment starts its router, their output forwarded line by line behind their names;
+/// when one fails the others are stopped, and the router goes when the nodes are done.
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
     let nodes = deployment(args.common.combined);
     if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
@@ -406,54 +394,39 @@ pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
             nodes.len()
         ));
     }
-    let mut children: Vec<(Role, Child)> = Vec::new();
     let mut forwarders = Vec::new();
+    let mut router = match (&args.router_config, &args.router) {
+        (Some(config), Some(listen)) => {
+            let c = &args.common;
+            let mut zenohd = Command::new("zenohd");
+            zenohd.args(zenohd_args(
+                config,
+                listen,
+                c.credentials.as_deref(),
+                c.tls.as_deref(),
+            )?);
+            Some(spawn("zenohd", zenohd, &mut forwarders).map_err(|e| {
+                format!(
+                    "cannot start zenohd: {e} (it is `cargo install zenohd --locked --version V`, V the zenoh \
+                     version of Cargo.lock; .ci/run installs it)"
+                )
+            })?)
+        }
+        _ => None,
+    };
+    let mut children: Vec<(Role, Child)> = Vec::new();
     for &role in nodes {
-        let spawned = Command::new(exe)
-            .args(node_args(&args, role))
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn();
-        let mut child = match spawned {
-            Ok(c) => c,
+        let mut node = Command::new(exe);
+        node.args(node_args(&args, role));
+        match spawn(role.name(), node, &mut forwarders) {
+            Ok(child) => children.push((role, child)),
             Err(e) => {
-                stop(&mut children);
+                stop(children.iter_mut().map(|(_, c)| c).chain(router.as_mut()));
                 return Err(format!("cannot start the {} node: {e}", role.name()));
             }
-        };
-        let name = role.name();
-        for (stream, out) in [
-            (
-                child
-                    .stdout
-                    .take()
-                    .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
-                false,
-            ),
-            (
-                child
-                    .stderr
-                    .take()
-                    .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
-                true,
-            ),
-        ] {
-            if let Some(s) = stream {
-                forwarders.push(std::thread::spawn(move || {
-                    for line in BufReader::new(s).lines().map_while(Result::ok) {
-                        if out {
-                            eprintln!("[{name}] {line}");
-                        } else {
-                            println!("[{name}] {line}");
-                        }
-                    }
-                }));
-            }
         }
-        children.push((role, child));
     }
-    // Wait for all; the first failure stops the rest.
+    // Wait for all the nodes; the first failure (or the router's exit) stops the rest.
     let mut failure = None;
     let mut running: Vec<bool> = vec![true; children.len()];
     while running.iter().any(|r| *r) {
@@ -475,12 +448,17 @@ pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
                 }
             }
         }
+        if let Some(r) = router.as_mut()
+            && let Ok(Some(status)) = r.try_wait()
+        {
+            failure.get_or_insert(format!("the router (zenohd) exited ({status})"));
+        }
         if failure.is_some() {
-            stop(&mut children);
             break;
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    stop(children.iter_mut().map(|(_, c)| c).chain(router.as_mut()));
     for f in forwarders {
         let _ = f.join();
     }
@@ -493,8 +471,40 @@ pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
     }
 }
 
-fn stop(children: &mut [(Role, Child)]) {
-    for (_, c) in children.iter_mut() {
+/// Starts one process of the deployment, its stdout and stderr forwarded line by line behind `name`.
+fn spawn(
+    name: &'static str,
+    mut command: Command,
+    forwarders: &mut Vec<std::thread::JoinHandle<()>>,
+) -> std::io::Result<Child> {
+    let mut child = command
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()?;
+    let streams: [(Option<Box<dyn std::io::Read + Send>>, bool); 2] = [
+        (child.stdout.take().map(|s| Box::new(s) as _), false),
+        (child.stderr.take().map(|s| Box::new(s) as _), true),
+    ];
+    for (stream, is_stderr) in streams {
+        if let Some(s) = stream {
+            forwarders.push(std::thread::spawn(move || {
+                for line in BufReader::new(s).lines().map_while(Result::ok) {
+                    if is_stderr {
+                        eprintln!("[{name}] {line}");
+                    } else {
+                        println!("[{name}] {line}");
+                    }
+                }
+            }));
+        }
+    }
+    Ok(child)
+}
+
+/// Kills what still runs (the nodes that finished are only reaped).
+fn stop<'c>(children: impl Iterator<Item = &'c mut Child>) {
+    for c in children {
         let _ = c.kill();
         let _ = c.wait();
     }

@@ -44,7 +44,8 @@
 //! restarted node starts from the scenario's parameters.
 //!
 //! **Topologies** (zenoh_config/README.md): a full mesh of peers on loopback (`spinal launch`), or every node a
-//! client of one router (`spinal router`, `spinal launch --router E`), optionally the secured set (TLS with mTLS,
+//! client of one router (`zenohd`; `spinal launch --router E [--router-config F]`, which starts it with F),
+//! optionally the secured set (TLS with mTLS,
 //! `--tls DIR`; user/password per node, `--credentials FILE`; the ACL under which only the reflex node may put
 //! commands).
 //!
@@ -61,6 +62,3 @@ pub use envelope::{Decoder, Envelope};
 
 /// The peer config of `zenoh_config/peer.json5`, used when a node is given no `--config`.
 pub const DEFAULT_PEER_CONFIG: &str = include_str!("../../zenoh_config/peer.json5");
-
-/// The router config of `zenoh_config/router.json5`, used by `spinal router` when given no `--config`.
-pub const DEFAULT_ROUTER_CONFIG: &str = include_str!("../../zenoh_config/router.json5");

@@ -2,37 +2,16 @@
 //! zero tolerance (`spinal compare` semantics), with the controller split into its vestibular, cpg and reflex
 //! nodes and with it combined in one node.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::Command;
 
+use common::{launch, ports, probe_session, short_scenario, temp_dir};
 use spinal_runner::{RunRecorder, Scenario, run};
 use spinal_trace::compare::{Tolerance, compare};
 use spinal_trace::read_trace;
-
-const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("spinal-zenoh-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// The default scenario cut to `duration` seconds.
-fn short_scenario(dir: &Path, duration: f64) -> PathBuf {
-    let text = spinal_runner::DEFAULT_SCENARIO.replacen(
-        "duration = 10.0",
-        &format!("duration = {duration}"),
-        1,
-    );
-    assert_ne!(
-        text,
-        spinal_runner::DEFAULT_SCENARIO,
-        "the default scenario's duration line moved"
-    );
-    let path = dir.join("short.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
+use spinal_zenoh::cli::zenohd_args;
 
 fn in_process(scenario: &Path, out: &Path) {
     let scenario = Scenario::load(scenario).unwrap();
@@ -42,11 +21,6 @@ fn in_process(scenario: &Path, out: &Path) {
     let summary = run(&scenario, |p, plant| recorder.record(p, plant).unwrap()).unwrap();
     assert!(summary.stopped.is_none(), "{:?}", summary.stopped);
     recorder.finish().unwrap();
-}
-
-/// A port range of this test's own (tests of other runs may be listening too), `slot` apart per test.
-fn ports(slot: u16) -> u16 {
-    20000 + ((std::process::id() % 500) as u16 * 64 + slot * 8) % 40000
 }
 
 const PEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/peer.json5");
@@ -62,43 +36,31 @@ fn combined_controller_lockstep_trace_equals_in_process_exactly() {
     lockstep_equals_in_process("combined", 1, PEER, &["--combined"]);
 }
 
-/// Every node a client of one router (`spinal router`), none listening: all traffic goes through the router.
+const ROUTER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/router.json5");
+
+/// Every node a client of one router, none listening: all traffic goes through `zenohd`, which `spinal launch`
+/// starts with zenoh_config/router.json5 and stops at the end.
 #[test]
-fn lockstep_through_a_router_with_clients_equals_in_process_exactly() {
+fn lockstep_through_zenohd_with_clients_equals_in_process_exactly() {
     let router_at = format!("tcp/127.0.0.1:{}", ports(4));
-    let mut router = Command::new(EXE)
-        .args(["router", "--listen", &router_at])
-        .spawn()
-        .unwrap();
-    let result = std::panic::catch_unwind(|| {
-        lockstep_equals_in_process("routed", 5, CLIENT, &["--router", &router_at])
-    });
-    // The router stops only when killed; it must have kept running through the whole run.
-    assert!(router.try_wait().unwrap().is_none(), "the router exited");
-    router.kill().unwrap();
-    router.wait().unwrap();
-    if let Err(panic) = result {
-        std::panic::resume_unwind(panic);
-    }
+    lockstep_equals_in_process(
+        "routed",
+        5,
+        CLIENT,
+        &["--router", &router_at, "--router-config", ROUTER],
+    );
 }
 
 fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str]) {
     let dir = temp_dir(name);
-    let scenario = short_scenario(&dir, 0.5);
+    let scenario = short_scenario(&dir, "short", 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
     in_process(&scenario, &reference);
 
-    let status = Command::new(EXE)
-        .args(["launch", "--robot", name, "--timeout", "60", "--port"])
-        .arg(ports(slot).to_string())
+    let status = launch(name, ports(slot), &scenario, &lockstep)
         .args(extra)
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--out")
-        .arg(&lockstep)
-        .arg("--config")
-        .arg(config)
+        .args(["--config", config])
         .status()
         .unwrap();
     assert!(status.success(), "spinal launch failed: {status}");
@@ -125,24 +87,6 @@ fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A peer session of the test's own on the deployment at `port`: it connects to every node (peers do not route for
-/// each other) and listens nowhere.
-fn probe_session(port: u16, nodes: u16) -> zenoh::Session {
-    use zenoh::Wait;
-    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
-    let connect: Vec<String> = (0..nodes)
-        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
-        .collect();
-    config.insert_json5("listen/endpoints", "[]").unwrap();
-    config
-        .insert_json5(
-            "connect/endpoints",
-            &serde_json::to_string(&connect).unwrap(),
-        )
-        .unwrap();
-    zenoh::open(config).wait().unwrap()
-}
-
 #[test]
 fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     use std::process::Stdio;
@@ -150,28 +94,14 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     use zenoh::Wait;
 
     let dir = temp_dir("garbage");
-    let scenario = short_scenario(&dir, 0.5);
+    let scenario = short_scenario(&dir, "short", 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
     in_process(&scenario, &reference);
     let port = ports(2);
     let robot = "garbage";
-    let launch = Command::new(EXE)
-        .args([
-            "launch",
-            "--robot",
-            robot,
-            "--timeout",
-            "60",
-            "--wait-for",
-            "probe",
-        ])
-        .arg("--port")
-        .arg(port.to_string())
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--out")
-        .arg(&lockstep)
+    let launch = launch(robot, port, &scenario, &lockstep)
+        .args(["--wait-for", "probe"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -348,25 +278,11 @@ fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
     use zenoh::Wait;
 
     let dir = temp_dir("parameters");
-    let scenario = short_scenario(&dir, 0.2);
+    let scenario = short_scenario(&dir, "short", 0.2);
     let port = ports(3);
     let robot = "params";
-    let launch = Command::new(EXE)
-        .args([
-            "launch",
-            "--robot",
-            robot,
-            "--timeout",
-            "60",
-            "--wait-for",
-            "probe",
-        ])
-        .arg("--port")
-        .arg(port.to_string())
-        .arg("--scenario")
-        .arg(&scenario)
-        .arg("--out")
-        .arg(dir.join("launch.mcap"))
+    let launch = launch(robot, port, &scenario, &dir.join("launch.mcap"))
+        .args(["--wait-for", "probe"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -579,7 +495,7 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     use zenoh::Wait;
 
     let dir = temp_dir("secure");
-    let scenario = short_scenario(&dir, 0.5);
+    let scenario = short_scenario(&dir, "short", 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
     in_process(&scenario, &reference);
@@ -618,14 +534,19 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     std::fs::copy(tls.join("ca.pem"), rogue.join("trusted-ca.pem")).unwrap();
 
     let router_at = format!("tls/127.0.0.1:{}", ports(6));
-    let mut router = Command::new(EXE)
-        .args(["router", "--config", SECURE_ROUTER, "--listen", &router_at])
-        .arg("--credentials")
-        .arg(&credentials)
-        .arg("--tls")
-        .arg(&tls)
+    // zenohd started here rather than by `spinal launch`: the refusals are shown before the deployment runs.
+    let mut router = Command::new("zenohd")
+        .args(
+            zenohd_args(
+                Path::new(SECURE_ROUTER),
+                &router_at,
+                Some(&credentials),
+                Some(&tls),
+            )
+            .unwrap(),
+        )
         .spawn()
-        .unwrap();
+        .expect("zenohd on the PATH (.ci/run installs it)");
     let result = std::panic::catch_unwind(|| {
         // Every credential right: a session (the router is up). Then each one wrong in turn: none.
         let pw = password("probe");
@@ -647,25 +568,13 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
         );
 
         let robot = "secure";
-        let launch = Command::new(EXE)
-            .args([
-                "launch",
-                "--robot",
-                robot,
-                "--timeout",
-                "60",
-                "--wait-for",
-                "probe",
-            ])
+        let launch = launch(robot, ports(7), &scenario, &lockstep)
+            .args(["--wait-for", "probe"])
             .args(["--config", SECURE_CLIENT, "--router", &router_at])
             .arg("--credentials")
             .arg(&credentials)
             .arg("--tls")
             .arg(&tls)
-            .arg("--scenario")
-            .arg(&scenario)
-            .arg("--out")
-            .arg(&lockstep)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()

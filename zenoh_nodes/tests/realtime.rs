@@ -1,9 +1,12 @@
-//! Real time on loopback: the plant's watchdog takes the joints to the damped standing posture when the cpg node
-//! is killed (measured from the liveliness loss), commands resume when it is restarted without restarting the
+//! Real time on loopback: the deployment walks on the wall clock and the plant reports its deadline misses and the
+//! sensor-to-command latency; the plant's watchdog takes the joints to the damped standing posture when the cpg
+//! node is killed (measured from the liveliness loss), commands resume when it is restarted without restarting the
 //! others, and the recorder killed with SIGKILL leaves a readable trace.
 
+mod common;
+
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
@@ -11,12 +14,11 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
+use common::{EXE, launch, ports, probe_session, short_scenario, temp_dir};
 use spinal_msgs::{Leg, LegJoint, Sensors};
 use spinal_runner::Scenario;
 use spinal_zenoh::cli::{Common, LaunchArgs, Mode, Role, deployment, node_args};
 use spinal_zenoh::envelope::{Envelope, RunEvent};
-
-const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
 
 /// One real-time deployment at a time: two of them on a small machine lag each other's commands by several
 /// periods, and the closed loop under such delays diverges (the plant then stops the run, as it should).
@@ -24,28 +26,6 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn exclusive() -> std::sync::MutexGuard<'static, ()> {
     ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("spinal-zenoh-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// The default scenario for `duration`, with the plant at a 1e-4 s step: these tests are about the watchdog, and
-/// after a restart the light feet can land hard enough to diverge at the default 2e-4 s (plant/README.md, "Not
-/// yet"), which would end the run before the watchdog has been seen through.
-fn scenario(dir: &Path, duration: f64) -> PathBuf {
-    let mut text = spinal_runner::DEFAULT_SCENARIO.replacen(
-        "duration = 10.0",
-        &format!("duration = {duration}"),
-        1,
-    );
-    assert_ne!(text, spinal_runner::DEFAULT_SCENARIO);
-    text.push_str("\n[plant]\ninternal_step = 1e-4\n");
-    let path = dir.join("realtime.toml");
-    std::fs::write(&path, text).unwrap();
-    path
 }
 
 /// One node as `spinal launch` would start it, its log in `dir/<node>.log`.
@@ -98,18 +78,65 @@ fn posture_error(robot: &spinal_plant::robot::Robot, s: &Sensors) -> f64 {
     worst
 }
 
+/// The done-means of real time: the split deployment on the wall clock walks the default course (over 1 m in the
+/// first 5 s, as the trunk's ground truth in the recorder's trace says), and the plant reports its deadline misses
+/// and the sensor-to-command latency, in its log and in the end-of-run event.
+#[test]
+fn realtime_deployment_walks_and_reports_its_deadline_misses() {
+    let _exclusive = exclusive();
+    let dir = temp_dir("walk");
+    let scenario = short_scenario(&dir, "walk", 5.0);
+    let out = dir.join("walk.mcap");
+    let run = launch("walk", ports(0), &scenario, &out)
+        .args(["--mode", "realtime"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&run.stderr);
+    let report = log
+        .lines()
+        .find(|l| l.starts_with("[plant] plant: real time: deadline misses: "))
+        .unwrap_or_else(|| panic!("the plant reported no deadline misses:\n{log}"));
+    eprintln!("{report}");
+    assert!(report.contains("sensors to commands: p50 "), "{report}");
+    assert!(run.status.success(), "spinal launch failed:\n{log}");
+
+    let (trace, truncated) = spinal_trace::read_trace(&out).unwrap();
+    assert!(!truncated);
+    // The trunk's ground truth (`spinal_plant::GroundTruth` as JSON): its time, position and whether it is down.
+    let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.0];
+    let (first, last) = (&truth[0].1, &truth[truth.len() - 1].1);
+    let distance = last["position"][0].as_f64().unwrap() - first["position"][0].as_f64().unwrap();
+    let down = truth
+        .iter()
+        .find(|(_, t)| t["body_touches_ground"] == true)
+        .map(|(_, t)| t["time"].clone());
+    eprintln!(
+        "{} periods recorded, {distance:.3} m forward from {} s to {} s; trunk on the ground from {down:?} s",
+        truth.len(),
+        first["time"],
+        last["time"]
+    );
+    assert!(
+        distance > 1.0,
+        "{distance:.3} m in 5 s (trunk on the ground from {down:?} s)"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
     let _exclusive = exclusive();
     let dir = temp_dir("realtime");
-    let port = 20000 + ((std::process::id() % 2000) as u16 * 16 + 12) % 40000;
+    let port = ports(1);
     let robot = "rt";
     let out = dir.join("realtime.mcap");
     let args = LaunchArgs {
         common: Common {
             robot: robot.into(),
             config: None,
-            scenario: Some(scenario(&dir, 12.0)),
+            scenario: Some(short_scenario(&dir, "realtime", 12.0)),
             mode: Mode::Realtime,
             timeout: 60.0,
             wait_for: vec!["probe".into()],
@@ -123,6 +150,7 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
         out: out.clone(),
         port,
         router: None,
+        router_config: None,
     };
     let stand = Scenario::load(args.common.scenario.as_ref().unwrap())
         .unwrap()
@@ -136,18 +164,7 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
         .map(|&r| (r, start(&args, r, &dir, 0)))
         .collect();
 
-    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
-    let connect: Vec<String> = (0..5)
-        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
-        .collect();
-    config.insert_json5("listen/endpoints", "[]").unwrap();
-    config
-        .insert_json5(
-            "connect/endpoints",
-            &serde_json::to_string(&connect).unwrap(),
-        )
-        .unwrap();
-    let session = zenoh::open(config).wait().unwrap();
+    let session = probe_session(port, 5);
     let (_e, events) = stamped(&session, format!("spinal/{robot}/events"), |s| {
         envelope::<RunEvent>(s).map(|e| e.data)
     });
@@ -311,14 +328,14 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
 fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
     let _exclusive = exclusive();
     let dir = temp_dir("stale");
-    let port = 20000 + ((std::process::id() % 2000) as u16 * 16 + 4) % 40000;
+    let port = ports(2);
     let robot = "stale";
     let stale_after = 0.05;
     let args = LaunchArgs {
         common: Common {
             robot: robot.into(),
             config: None,
-            scenario: Some(scenario(&dir, 6.0)),
+            scenario: Some(short_scenario(&dir, "stale", 6.0)),
             mode: Mode::Realtime,
             timeout: 60.0,
             wait_for: vec!["probe".into()],
@@ -332,23 +349,13 @@ fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
         out: dir.join("stale.mcap"),
         port,
         router: None,
+        router_config: None,
     };
     let mut nodes: Vec<(Role, Child)> = deployment(true)
         .iter()
         .map(|&r| (r, start(&args, r, &dir, 0)))
         .collect();
-    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
-    let connect: Vec<String> = (0..3)
-        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
-        .collect();
-    config.insert_json5("listen/endpoints", "[]").unwrap();
-    config
-        .insert_json5(
-            "connect/endpoints",
-            &serde_json::to_string(&connect).unwrap(),
-        )
-        .unwrap();
-    let session = zenoh::open(config).wait().unwrap();
+    let session = probe_session(port, 3);
     let (_e, events) = stamped(&session, format!("spinal/{robot}/events"), |s| {
         envelope::<RunEvent>(s).map(|e| e.data)
     });

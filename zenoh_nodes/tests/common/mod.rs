@@ -1,0 +1,67 @@
+//! What the integration tests share: the node binary, a scratch directory and ports per test, the default scenario
+//! cut short, `spinal launch` of a deployment, and a probe session on its peer mesh.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
+
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("spinal-zenoh-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A loopback port range of this test's own (tests of other runs may be listening too), `slot` apart per test:
+/// room for 8 nodes each.
+pub fn ports(slot: u16) -> u16 {
+    20000 + ((std::process::id() % 500) as u16 * 64 + slot * 8) % 40000
+}
+
+/// The default scenario cut to `duration` seconds, written to `dir/<name>.toml`; everything else as embedded.
+pub fn short_scenario(dir: &Path, name: &str, duration: f64) -> PathBuf {
+    let text = spinal_runner::DEFAULT_SCENARIO.replacen(
+        "duration = 10.0",
+        &format!("duration = {duration}"),
+        1,
+    );
+    assert_ne!(
+        text,
+        spinal_runner::DEFAULT_SCENARIO,
+        "the default scenario's duration line moved"
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `spinal launch` of the deployment of `robot` on the ports from `port`, recording to `out`; the caller adds the
+/// rest (mode, topology, `--wait-for`) and how the output is taken.
+pub fn launch(robot: &str, port: u16, scenario: &Path, out: &Path) -> Command {
+    let mut c = Command::new(EXE);
+    c.args(["launch", "--robot", robot, "--timeout", "60", "--port"])
+        .arg(port.to_string())
+        .arg("--scenario")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out);
+    c
+}
+
+/// A peer session of the test's own on the deployment at `port`: it connects to every one of its `nodes` (peers do
+/// not route for each other) and listens nowhere.
+pub fn probe_session(port: u16, nodes: u16) -> zenoh::Session {
+    use zenoh::Wait;
+    let mut config = zenoh::Config::from_json5(spinal_zenoh::DEFAULT_PEER_CONFIG).unwrap();
+    let connect: Vec<String> = (0..nodes)
+        .map(|i| format!("tcp/127.0.0.1:{}", port + i))
+        .collect();
+    config.insert_json5("listen/endpoints", "[]").unwrap();
+    config
+        .insert_json5(
+            "connect/endpoints",
+            &serde_json::to_string(&connect).unwrap(),
+        )
+        .unwrap();
+    zenoh::open(config).wait().unwrap()
+}
