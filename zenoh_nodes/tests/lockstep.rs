@@ -51,22 +51,11 @@ fn lockstep_through_zenohd_with_clients_equals_in_process_exactly() {
     );
 }
 
-fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str]) {
-    let dir = temp_dir(name);
-    let scenario = short_scenario(&dir, "short", 0.5);
-    let reference = dir.join("run.mcap");
-    let lockstep = dir.join("lockstep.mcap");
-    in_process(&scenario, &reference);
-
-    let status = launch(name, ports(slot), &scenario, &lockstep)
-        .args(extra)
-        .args(["--config", config])
-        .status()
-        .unwrap();
-    assert!(status.success(), "spinal launch failed: {status}");
-
-    let (a, cut_a) = read_trace(&reference).unwrap();
-    let (b, cut_b) = read_trace(&lockstep).unwrap();
+/// The two traces have the same signals and equal values at zero tolerance (`spinal compare` semantics), and
+/// neither is cut short.
+fn assert_traces_equal(reference: &Path, lockstep: &Path) {
+    let (a, cut_a) = read_trace(reference).unwrap();
+    let (b, cut_b) = read_trace(lockstep).unwrap();
     assert!(!cut_a && !cut_b);
     let report = compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None);
     assert!(
@@ -84,6 +73,23 @@ fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str
         "first divergence: {:?}",
         report.first_divergence()
     );
+}
+
+fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str]) {
+    let dir = temp_dir(name);
+    let scenario = short_scenario(&dir, "short", 0.5);
+    let reference = dir.join("run.mcap");
+    let lockstep = dir.join("lockstep.mcap");
+    in_process(&scenario, &reference);
+
+    let status = launch(name, ports(slot), &scenario, &lockstep)
+        .args(extra)
+        .args(["--config", config])
+        .status()
+        .unwrap();
+    assert!(status.success(), "spinal launch failed: {status}");
+
+    assert_traces_equal(&reference, &lockstep);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -215,15 +221,7 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
         }
     }
 
-    let (a, _) = read_trace(&reference).unwrap();
-    let (b, cut) = read_trace(&lockstep).unwrap();
-    assert!(!cut);
-    let report = compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None);
-    assert!(
-        report.pass && report.only_in_first.is_empty() && report.only_in_second.is_empty(),
-        "first divergence: {:?}",
-        report.first_divergence()
-    );
+    assert_traces_equal(&reference, &lockstep);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -623,15 +621,7 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
             !log.contains(&format!("malformed message on spinal/{robot}/commands")),
             "a non-reflex put on commands got through:\n{log}"
         );
-        let (a, _) = read_trace(&reference).unwrap();
-        let (b, cut) = read_trace(&lockstep).unwrap();
-        assert!(!cut);
-        let report = compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None);
-        assert!(
-            report.pass && report.only_in_first.is_empty() && report.only_in_second.is_empty(),
-            "first divergence: {:?}",
-            report.first_divergence()
-        );
+        assert_traces_equal(&reference, &lockstep);
     });
     assert!(router.try_wait().unwrap().is_none(), "the router exited");
     router.kill().unwrap();

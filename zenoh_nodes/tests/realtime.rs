@@ -6,7 +6,7 @@
 mod common;
 
 use std::collections::BTreeSet;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
@@ -26,6 +26,38 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn exclusive() -> std::sync::MutexGuard<'static, ()> {
     ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The real-time deployment the watchdog tests start node by node, on the peer mesh from `port`: the plant waits
+/// for the test's `probe`, its watchdog takes over after `stale_after` s, into the launcher's default safe posture.
+fn realtime_deployment(
+    robot: &str,
+    scenario: PathBuf,
+    out: PathBuf,
+    port: u16,
+    combined: bool,
+    stale_after: f64,
+) -> LaunchArgs {
+    LaunchArgs {
+        common: Common {
+            robot: robot.into(),
+            config: None,
+            scenario: Some(scenario),
+            mode: Mode::Realtime,
+            timeout: 60.0,
+            wait_for: vec!["probe".into()],
+            combined,
+            stale_after,
+            safe_kp: 30.0,
+            safe_kd: 0.25,
+            credentials: None,
+            tls: None,
+        },
+        out,
+        port,
+        router: None,
+        router_config: None,
+    }
 }
 
 /// One node as `spinal launch` would start it, its log in `dir/<node>.log`.
@@ -132,26 +164,14 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
     let port = ports(1);
     let robot = "rt";
     let out = dir.join("realtime.mcap");
-    let args = LaunchArgs {
-        common: Common {
-            robot: robot.into(),
-            config: None,
-            scenario: Some(short_scenario(&dir, "realtime", 12.0)),
-            mode: Mode::Realtime,
-            timeout: 60.0,
-            wait_for: vec!["probe".into()],
-            combined: false,
-            stale_after: 0.1,
-            safe_kp: 30.0,
-            safe_kd: 0.25,
-            credentials: None,
-            tls: None,
-        },
-        out: out.clone(),
+    let args = realtime_deployment(
+        robot,
+        short_scenario(&dir, "realtime", 12.0),
+        out.clone(),
         port,
-        router: None,
-        router_config: None,
-    };
+        false,
+        0.1,
+    );
     let stand = Scenario::load(args.common.scenario.as_ref().unwrap())
         .unwrap()
         .build()
@@ -331,26 +351,14 @@ fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
     let port = ports(2);
     let robot = "stale";
     let stale_after = 0.05;
-    let args = LaunchArgs {
-        common: Common {
-            robot: robot.into(),
-            config: None,
-            scenario: Some(short_scenario(&dir, "stale", 6.0)),
-            mode: Mode::Realtime,
-            timeout: 60.0,
-            wait_for: vec!["probe".into()],
-            combined: true,
-            stale_after,
-            safe_kp: 30.0,
-            safe_kd: 0.25,
-            credentials: None,
-            tls: None,
-        },
-        out: dir.join("stale.mcap"),
+    let args = realtime_deployment(
+        robot,
+        short_scenario(&dir, "stale", 6.0),
+        dir.join("stale.mcap"),
         port,
-        router: None,
-        router_config: None,
-    };
+        true,
+        stale_after,
+    );
     let mut nodes: Vec<(Role, Child)> = deployment(true)
         .iter()
         .map(|&r| (r, start(&args, r, &dir, 0)))
