@@ -18,6 +18,7 @@ pub const PRESETS: &[&str] = &[
     "patrush-bound",
     "tekken-walk",
     "tekken-bound",
+    "tekken2-walk",
     "tekken2-trot",
     "owaki-walk",
 ];
@@ -29,6 +30,7 @@ pub fn preset(name: &str) -> Result<ControllerParams, ParamError> {
         "patrush-bound" => patrush_running(name, Gait::Bound),
         "tekken-walk" => tekken_walk(),
         "tekken-bound" => tekken_bound(),
+        "tekken2-walk" => tekken2_walk(),
         "tekken2-trot" => tekken2_trot(),
         "owaki-walk" => owaki_walk(),
         _ => {
@@ -516,7 +518,9 @@ fn tekken_bound() -> ControllerParams {
     }
 }
 
-fn tekken2_trot() -> ControllerParams {
+/// Tekken2 on seed 001's network: the body's entrainment makes it a lateral-sequence walk here, the most robust
+/// gait found (the same course at 0.1 and 0.2 ms plant steps, 20 s on flat ground).
+fn tekken2_walk() -> ControllerParams {
     // Seed 001 Tables 1–2 for the structure (which responses and reflexes, the A/B/C states, the knee by inverse
     // kinematics in swing); the numbers marked "tuned" were found by the cross-entropy search of
     // `runner/examples/tune.rs` on the default course and its variants, because the paper's gains cannot carry
@@ -591,7 +595,7 @@ fn tekken2_trot() -> ControllerParams {
     reflex.corrective_stepping.knee_reference = 0.5;
     reflex.crossed_flexor.enabled = true;
     ControllerParams {
-        preset: "tekken2-trot".into(),
+        preset: "tekken2-walk".into(),
         upper: UpperLevelParams {
             u0: 1.0,
             speed: 2.9097, // G5; paper range 1.5–3.0
@@ -611,6 +615,45 @@ fn tekken2_trot() -> ControllerParams {
         reflex: Some(reflex),
         phase: None,
     }
+}
+
+/// Tekken2 trotting: the walk's structure, with the diagonal legs coupled in phase in the network (seed 001's
+/// Table 2 has no diagonal weight; without one the body entrains the walk above into a lateral sequence) and
+/// its gains searched again with the trot's footfall pattern in the score (components/README.md).
+fn tekken2_trot() -> ControllerParams {
+    let mut p = tekken2_walk();
+    p.preset = "tekken2-trot".into();
+    p.upper.speed = 2.5; // G5
+    let cpg = p.cpg.as_mut().expect("tekken2-walk has a CPG");
+    cpg.weights = Weights::girdle(-2.0, -0.57, -0.6726, 0.5491); // tuned: hind → fore and diagonal weights added
+    cpg.oscillator.tau = 0.04; // tuned
+    cpg.oscillator.tau_prime = 0.3415; // tuned
+    cpg.responses.tonic_stretch.gain = 2.8428; // tuned
+    cpg.responses.tonic_labyrinthine_roll.gain = 11.2936; // tuned
+    let reflex = p.reflex.as_mut().expect("tekken2-walk has reflexes");
+    reflex.vestibulospinal_reflex.hip_gain = 0.7094; // tuned
+    reflex.sideways_stepping.gain = 1.3709; // tuned
+    let sd = reflex
+        .spring_damper
+        .as_mut()
+        .expect("tekken2-walk has a spring-damper");
+    sd.d_gain = 0.2831; // tuned
+    sd.swing_height = 0.1562; // tuned
+    for (girdle, knee_c_target, knee_c_gain, hip_c_target) in [
+        (&mut sd.fore, 0.466, 15.1612, -1.064),
+        (&mut sd.hind, 0.3761, 32.6989, -1.2006),
+    ] {
+        girdle.knee_c_target = knee_c_target; // tuned
+        girdle.knee_c_gain = knee_c_gain; // tuned
+        girdle.hip_c_target = hip_c_target; // tuned
+        girdle.hip_c_gain.constant = 7.1003; // tuned
+        girdle.hip_a_factor = 0.8983; // tuned
+        girdle.hip_a_gain = 11.7349; // tuned
+        girdle.hip_b_target = -0.0484; // tuned
+        girdle.knee_ab_gain = 5.0225; // tuned
+        girdle.yaw_gain = 4.4329; // tuned
+    }
+    p
 }
 
 fn owaki_walk() -> ControllerParams {
