@@ -1,6 +1,10 @@
 //! Locomotion metrics (DESIGN.md §7), one home for all of them: gait events from the foot switches, duty factors,
 //! stride period, phases relative to LF, Hildebrand's diagonality and a gait label; speed and heading drift; the
-//! wide stability margin; stance slip; cost of transport; falls.
+//! wide stability margin; stance slip; cost of transport; falls; and the figures the paper experiments compare
+//! (`runner/src/experiments.rs`): body heave, the lag between CPG stance and foot contact, the CPG's own period,
+//! flight time, stride-to-stride variation and the time a gait takes to settle.
+//!
+//! [`FIGURES`] names every figure of [`RunMetrics`] once, for criteria written in files.
 //!
 //! The gait functions work on plain contact sequences, so they are tested on synthetic patterns with known
 //! answers; [`MetricsAccumulator`] feeds them from a run.
@@ -72,20 +76,127 @@ pub fn duty_factor(stances: &[Stance]) -> Option<f64> {
 /// stride of `reference` of the first touchdown of `other` in the period after it. One stride alone would let a
 /// single late or skipped step decide the gait.
 pub fn relative_phase(reference: &[Stance], other: &[Stance], period: f64) -> Option<f64> {
-    let (mut sin, mut cos, mut n) = (0.0, 0.0, 0usize);
-    for r in reference {
-        let Some(next) = other
+    circular_mean(
+        reference
             .iter()
-            .find(|s| s.touchdown >= r.touchdown && s.touchdown < r.touchdown + period)
-        else {
-            continue;
-        };
-        let angle = std::f64::consts::TAU * (next.touchdown - r.touchdown) / period;
+            .filter_map(|r| phase_after(r.touchdown, other, period)),
+    )
+}
+
+/// The first touchdown of `other` in [t, t + period), as a share of `period` after t.
+fn phase_after(t: f64, other: &[Stance], period: f64) -> Option<f64> {
+    other
+        .iter()
+        .find(|s| s.touchdown >= t && s.touchdown < t + period)
+        .map(|s| (s.touchdown - t) / period)
+}
+
+/// The mean of phases on the unit circle, cycles in [0, 1); `None` for none.
+pub fn circular_mean(phases: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (mut sin, mut cos, mut n) = (0.0, 0.0, 0usize);
+    for p in phases {
+        let angle = std::f64::consts::TAU * p;
         sin += angle.sin();
         cos += angle.cos();
         n += 1;
     }
     (n > 0).then(|| (sin.atan2(cos) / std::f64::consts::TAU).rem_euclid(1.0))
+}
+
+/// Per stride of LF (its touchdown time), when LH, RF and RH land after it, cycles of `period`: the gait as it
+/// goes. Strides in which a leg does not land are left out.
+pub fn phase_history(stances: &[Vec<Stance>; 4], period: f64) -> Vec<(f64, [f64; 3])> {
+    stances[0]
+        .iter()
+        .filter_map(|r| {
+            let p = |l: usize| phase_after(r.touchdown, &stances[l], period);
+            Some((r.touchdown, [p(1)?, p(2)?, p(3)?]))
+        })
+        .collect()
+}
+
+/// How far a stride's phases may stray from the settled gait's and still be in it, cycles.
+pub const SETTLED_PHASE_TOLERANCE: f64 = 0.1;
+
+/// When the gait settled: the LF touchdown from which every later stride's phases stay within
+/// [`SETTLED_PHASE_TOLERANCE`] of the final gait's (the circular mean of the last three strides). `None` with
+/// fewer than four strides, or when even the last strides disagree (no steady gait).
+pub fn settle_time(history: &[(f64, [f64; 3])]) -> Option<f64> {
+    if history.len() < 4 {
+        return None;
+    }
+    let last = &history[history.len() - 3..];
+    let fin: Vec<f64> = (0..3)
+        .map(|l| circular_mean(last.iter().map(|(_, p)| p[l])))
+        .collect::<Option<_>>()?;
+    let in_gait = |p: &[f64; 3]| (0..3).all(|l| cyclic_distance(p[l], fin[l]) <= SETTLED_PHASE_TOLERANCE);
+    // The settled stretch is the longest tail of strides all in the final gait.
+    let first = history
+        .iter()
+        .rposition(|(_, p)| !in_gait(p))
+        .map_or(0, |i| i + 1);
+    (first < history.len() - 2).then(|| history[first].0)
+}
+
+/// The stride-to-stride variation: the coefficient of variation of every leg's touchdown-to-touchdown intervals,
+/// pooled (0 for a perfectly regular gait). `None` with fewer than two intervals.
+pub fn stride_variation(stances: &[Vec<Stance>; 4]) -> Option<f64> {
+    let intervals: Vec<f64> = stances
+        .iter()
+        .flat_map(|s| s.windows(2).map(|w| w[1].touchdown - w[0].touchdown))
+        .collect();
+    if intervals.len() < 2 {
+        return None;
+    }
+    let n = intervals.len() as f64;
+    let mean = intervals.iter().sum::<f64>() / n;
+    let var = intervals.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / n;
+    Some(var.sqrt() / mean)
+}
+
+/// The lag between the CPG's stance and the foot's (seed 002 §4.3.2): for each stance onset of the CPG, the
+/// distance in time to the nearest foot touchdown within half a `period` of it, averaged, s. `None` when no
+/// onset has a touchdown near it.
+pub fn stance_lag(cpg: &[Stance], foot: &[Stance], period: f64) -> Option<f64> {
+    let lags: Vec<f64> = cpg
+        .iter()
+        .filter_map(|c| {
+            foot.iter()
+                .map(|f| (f.touchdown - c.touchdown).abs())
+                .filter(|d| *d <= period / 2.0)
+                .min_by(f64::total_cmp)
+        })
+        .collect();
+    (!lags.is_empty()).then(|| lags.iter().sum::<f64>() / lags.len() as f64)
+}
+
+/// The mean length of the flights (all four feet off the ground for at least [`MIN_FLIGHT`]) in contact samples
+/// taken at the same instants for every leg, s; `None` without a flight.
+pub fn flight_time(contacts: &[Vec<(f64, bool)>; 4]) -> Option<f64> {
+    let n = contacts.iter().map(Vec::len).min().unwrap_or(0);
+    let mut flights = Vec::new();
+    let mut took_off: Option<f64> = None;
+    for k in 0..n {
+        let t = contacts[0][k].0;
+        let airborne = contacts.iter().all(|c| !c[k].1);
+        match (airborne, took_off) {
+            (true, None) => took_off = Some(t),
+            (false, Some(t0)) => {
+                if t - t0 >= MIN_FLIGHT {
+                    flights.push(t - t0);
+                }
+                took_off = None;
+            }
+            _ => {}
+        }
+    }
+    (!flights.is_empty()).then(|| flights.iter().sum::<f64>() / flights.len() as f64)
+}
+
+/// The CPG's stance of one leg: the extensor active (y < 0) in a Matsuoka network, sin φ < 0 in Owaki's phase
+/// oscillators (seed 004 B1–B3). Each model leaves the other's signal at zero, so one test serves both.
+pub fn cpg_stance(oscillator: &spinal_msgs::OscillatorState, phase: f64) -> bool {
+    oscillator.y < 0.0 || phase.sin() < 0.0
 }
 
 /// Hildebrand's diagonality, %, from the phase of LH after LF (cycles): how far into the stride the left fore foot
@@ -94,7 +205,7 @@ pub fn diagonality(lh_after_lf: f64) -> f64 {
     100.0 * (1.0 - lh_after_lf).rem_euclid(1.0)
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Gait {
     /// Lateral-sequence walk.
@@ -109,7 +220,37 @@ pub enum Gait {
     /// No regular pattern.
     Free,
     /// Not enough strides to tell.
+    #[default]
     Unknown,
+}
+
+impl Gait {
+    pub const ALL: [Gait; 9] = [
+        Gait::WalkLs,
+        Gait::WalkDs,
+        Gait::Trot,
+        Gait::Pace,
+        Gait::Bound,
+        Gait::Pronk,
+        Gait::Gallop,
+        Gait::Free,
+        Gait::Unknown,
+    ];
+
+    /// The label as summaries and criteria write it (`walk_ls`, `trot`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Gait::WalkLs => "walk_ls",
+            Gait::WalkDs => "walk_ds",
+            Gait::Trot => "trot",
+            Gait::Pace => "pace",
+            Gait::Bound => "bound",
+            Gait::Pronk => "pronk",
+            Gait::Gallop => "gallop",
+            Gait::Free => "free",
+            Gait::Unknown => "unknown",
+        }
+    }
 }
 
 /// The gait of phases (LH, RF, RH relative to LF, cycles) and the mean duty factor.
@@ -224,16 +365,23 @@ pub fn body_width(plant: &Plant) -> f64 {
 }
 
 /// The figures of a run.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct RunMetrics {
     pub duty_factors: [Option<f64>; 4],
+    /// Mean of the four duty factors.
+    pub mean_duty: Option<f64>,
     /// Mean stride period over the legs, s.
     pub stride_period: Option<f64>,
     pub stride_frequency: Option<f64>,
+    /// Coefficient of variation of the stride periods, all legs pooled ([`stride_variation`]).
+    pub stride_variation: Option<f64>,
     /// LH, RF, RH touchdown after LF, cycles.
     pub phases: Option<[f64; 3]>,
     pub diagonality: Option<f64>,
     pub gait: Gait,
+    /// When the footfall phases settled into the final gait, s, and that time in strides ([`settle_time`]).
+    pub settle_time: Option<f64>,
+    pub settle_cycles: Option<f64>,
     /// Trunk travel along x over the run, m, and its mean speed, m/s.
     pub distance: f64,
     pub mean_speed: f64,
@@ -246,19 +394,140 @@ pub struct RunMetrics {
     /// Largest |pitch| and |roll| of the trunk while not fallen, rad.
     pub max_pitch: f64,
     pub max_roll: f64,
+    /// Body heave: standard deviation of the trunk's height above its stance feet while not fallen, m (the
+    /// "up-and-down motion of a body" of seed 002 §4.2; above the feet, so that a slope or a step does not count).
+    pub heave: Option<f64>,
     /// Toe switch closings (a toe meeting an obstacle) while not fallen.
     pub stumbles: usize,
     /// Mean horizontal speed of feet while their switch is closed, m/s.
     pub stance_slip: f64,
+    /// Mean lag between the CPG's stance onset and the foot's touchdown, over the legs, s ([`stance_lag`]).
+    pub stance_lag: Option<f64>,
+    /// The CPG's own stride period in the run (its stance onset to the next, mean over the legs), s.
+    pub cpg_period: Option<f64>,
+    /// Mean duration of the flights (all four feet off the ground), s ([`flight_time`]).
+    pub flight_time: Option<f64>,
     /// Σ|τ q̇| dt / (m g distance), m the robot's mass at the start (a load added by an event is carried, not
     /// counted); `None` without forward progress.
     pub cost_of_transport: Option<f64>,
     pub fell_at: Option<f64>,
+    /// The run fell (`fell_at` is set).
+    pub fell: bool,
+}
+
+/// What kind of value a figure is, for checking a criterion before any run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Number,
+    Flag,
+    Gait,
+}
+
+/// One figure of a run by name: a number (`None` when the run did not give it, e.g. a stride period without
+/// strides), a flag or a gait label.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Figure {
+    Number(Option<f64>),
+    Flag(bool),
+    Gait(Gait),
+}
+
+impl Kind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Number => "number",
+            Kind::Flag => "flag",
+            Kind::Gait => "gait label",
+        }
+    }
+}
+
+impl Figure {
+    pub fn kind(&self) -> Kind {
+        match self {
+            Figure::Number(_) => Kind::Number,
+            Figure::Flag(_) => Kind::Flag,
+            Figure::Gait(_) => Kind::Gait,
+        }
+    }
+}
+
+impl std::fmt::Display for Figure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Figure::Number(Some(x)) => write!(f, "{}", significant(*x)),
+            Figure::Number(None) => write!(f, "-"),
+            Figure::Flag(b) => write!(f, "{b}"),
+            Figure::Gait(g) => write!(f, "{}", g.name()),
+        }
+    }
+}
+
+/// A number shown with three significant digits (at most four decimals, at least none).
+fn significant(x: f64) -> String {
+    let digits = if x == 0.0 || !x.is_finite() {
+        0
+    } else {
+        (2 - x.abs().log10().floor() as i32).clamp(0, 4) as usize
+    };
+    format!("{x:.digits$}")
+}
+
+/// Every figure of [`RunMetrics`] by the name criteria use, once: name and how to read it.
+pub const FIGURES: &[(&str, fn(&RunMetrics) -> Figure)] = &[
+    ("fell", |m| Figure::Flag(m.fell)),
+    ("fell_at", |m| Figure::Number(m.fell_at)),
+    ("distance", |m| Figure::Number(Some(m.distance))),
+    ("mean_speed", |m| Figure::Number(Some(m.mean_speed))),
+    ("lateral_drift", |m| Figure::Number(Some(m.lateral_drift))),
+    ("heading_drift", |m| Figure::Number(Some(m.heading_drift))),
+    ("gait", |m| Figure::Gait(m.gait)),
+    ("settle_time", |m| Figure::Number(m.settle_time)),
+    ("settle_cycles", |m| Figure::Number(m.settle_cycles)),
+    ("stride_period", |m| Figure::Number(m.stride_period)),
+    ("stride_frequency", |m| Figure::Number(m.stride_frequency)),
+    ("stride_variation", |m| Figure::Number(m.stride_variation)),
+    ("mean_duty", |m| Figure::Number(m.mean_duty)),
+    ("duty_lf", |m| Figure::Number(m.duty_factors[0])),
+    ("duty_lh", |m| Figure::Number(m.duty_factors[1])),
+    ("duty_rf", |m| Figure::Number(m.duty_factors[2])),
+    ("duty_rh", |m| Figure::Number(m.duty_factors[3])),
+    ("phase_lh", |m| Figure::Number(m.phases.map(|p| p[0]))),
+    ("phase_rf", |m| Figure::Number(m.phases.map(|p| p[1]))),
+    ("phase_rh", |m| Figure::Number(m.phases.map(|p| p[2]))),
+    ("diagonality", |m| Figure::Number(m.diagonality)),
+    ("min_wsm", |m| Figure::Number(Some(m.min_wsm))),
+    ("mean_wsm", |m| Figure::Number(m.mean_wsm)),
+    ("max_pitch", |m| Figure::Number(Some(m.max_pitch))),
+    ("max_roll", |m| Figure::Number(Some(m.max_roll))),
+    ("heave", |m| Figure::Number(m.heave)),
+    ("stumbles", |m| Figure::Number(Some(m.stumbles as f64))),
+    ("stance_slip", |m| Figure::Number(Some(m.stance_slip))),
+    ("stance_lag", |m| Figure::Number(m.stance_lag)),
+    ("cpg_period", |m| Figure::Number(m.cpg_period)),
+    ("flight_time", |m| Figure::Number(m.flight_time)),
+    ("cost_of_transport", |m| Figure::Number(m.cost_of_transport)),
+];
+
+impl RunMetrics {
+    /// The figure of this name, `None` for a name not in [`FIGURES`].
+    pub fn figure(&self, name: &str) -> Option<Figure> {
+        FIGURES.iter().find(|(n, _)| *n == name).map(|(_, read)| read(self))
+    }
+}
+
+/// The kind of the figure of this name, `None` for a name not in [`FIGURES`].
+pub fn figure_kind(name: &str) -> Option<Kind> {
+    RunMetrics::default().figure(name).map(|f| f.kind())
 }
 
 /// Collects what the metrics need from each period of a run.
 pub struct MetricsAccumulator {
     contacts: [Vec<(f64, bool)>; 4],
+    /// The CPG's stance per leg ([`cpg_stance`]), sampled with `contacts`.
+    cpg_stances: [Vec<(f64, bool)>; 4],
+    /// Σ and Σ² of the trunk's height above its stance feet, and their count.
+    heave: (f64, f64, usize),
     start: Option<([f64; 3], f64)>,
     last: Option<([f64; 3], f64, f64)>,
     min_wsm: f64,
@@ -306,6 +575,8 @@ impl MetricsAccumulator {
     pub fn for_body(body_width: f64, weight: f64, period: f64) -> MetricsAccumulator {
         MetricsAccumulator {
             contacts: Default::default(),
+            cpg_stances: Default::default(),
+            heave: (0.0, 0.0, 0),
             start: None,
             last: None,
             min_wsm: f64::INFINITY,
@@ -333,6 +604,8 @@ impl MetricsAccumulator {
         if self.fell_at.is_none() {
             for (leg, c) in contact.iter().enumerate() {
                 self.contacts[leg].push((t, *c));
+                let cpg = cpg_stance(&p.cpg.legs[leg], p.cpg.phase[leg]);
+                self.cpg_stances[leg].push((t, cpg));
             }
         }
         self.start
@@ -353,6 +626,16 @@ impl MetricsAccumulator {
             let (pitch, roll) = pitch_roll(p.truth.orientation);
             self.max_pitch = self.max_pitch.max(pitch.abs());
             self.max_roll = self.max_roll.max(roll.abs());
+            let stance_z: Vec<f64> = (0..4)
+                .filter(|&l| contact[l])
+                .map(|l| p.truth.feet[l][2])
+                .collect();
+            if !stance_z.is_empty() {
+                let above = p.truth.position[2] - stance_z.iter().sum::<f64>() / stance_z.len() as f64;
+                self.heave.0 += above;
+                self.heave.1 += above * above;
+                self.heave.2 += 1;
+            }
             let toes = p.sensors.legs.map(|l| l.toe_contact);
             self.stumbles += (0..4).filter(|&l| toes[l] && !self.toes[l]).count();
             self.toes = toes;
@@ -392,6 +675,20 @@ impl MetricsAccumulator {
         let periods: Vec<f64> = stances.iter().filter_map(|s| stride_period(s)).collect();
         let stride = (periods.len() == 4).then(|| periods.iter().sum::<f64>() / 4.0);
         let duty_factors = [0, 1, 2, 3].map(|l| duty_factor(&stances[l]));
+        let cpg = [0, 1, 2, 3].map(|l| self::stances(&self.cpg_stances[l]));
+        let cpg_periods: Vec<f64> = cpg.iter().filter_map(|s| stride_period(s)).collect();
+        let cpg_period = (!cpg_periods.is_empty())
+            .then(|| cpg_periods.iter().sum::<f64>() / cpg_periods.len() as f64);
+        // The lag is measured against the CPG's own rhythm: a foot that lands half a CPG cycle off is not matched.
+        let lags: Vec<f64> = cpg_period
+            .map(|t| (0..4).filter_map(|l| stance_lag(&cpg[l], &stances[l], t)).collect())
+            .unwrap_or_default();
+        let settle = stride.and_then(|t| settle_time(&phase_history(&stances, t)));
+        let (sum, sum2, n) = self.heave;
+        let heave = (n > 1).then(|| {
+            let mean = sum / n as f64;
+            (sum2 / n as f64 - mean * mean).max(0.0).sqrt()
+        });
         let mean_duty = duty_factors
             .iter()
             .copied()
@@ -410,8 +707,17 @@ impl MetricsAccumulator {
         let duration = t1 + self.period;
         RunMetrics {
             duty_factors,
+            mean_duty,
             stride_period: stride,
             stride_frequency: stride.map(|t| 1.0 / t),
+            stride_variation: stride_variation(&stances),
+            settle_time: settle,
+            settle_cycles: settle.zip(stride).map(|(s, t)| s / t),
+            heave,
+            stance_lag: (!lags.is_empty()).then(|| lags.iter().sum::<f64>() / lags.len() as f64),
+            cpg_period,
+            flight_time: flight_time(&self.contacts),
+            fell: self.fell_at.is_some(),
             phases,
             diagonality: diag,
             gait: gait_label(phases, mean_duty),
@@ -686,5 +992,145 @@ mod tests {
             pitch.abs() < 1e-12 && (roll - 0.3).abs() < 1e-12,
             "{pitch} {roll}"
         );
+    }
+
+    fn stance(td: f64, length: f64) -> Stance {
+        Stance {
+            touchdown: td,
+            liftoff: td + length,
+        }
+    }
+
+    /// Four legs at period 0.5 s: LF at k·0.5; the others at `offsets(k)` cycles after LF's k-th touchdown.
+    fn strides(n: usize, offsets: impl Fn(usize) -> [f64; 3]) -> [Vec<Stance>; 4] {
+        let mut legs: [Vec<Stance>; 4] = Default::default();
+        for k in 0..n {
+            let t = k as f64 * 0.5;
+            legs[0].push(stance(t, 0.3));
+            for (l, o) in offsets(k).iter().enumerate() {
+                legs[l + 1].push(stance(t + o * 0.5, 0.3));
+            }
+        }
+        legs
+    }
+
+    #[test]
+    fn the_gait_settles_at_the_first_stride_from_which_the_phases_stay_in_the_final_gait() {
+        // Four strides of pronk, then a lateral-sequence walk: settled at LF's fifth touchdown, 2.0 s.
+        let legs = strides(12, |k| if k < 4 { [0.0; 3] } else { [0.75, 0.5, 0.25] });
+        let history = phase_history(&legs, 0.5);
+        assert_eq!(history.len(), 12);
+        assert_eq!(settle_time(&history), Some(2.0));
+        // A gait steady from the start settles at the first stride.
+        let steady = strides(8, |_| [0.5, 0.5, 0.0]);
+        assert_eq!(settle_time(&phase_history(&steady, 0.5)), Some(0.0));
+        // Phases that keep wandering never settle; too few strides cannot tell.
+        let wandering = strides(12, |k| [0.3 * k as f64 % 1.0, 0.5, 0.0]);
+        assert_eq!(settle_time(&phase_history(&wandering, 0.5)), None);
+        assert_eq!(settle_time(&phase_history(&strides(3, |_| [0.5; 3]), 0.5)), None);
+    }
+
+    #[test]
+    fn stride_variation_is_the_coefficient_of_variation_of_the_strides() {
+        assert!(stride_variation(&strides(8, |_| [0.5, 0.5, 0.0])).unwrap() < 1e-12);
+        // Intervals alternating 0.4 and 0.6 s: mean 0.5, standard deviation 0.1.
+        let mut legs: [Vec<Stance>; 4] = Default::default();
+        for leg in &mut legs {
+            let mut t = 0.0;
+            for k in 0..9 {
+                leg.push(stance(t, 0.2));
+                t += if k % 2 == 0 { 0.4 } else { 0.6 };
+            }
+        }
+        assert!((stride_variation(&legs).unwrap() - 0.2).abs() < 1e-12);
+        assert_eq!(stride_variation(&Default::default()), None);
+    }
+
+    #[test]
+    fn the_stance_lag_is_the_mean_distance_to_the_nearest_touchdown() {
+        let cpg: Vec<Stance> = (0..6).map(|k| stance(k as f64 * 0.5, 0.25)).collect();
+        // The foot lands 50 ms late, then once 30 ms early.
+        let foot: Vec<Stance> = (0..6)
+            .map(|k| stance(k as f64 * 0.5 + if k == 3 { -0.03 } else { 0.05 }, 0.25))
+            .collect();
+        let lag = stance_lag(&cpg, &foot, 0.5).unwrap();
+        assert!((lag - (5.0 * 0.05 + 0.03) / 6.0).abs() < 1e-12, "{lag}");
+        // A foot that never lands near a CPG stance onset gives no lag.
+        assert_eq!(stance_lag(&cpg, &[stance(9.0, 0.1)], 0.5), None);
+    }
+
+    #[test]
+    fn flights_are_the_times_all_four_feet_are_off_the_ground() {
+        // Pronking at 0.5 s: all feet down for 0.4 s, then 0.1 s of flight; once a 5 ms gap inside a stance
+        // (a bounce, not a flight).
+        let contact = |t: f64| {
+            let c = t.rem_euclid(0.5);
+            c < 0.4 && !(1.10..1.105).contains(&t)
+        };
+        let samples: Vec<(f64, bool)> = (0..3000)
+            .map(|k| (k as f64 * 1e-3, contact(k as f64 * 1e-3)))
+            .collect();
+        let all = [samples.clone(), samples.clone(), samples.clone(), samples];
+        let flight = flight_time(&all).unwrap();
+        assert!((flight - 0.1).abs() < 1.5e-3, "{flight}");
+        let walking = [0.0, 0.25, 0.5, 0.75].map(|o| pattern(1.0, 0.75, o, 3.0));
+        assert_eq!(flight_time(&walking), None, "always a foot on the ground");
+    }
+
+    #[test]
+    fn heave_is_the_spread_of_the_trunk_height_above_the_stance_feet() {
+        // The trunk bobs 1 cm (amplitude) at 2 Hz over feet that stand on a 4 cm step-up: std 0.01/√2.
+        let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
+        for k in 0..2000 {
+            let t = k as f64 * 1e-3;
+            let feet = [[0.2, 0.1, 0.04], [-0.2, 0.1, 0.0], [0.2, -0.1, 0.04], [-0.2, -0.1, 0.0]];
+            let mut p = period_at(t, 0.0, 0.0, feet, [true; 4]);
+            p.truth.position[2] = 0.22 + 0.01 * (std::f64::consts::TAU * 2.0 * t).sin();
+            m.add(&p);
+        }
+        let heave = m.finish().heave.unwrap();
+        assert!((heave - 0.01 / 2f64.sqrt()).abs() < 1e-5, "{heave}");
+    }
+
+    #[test]
+    fn cpg_stance_reads_either_model() {
+        let extensor = spinal_msgs::OscillatorState {
+            y: -0.3,
+            ..Default::default()
+        };
+        let flexor = spinal_msgs::OscillatorState {
+            y: 0.3,
+            ..Default::default()
+        };
+        assert!(cpg_stance(&extensor, 0.0) && !cpg_stance(&flexor, 0.0));
+        let silent = spinal_msgs::OscillatorState::default();
+        assert!(cpg_stance(&silent, 4.0) && !cpg_stance(&silent, 1.0), "sin φ < 0 is stance");
+    }
+
+    #[test]
+    fn every_figure_has_one_name_and_a_kind() {
+        let mut names: Vec<&str> = FIGURES.iter().map(|(n, _)| *n).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), FIGURES.len(), "a name given twice");
+        assert_eq!(figure_kind("fell"), Some(Kind::Flag));
+        assert_eq!(figure_kind("gait"), Some(Kind::Gait));
+        assert_eq!(figure_kind("heave"), Some(Kind::Number));
+        assert_eq!(figure_kind("heav"), None);
+        let m = RunMetrics {
+            fell_at: Some(2.5),
+            fell: true,
+            gait: Gait::Trot,
+            heave: Some(0.0123456),
+            ..Default::default()
+        };
+        assert_eq!(m.figure("fell_at"), Some(Figure::Number(Some(2.5))));
+        assert_eq!(m.figure("heave").unwrap().to_string(), "0.0123");
+        assert_eq!(m.figure("gait").unwrap().to_string(), "trot");
+        assert_eq!(m.figure("stride_period").unwrap().to_string(), "-");
+        assert_eq!(Figure::Number(Some(1234.4)).to_string(), "1234");
+        for g in Gait::ALL {
+            assert_eq!(serde_json::to_value(g).unwrap(), g.name(), "the serde name is the name");
+        }
     }
 }
