@@ -2,6 +2,7 @@
 
 mod compare_cmd;
 mod cpg_cmd;
+mod experiments_cmd;
 mod fmu_cmd;
 mod launch_cmd;
 mod node_cmd;
@@ -30,6 +31,9 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Runs a scenario at every point of a grid of values (`--vary KEY=A:B:N`), on all cores: CSV, JSON, success map.
     Sweep(sweep_cmd::SweepArgs),
+    /// The paper-experiment table (E1–E22): each run with and without its mechanism, on all cores; exit 1 when a
+    /// row is not reproduced.
+    Experiments(experiments_cmd::ExperimentsArgs),
     /// Runs a preset's CPG network open loop (no plant, Feed = 0) and records every neuron.
     Cpg(cpg_cmd::CpgArgs),
     /// Compares two MCAP traces signal by signal; exit 0 pass, 1 fail, 2 unreadable.
@@ -56,6 +60,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Compare(args) => return compare_cmd::execute(args),
+        Command::Experiments(args) => match experiments_cmd::execute(args) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
         Command::Run(args) => run_cmd::execute(args),
         Command::Sweep(args) => sweep_cmd::execute(args),
         Command::Cpg(args) => cpg_cmd::execute(args),

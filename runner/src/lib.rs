@@ -8,10 +8,14 @@
 //! - [`overrides`]: the one home of `key = value` changes of serde parameter trees, validated after.
 //! - [`schedule`]: the upper level's timed events, applied by [`ClosedLoop::step`] at communication points.
 //! - [`metrics`]: every locomotion figure (DESIGN.md §7); [`run`] summarizes a run with them.
+//! - [`criteria`]: expected outcomes written as criteria on those figures (`distance > 1.0`).
+//! - [`experiments`]: the paper experiments E1–E22, each run with and without its mechanism, as table rows.
 //! - [`plot`]: gait diagram, time series, Hildebrand diagram, success map, as SVG and PNG with a built-in font.
 //! - [`sweep`]: a scenario over a grid of values, in parallel, with CSV and JSON outcomes.
 //! - [`record`]: the MCAP trace of a run.
 
+pub mod criteria;
+pub mod experiments;
 pub mod metrics;
 pub mod overrides;
 pub mod plot;

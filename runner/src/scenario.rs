@@ -17,6 +17,8 @@
 //! speed = -0.8
 //! ```
 //!
+//! An `[experiment]` table (`experiments`) may stand beside these; the scenario keeps it as it is.
+//!
 //! Every fault is reported with the file, the dotted key and the reason, before anything runs.
 
 use serde::{Deserialize, Serialize};
@@ -62,6 +64,10 @@ pub struct Scenario {
     /// The upper level's command schedule.
     #[serde(default, rename = "event", skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<Event>,
+    /// An experiment file's `[experiment]` table, read by `experiments::Experiment::parse`; a run of the file alone
+    /// (`spinal run scenarios/experiments/E13.toml`) is the run with the mechanism and leaves the table aside.
+    #[serde(default, skip_serializing)]
+    pub experiment: Option<Value>,
     /// Where the scenario came from, for errors.
     #[serde(skip)]
     pub source: String,

@@ -1,0 +1,90 @@
+//! `spinal experiments [--only E10,E15] [--json FILE] [--plots DIR]`: the paper-experiment table (DESIGN.md §6),
+//! each experiment run with and without its mechanism, all runs in parallel; exit status 1 when a row is not
+//! reproduced.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use crate::progress::Progress;
+use spinal_runner::experiments;
+
+/// Where the experiment files live in the source tree, for a `spinal` run outside it.
+const SOURCE_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/experiments");
+
+#[derive(clap::Args)]
+pub struct ExperimentsArgs {
+    /// Only these experiments (comma-separated ids: E10,E15 or 10,15).
+    #[arg(long, value_delimiter = ',', value_name = "IDS")]
+    only: Vec<String>,
+    /// Also write the rows as JSON, each with a boolean `reproduced`.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Writes each experiment's plots into this directory (SVG and PNG): the gait diagram of both runs, and the
+    /// Hildebrand diagram where the experiment asks for it (E20).
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
+    /// The directory of experiment files (E*.toml); by default scenarios/experiments here, or in the source tree.
+    #[arg(long, value_name = "DIR")]
+    dir: Option<PathBuf>,
+}
+
+pub fn execute(args: ExperimentsArgs) -> Result<ExitCode, String> {
+    let dir = args.dir.clone().unwrap_or_else(|| {
+        let here = PathBuf::from("scenarios/experiments");
+        if here.is_dir() {
+            here
+        } else {
+            PathBuf::from(SOURCE_DIR)
+        }
+    });
+    let all = experiments::load_dir(&dir).map_err(|e| e.to_string())?;
+    let selected = experiments::select(all, &args.only)?;
+    let runs = 2 * selected.len();
+    let start = Instant::now();
+    let finished = AtomicUsize::new(0);
+    let progress = Mutex::new(Progress::new(runs as f64, "runs", " runs/s", 0));
+    let rows = experiments::run_all(&selected, || {
+        let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Ok(mut p) = progress.lock() {
+            p.update(n as f64);
+        }
+    });
+    if let Ok(p) = progress.lock() {
+        p.finish();
+    }
+    let wall = start.elapsed().as_secs_f64();
+    print!("{}", experiments::table(&rows));
+    let reproduced = rows.iter().filter(|r| r.reproduced).count();
+    println!(
+        "\n{reproduced} of {} reproduced; {runs} runs in {wall:.1} s on {} threads",
+        rows.len(),
+        rayon::current_num_threads()
+    );
+    for r in rows.iter().filter(|r| r.reproduced != r.recorded) {
+        println!(
+            "{}: the file records reproduced = {}, the run gives {}",
+            r.id, r.recorded, r.reproduced
+        );
+    }
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&rows).expect("rows serialize");
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(plots) = &args.plots {
+        std::fs::create_dir_all(plots).map_err(|e| format!("{}: {e}", plots.display()))?;
+        for row in &rows {
+            for (stem, figure) in row.figures() {
+                figure.save(plots, &stem)?;
+            }
+        }
+        println!("plots      {} (.svg, .png)", plots.display());
+    }
+    Ok(if reproduced == rows.len() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}

@@ -1,0 +1,722 @@
+//! The paper experiments (DESIGN.md §6, E1–E22): each an ordinary scenario file plus an `[experiment]` table that
+//! names the mechanism, the overrides that switch it off and the expected outcome of the run with it and the run
+//! without it, as criteria (`criteria`) — in the file, not in code.
+//!
+//! ```toml
+//! name = "E13 stumble on a 2 cm step"        # …the scenario as `spinal run` reads it…
+//! robot = "tekken2"
+//! preset = "tekken2-trot"
+//! duration = 8.0
+//!
+//! [experiment]
+//! id = "E13"
+//! paper = "001"                               # the seed paper (../shared/seeds/INDEX.md)
+//! mechanism = "flexor reflex on stumbling (seed 001 §3.4.1, eq. 6)"
+//! paper_outcome = "the WSM was kept relatively high (0.4–0.5) while walking over a step"
+//! reproduced = false                          # the row's known status; the test holds the run to it
+//! why = "…what happens instead…"              # required while not reproduced
+//! plots = ["gait"]                            # also "hildebrand"
+//!
+//! [experiment.without]                        # over the scenario, by dotted key (`Scenario::set`)
+//! "reflex.stumble_flexor_reflex.enabled" = false
+//!
+//! [experiment.expect]
+//! with = ["fell == false", "0.4 <= mean_wsm <= 0.5"]
+//! without = ["fell == true"]
+//! compare = ["with.stumbles < without.stumbles"]
+//! ```
+//!
+//! [`run_all`] runs every experiment with and without its mechanism, all runs in parallel (rayon, like sweeps),
+//! and gives one [`Row`] each: the outcomes, every criterion's verdict and whether the paper's outcome is
+//! reproduced. A row is reproduced when every criterion holds and both runs went to their end (a run the plant
+//! stopped, e.g. on divergence, shows nothing about the mechanism). Nothing here writes files.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use crate::criteria::{Criterion, Run, Verdict, Window};
+use crate::metrics::{MetricsAccumulator, RunMetrics};
+use crate::overrides::{self, Override};
+use crate::plot::{self, Figure};
+use crate::{Scenario, Summary, run};
+use spinal_plant::ScenarioError;
+use spinal_plant::terrain::{Feature, TerrainSpec};
+
+/// The plots an experiment can ask for.
+pub const PLOTS: &[&str] = &["gait", "hildebrand"];
+
+/// The `[experiment]` table as written.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Table {
+    id: String,
+    paper: String,
+    mechanism: String,
+    paper_outcome: String,
+    reproduced: bool,
+    #[serde(default)]
+    why: Option<String>,
+    #[serde(default = "default_plots")]
+    plots: Vec<String>,
+    without: serde_json::Map<String, serde_json::Value>,
+    expect: Expect,
+}
+
+fn default_plots() -> Vec<String> {
+    vec!["gait".into()]
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Expect {
+    #[serde(default)]
+    with: Vec<String>,
+    #[serde(default)]
+    without: Vec<String>,
+    #[serde(default)]
+    compare: Vec<String>,
+}
+
+/// One paper experiment, loaded and checked.
+#[derive(Clone, Debug)]
+pub struct Experiment {
+    /// `E1` … `E22`, as DESIGN.md §6 numbers them.
+    pub id: String,
+    /// The seed paper's number (`000` … `004`).
+    pub paper: String,
+    pub mechanism: String,
+    /// What the paper reports, quoted.
+    pub paper_outcome: String,
+    /// The row's known status, as the file records it.
+    pub recorded: bool,
+    /// What happens while it is not reproduced.
+    pub why: Option<String>,
+    pub plots: Vec<String>,
+    /// The run with the mechanism (the file's scenario) and without it (the overrides applied).
+    pub with: Scenario,
+    pub without: Scenario,
+    /// The overrides that switch the mechanism off, as written.
+    pub switched_off: Vec<Override>,
+    /// The criteria on the run with, the run without, and between the two.
+    pub expect_with: Vec<Criterion>,
+    pub expect_without: Vec<Criterion>,
+    pub compare: Vec<Criterion>,
+    /// Where it came from, for errors.
+    pub source: String,
+}
+
+fn fault(file: &str, key: &str, reason: impl Into<String>) -> ScenarioError {
+    ScenarioError {
+        file: file.into(),
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+impl Experiment {
+    /// Reads an experiment file: the scenario (everything but `[experiment]`) as `Scenario::parse` reads it, then
+    /// the table. Every fault names the file, the key and the reason.
+    pub fn parse(text: &str, source: &str) -> Result<Experiment, ScenarioError> {
+        let mut with = Scenario::parse(text, source)?;
+        let table = with.experiment.take().ok_or_else(|| {
+            fault(
+                source,
+                "experiment",
+                "missing: an experiment file is a scenario with an [experiment] table",
+            )
+        })?;
+        let t: Table = serde_path_to_error::deserialize(table).map_err(|e| {
+            let path = e.path().to_string();
+            let key = if path == "." {
+                "experiment".to_string()
+            } else {
+                format!("experiment.{path}")
+            };
+            fault(source, &key, e.into_inner().to_string())
+        })?;
+        let digits = t.id.strip_prefix('E').unwrap_or_default();
+        if digits.is_empty() || digits.starts_with('0') || !digits.bytes().all(|b| b.is_ascii_digit())
+        {
+            return Err(fault(
+                source,
+                "experiment.id",
+                format!("'{}' is not an id of DESIGN.md §6 (E1, E2, …)", t.id),
+            ));
+        }
+        if !(t.paper.len() == 3 && t.paper.bytes().all(|b| b.is_ascii_digit())) {
+            return Err(fault(
+                source,
+                "experiment.paper",
+                format!("'{}' is not a seed number (000, 001, …)", t.paper),
+            ));
+        }
+        let why = t.why.filter(|w| !w.trim().is_empty());
+        if !t.reproduced && why.is_none() {
+            return Err(fault(
+                source,
+                "experiment.why",
+                "missing: a row that is not reproduced says what happens instead",
+            ));
+        }
+        if let Some(p) = t.plots.iter().find(|p| !PLOTS.contains(&p.as_str())) {
+            return Err(fault(
+                source,
+                "experiment.plots",
+                format!("unknown plot '{p}' (known: {})", PLOTS.join(", ")),
+            ));
+        }
+        let switched_off = overrides::flatten(&t.without);
+        if switched_off.is_empty() {
+            return Err(fault(
+                source,
+                "experiment.without",
+                "empty: give the overrides that switch the mechanism off",
+            ));
+        }
+        let mut without = with.clone();
+        for o in &switched_off {
+            without.set(o).map_err(|e| {
+                let reason = if e.key == o.key || e.key == format!("controller.{}", o.key) {
+                    e.reason
+                } else {
+                    format!("{}: {}", e.key, e.reason)
+                };
+                fault(source, &format!("experiment.without.{}", o.key), reason)
+            })?;
+        }
+        // Overrides that only restate the preset's values switch nothing off.
+        let bare = |s: &Scenario| Scenario {
+            text: String::new(),
+            controller: Default::default(),
+            ..s.clone()
+        };
+        if bare(&with) == bare(&without) && with.controller_params()? == without.controller_params()? {
+            return Err(fault(
+                source,
+                "experiment.without",
+                "changes nothing: every value given is already the scenario's",
+            ));
+        }
+        let criteria = |list: &[String], run: Option<Run>, key: &str| {
+            list.iter()
+                .enumerate()
+                .map(|(i, text)| {
+                    Criterion::parse(text, run, with.duration).map_err(|reason| {
+                        fault(
+                            source,
+                            &format!("experiment.expect.{key}[{i}]"),
+                            format!("'{text}': {reason}"),
+                        )
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()
+        };
+        let expect_with = criteria(&t.expect.with, Some(Run::With), "with")?;
+        let expect_without = criteria(&t.expect.without, Some(Run::Without), "without")?;
+        let compare = criteria(&t.expect.compare, None, "compare")?;
+        if expect_with.is_empty() && expect_without.is_empty() && compare.is_empty() {
+            return Err(fault(
+                source,
+                "experiment.expect",
+                "empty: the expected outcome is the point of the file",
+            ));
+        }
+        Ok(Experiment {
+            id: t.id,
+            paper: t.paper,
+            mechanism: t.mechanism,
+            paper_outcome: t.paper_outcome,
+            recorded: t.reproduced,
+            why,
+            plots: t.plots,
+            with,
+            without,
+            switched_off,
+            expect_with,
+            expect_without,
+            compare,
+            source: source.to_string(),
+        })
+    }
+
+    pub fn load(path: &Path) -> Result<Experiment, ScenarioError> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| fault(&source, "-", format!("cannot read: {e}")))?;
+        Experiment::parse(&text, &source)
+    }
+
+    /// The number of the id (E7 → 7), for ordering and `--only`.
+    pub fn number(&self) -> u32 {
+        number_of(&self.id).expect("ids are checked on loading")
+    }
+
+    fn criteria(&self) -> impl Iterator<Item = &Criterion> {
+        self.expect_with
+            .iter()
+            .chain(&self.expect_without)
+            .chain(&self.compare)
+    }
+
+    /// The windows each run's criteria read (without repeats).
+    fn windows(&self, of: Run) -> Vec<Window> {
+        let mut out: Vec<Window> = Vec::new();
+        for r in self.criteria().flat_map(|c| c.references()) {
+            if let Some(w) = r.window
+                && r.run == of
+                && !out.contains(&w)
+            {
+                out.push(w);
+            }
+        }
+        out
+    }
+}
+
+/// `E7`, `e07` or `7` → 7.
+pub fn number_of(id: &str) -> Option<u32> {
+    let digits = id.trim().trim_start_matches(['E', 'e']);
+    digits.parse().ok().filter(|n| *n > 0)
+}
+
+/// The experiment files of a directory (`E*.toml`), loaded and ordered by number; two files with one id are an
+/// error.
+pub fn load_dir(dir: &Path) -> Result<Vec<Experiment>, ScenarioError> {
+    let source = dir.display().to_string();
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| fault(&source, "-", format!("cannot read the directory: {e}")))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "toml")
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with('E'))
+        })
+        .collect();
+    paths.sort();
+    let mut out: Vec<Experiment> = paths
+        .iter()
+        .map(|p| Experiment::load(p))
+        .collect::<Result<_, _>>()?;
+    out.sort_by_key(Experiment::number);
+    if let Some(w) = out.windows(2).find(|w| w[0].number() == w[1].number()) {
+        return Err(fault(
+            &w[1].source,
+            "experiment.id",
+            format!("{} is also the id of {}", w[1].id, w[0].source),
+        ));
+    }
+    Ok(out)
+}
+
+/// The experiments whose ids are in `only` (`E10,E15` or `10,15`); every id asked for must exist.
+pub fn select(experiments: Vec<Experiment>, only: &[String]) -> Result<Vec<Experiment>, String> {
+    if only.is_empty() {
+        return Ok(experiments);
+    }
+    let wanted: Vec<u32> = only
+        .iter()
+        .map(|id| number_of(id).ok_or_else(|| format!("--only: '{id}' is not an experiment id")))
+        .collect::<Result<_, _>>()?;
+    if let Some(missing) = wanted
+        .iter()
+        .find(|n| !experiments.iter().any(|e| e.number() == **n))
+    {
+        return Err(format!("--only: there is no experiment E{missing}"));
+    }
+    Ok(experiments
+        .into_iter()
+        .filter(|e| wanted.contains(&e.number()))
+        .collect())
+}
+
+/// One run of an experiment: its summary and the figures over the windows its criteria read.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub summary: Summary,
+    windows: Vec<(Window, RunMetrics)>,
+}
+
+impl Outcome {
+    fn metrics(&self, window: Option<Window>) -> RunMetrics {
+        match window {
+            None => self.summary.metrics.clone(),
+            // A window the run never reached (it stopped before) reads as an empty run; the row is then not
+            // reproduced anyway, since the run stopped.
+            Some(w) => self
+                .windows
+                .iter()
+                .find(|(x, _)| *x == w)
+                .map(|(_, m)| m.clone())
+                .unwrap_or_default(),
+        }
+    }
+
+    /// A short account: how far, how fast, in which gait, or when it fell or stopped.
+    pub fn describe(&self) -> String {
+        let s = &self.summary;
+        let m = &s.metrics;
+        let travel = format!("{:.2} m, {:.2} m/s, {}", m.distance, m.mean_speed, m.gait.name());
+        match (&s.stopped, m.fell_at) {
+            // The plant's reasons run long; the first clause says what (the JSON rows keep the whole summary).
+            (Some(reason), _) => {
+                let what = reason.split(" (").next().unwrap_or(reason);
+                format!("stopped at {:.2} s ({what}); {travel}", s.duration)
+            }
+            (None, Some(t)) => format!("fell at {t:.2} s; {travel}"),
+            (None, None) => format!("no fall; {travel}"),
+        }
+    }
+}
+
+/// Runs a scenario once, with accumulators for the windows.
+pub fn run_with_windows(scenario: &Scenario, windows: &[Window]) -> Result<Outcome, String> {
+    let mut accumulators: Vec<Option<MetricsAccumulator>> = windows.iter().map(|_| None).collect();
+    let summary = run(scenario, |p, plant| {
+        let t = p.truth.time;
+        for (w, acc) in windows.iter().zip(accumulators.iter_mut()) {
+            if w.start <= t && t < w.end {
+                acc.get_or_insert_with(|| MetricsAccumulator::new(plant, scenario.control_period))
+                    .add(&p);
+            }
+        }
+    })
+    .map_err(|e| e.to_string())?;
+    Ok(Outcome {
+        summary,
+        windows: windows
+            .iter()
+            .zip(accumulators)
+            .filter_map(|(w, acc)| Some((*w, acc?.finish())))
+            .collect(),
+    })
+}
+
+/// One line of the reproduction table.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub id: String,
+    pub paper: String,
+    pub robot: String,
+    pub terrain: String,
+    pub mechanism: String,
+    pub paper_outcome: String,
+    /// The overrides that switch the mechanism off, `key = value`.
+    pub without_overrides: Vec<String>,
+    pub with: String,
+    pub without: String,
+    /// Every criterion, in the file's order (with, without, compare), with the figures it read.
+    pub verdicts: Vec<Verdict>,
+    /// Every criterion holds and both runs reached their end.
+    pub reproduced: bool,
+    /// The status the file records, and why it is not reproduced.
+    pub recorded: bool,
+    pub why: Option<String>,
+    #[serde(skip)]
+    pub outcomes: Option<(Outcome, Outcome)>,
+    /// A run that could not start (setup error).
+    pub error: Option<String>,
+    #[serde(skip)]
+    pub plots: Vec<String>,
+}
+
+impl Row {
+    fn new(e: &Experiment, result: Result<(Outcome, Outcome), String>) -> Row {
+        let mut row = Row {
+            id: e.id.clone(),
+            paper: e.paper.clone(),
+            robot: e.with.robot.clone(),
+            terrain: describe_terrain(&e.with.terrain),
+            mechanism: e.mechanism.clone(),
+            paper_outcome: e.paper_outcome.clone(),
+            without_overrides: e
+                .switched_off
+                .iter()
+                .map(|o| format!("{} = {}", o.key, o.value))
+                .collect(),
+            with: String::new(),
+            without: String::new(),
+            verdicts: Vec::new(),
+            reproduced: false,
+            recorded: e.recorded,
+            why: e.why.clone(),
+            outcomes: None,
+            error: None,
+            plots: e.plots.clone(),
+        };
+        match result {
+            Err(reason) => {
+                row.with = "could not run".into();
+                row.without = "could not run".into();
+                row.error = Some(reason);
+            }
+            Ok((with, without)) => {
+                let metrics = |run: Run, window: Option<Window>| match run {
+                    Run::With => with.metrics(window),
+                    Run::Without => without.metrics(window),
+                };
+                row.verdicts = e.criteria().map(|c| c.evaluate(&metrics)).collect();
+                let complete = with.summary.stopped.is_none() && without.summary.stopped.is_none();
+                row.reproduced = complete && row.verdicts.iter().all(|v| v.holds);
+                row.with = with.describe();
+                row.without = without.describe();
+                row.outcomes = Some((with, without));
+            }
+        }
+        row
+    }
+
+    /// The row's plots, as (file stem, figure): the gait diagram of each run, and the Hildebrand diagram of the
+    /// two when the experiment asks for it.
+    pub fn figures(&self) -> Vec<(String, Figure)> {
+        let Some((with, without)) = &self.outcomes else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        let runs = [("with", with), ("without", without)];
+        if self.plots.iter().any(|p| p == "gait") {
+            for (name, o) in runs {
+                let title = format!("{} {name}: {}", self.id, self.mechanism);
+                out.push((
+                    format!("{}-{name}-gait", self.id),
+                    plot::gait_diagram(&o.summary.stances, o.summary.duration, &title),
+                ));
+            }
+        }
+        if self.plots.iter().any(|p| p == "hildebrand") {
+            let points: Vec<(f64, f64)> = runs
+                .iter()
+                .filter_map(|(_, o)| {
+                    let m = &o.summary.metrics;
+                    Some((m.mean_duty?, m.diagonality?))
+                })
+                .collect();
+            let title = format!("{}: Hildebrand, with and without", self.id);
+            out.push((
+                format!("{}-hildebrand", self.id),
+                plot::hildebrand(&title, &points),
+            ));
+        }
+        out
+    }
+}
+
+/// Every experiment with and without its mechanism, the runs in parallel; `done` after each run.
+pub fn run_all(experiments: &[Experiment], done: impl Fn() + Sync) -> Vec<Row> {
+    let jobs: Vec<(usize, Run)> = (0..experiments.len())
+        .flat_map(|i| [(i, Run::With), (i, Run::Without)])
+        .collect();
+    let outcomes: Vec<Result<Outcome, String>> = jobs
+        .par_iter()
+        .map(|&(i, which)| {
+            let e = &experiments[i];
+            let scenario = match which {
+                Run::With => &e.with,
+                Run::Without => &e.without,
+            };
+            let out = run_with_windows(scenario, &e.windows(which))
+                .map_err(|reason| format!("{} {}: {reason}", e.id, which.name()));
+            done();
+            out
+        })
+        .collect();
+    let mut outcomes = outcomes.into_iter();
+    experiments
+        .iter()
+        .map(|e| {
+            let (with, without) = (outcomes.next(), outcomes.next());
+            let pair = match (with, without) {
+                (Some(Ok(a)), Some(Ok(b))) => Ok((a, b)),
+                (Some(Err(r)), _) | (_, Some(Err(r))) => Err(r),
+                _ => unreachable!("two runs per experiment"),
+            };
+            Row::new(e, pair)
+        })
+        .collect()
+}
+
+/// The terrain in a few words: `flat`, `box 30 mm at 1.00 m`, `slope 12° from 0.50 m`, …
+pub fn describe_terrain(t: &TerrainSpec) -> String {
+    let mm = |m: f64| format!("{:.0} mm", m * 1000.0);
+    let mut parts = Vec::new();
+    if t.ground.pitch_deg != 0.0 {
+        parts.push(format!("ground pitch {}°", t.ground.pitch_deg));
+    }
+    if t.ground.roll_deg != 0.0 {
+        parts.push(format!("side slope {}° (right down)", t.ground.roll_deg));
+    }
+    for f in &t.features {
+        parts.push(match f {
+            Feature::Step { at, height } if *height >= 0.0 => {
+                format!("step up {} at {at:.2} m", mm(*height))
+            }
+            Feature::Step { at, height } => format!("step down {} at {at:.2} m", mm(-height)),
+            Feature::Slope {
+                start, pitch_deg, ..
+            } => format!("slope {pitch_deg}° from {start:.2} m"),
+            Feature::Bump { at, height, .. } => format!("bump {} at {at:.2} m", mm(*height)),
+            Feature::Box { center, size } => format!(
+                "box {} × {} at {:.2} m",
+                mm(size[2]),
+                mm(size[0]),
+                center[0] - size[0] / 2.0
+            ),
+            Feature::Pebbles { max_size, .. } => format!("pebbles to {}", mm(*max_size)),
+            Feature::Hc { max_height, .. } => format!("HC terrain to {}", mm(*max_height)),
+            Feature::Heightfield { .. } => "heightfield".to_string(),
+        });
+    }
+    if parts.is_empty() {
+        "flat".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+/// The reproduction table as Markdown: one row per experiment.
+pub fn table(rows: &[Row]) -> String {
+    let cell = |s: &str| s.replace('|', "\\|").replace('\n', " ");
+    let mut out = String::from(
+        "| id | seed | robot | terrain | mechanism (off: overrides) | with | without | figures | reproduced |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let figures: Vec<String> = r
+            .verdicts
+            .iter()
+            .map(|v| format!("{} {}", if v.holds { "✓" } else { "✗" }, v.shown))
+            .collect();
+        let figures = match &r.error {
+            Some(e) => e.clone(),
+            None => figures.join("; "),
+        };
+        let status = match (r.reproduced, r.reproduced == r.recorded) {
+            (true, true) => "yes".to_string(),
+            (false, true) => "no".to_string(),
+            (now, false) => format!(
+                "{} (the file records {}: update it)",
+                if now { "yes" } else { "no" },
+                if r.recorded { "yes" } else { "no" }
+            ),
+        };
+        out += &format!(
+            "| {} | {} | {} | {} | {} (off: {}) | {} | {} | {} | {} |\n",
+            cell(&r.id),
+            cell(&r.paper),
+            cell(&r.robot),
+            cell(&r.terrain),
+            cell(&r.mechanism),
+            cell(&r.without_overrides.join(", ")),
+            cell(&r.with),
+            cell(&r.without),
+            cell(&figures),
+            status
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "t"
+robot = "tekken2"
+preset = "tekken2-trot"
+duration = 0.3
+
+[experiment]
+id = "E13"
+paper = "001"
+mechanism = "flexor reflex on stumbling"
+paper_outcome = "WSM 0.4–0.5"
+reproduced = false
+why = "falls"
+
+[experiment.without]
+"reflex.stumble_flexor_reflex.enabled" = false
+
+[experiment.expect]
+with = ["fell == false", "distance@0.1..0.3 > -1"]
+without = ["fell == false"]
+compare = ["with.stumbles <= without.stumbles"]
+"#;
+
+    fn fails(from: &str, to: &str) -> ScenarioError {
+        assert!(GOOD.contains(from), "{from}");
+        Experiment::parse(&GOOD.replacen(from, to, 1), "x.toml").unwrap_err()
+    }
+
+    #[test]
+    fn an_experiment_file_is_a_scenario_and_its_table() {
+        let e = Experiment::parse(GOOD, "x.toml").unwrap();
+        assert_eq!((e.id.as_str(), e.number(), e.paper.as_str()), ("E13", 13, "001"));
+        assert!(e.with.controller_params().unwrap().reflex.unwrap().stumble_flexor_reflex.enabled);
+        assert!(!e.without.controller_params().unwrap().reflex.unwrap().stumble_flexor_reflex.enabled);
+        assert_eq!(e.windows(Run::With), vec![Window { start: 0.1, end: 0.3 }]);
+        assert!(e.windows(Run::Without).is_empty());
+        assert!(e.with.text.contains("[experiment]"), "the trace keeps the whole file");
+    }
+
+    #[test]
+    fn faults_name_the_file_the_key_and_the_reason() {
+        let e = fails("\"fell == false\", ", "\"fel == false\", ");
+        assert_eq!((e.file.as_str(), e.key.as_str()), ("x.toml", "experiment.expect.with[0]"));
+        assert!(e.reason.contains("'fel == false': unknown figure 'fel'"), "{e}");
+        let e = fails("compare = [\"with.stumbles", "compare = [\"stumbles");
+        assert_eq!(e.key, "experiment.expect.compare[0]");
+        let e = fails("stumble_flexor_reflex.enabled\"", "stumble_flexor_reflex.enabld\"");
+        assert_eq!(e.key, "experiment.without.reflex.stumble_flexor_reflex.enabld");
+        assert!(e.reason.contains("no 'enabld'"), "{e}");
+        let e = fails("= false\n\n[experiment.expect]", "= true\n\n[experiment.expect]");
+        assert_eq!(e.key, "experiment.without");
+        assert!(e.reason.contains("changes nothing"), "{e}");
+        let e = fails("why = \"falls\"\n", "");
+        assert_eq!(e.key, "experiment.why");
+        let e = fails("id = \"E13\"", "id = \"13\"");
+        assert_eq!(e.key, "experiment.id");
+        let e = fails("paper = \"001\"", "paper = \"1\"");
+        assert_eq!(e.key, "experiment.paper");
+        let e = fails("reproduced = false", "reproduced = false\nplot = 1");
+        assert_eq!(e.key, "experiment.plot");
+        assert!(e.reason.contains("unknown field `plot`"), "{e}");
+        let e = fails("reproduced = false", "reproduced = false\nplots = [\"bode\"]");
+        assert_eq!(e.key, "experiment.plots");
+        let e = fails("0.1..0.3", "0.1..0.4");
+        assert!(e.reason.contains("window"), "{e}");
+        let e = fails("[experiment]", "[experimnt]");
+        assert_eq!(e.key, "experimnt", "{e}");
+        let scenario_alone = &GOOD[..GOOD.find("[experiment]").unwrap()];
+        let e = Experiment::parse(scenario_alone, "x.toml").unwrap_err();
+        assert_eq!(e.key, "experiment");
+        assert!(e.reason.contains("missing"), "{e}");
+        assert!(Scenario::parse(GOOD, "x.toml").is_ok(), "the file runs alone as a scenario");
+        let e = fails("duration = 0.3", "duration = 0.3\ndurtion = 1");
+        assert_eq!(e.key, "durtion", "the scenario part is checked as a scenario");
+    }
+
+    #[test]
+    fn ids_select_experiments() {
+        assert_eq!(number_of("E7"), Some(7));
+        assert_eq!(number_of("e07"), Some(7));
+        assert_eq!(number_of("7"), Some(7));
+        assert_eq!(number_of("E"), None);
+        let e = Experiment::parse(GOOD, "x.toml").unwrap();
+        assert_eq!(select(vec![e.clone()], &["E13".into()]).unwrap().len(), 1);
+        assert!(select(vec![e.clone()], &["E14".into()]).unwrap_err().contains("no experiment E14"));
+        assert!(select(vec![e], &["x".into()]).unwrap_err().contains("'x'"));
+    }
+
+    #[test]
+    fn terrain_in_words() {
+        let t: TerrainSpec = spinal_plant::scenario::parse_toml(
+            "[[feature]]\nkind = \"step\"\nat = 1.0\nheight = -0.07\n[[feature]]\nkind = \"box\"\ncenter = [1.0, 0.0, 0.015]\nsize = [0.04, 1.0, 0.03]\n",
+            "t",
+        )
+        .unwrap();
+        assert_eq!(describe_terrain(&t), "step down 70 mm at 1.00 m, box 30 mm × 40 mm at 0.98 m");
+        assert_eq!(describe_terrain(&TerrainSpec::default()), "flat");
+    }
+}
