@@ -158,8 +158,22 @@ fn print_summary(s: &Summary) {
         opt(m.stride_period, 3),
         opt(m.diagonality, 1)
     );
+    outln!(
+        out,
+        "rhythm     CPG period {} s, stride variation {}, settled at {} s ({} strides), flights {} s",
+        opt(m.cpg_period, 3),
+        opt(m.stride_variation, 2),
+        opt(m.settle_time, 2),
+        opt(m.settle_cycles, 1),
+        opt(m.flight_time, 3)
+    );
     let duty: Vec<String> = m.duty_factors.iter().map(|d| opt(*d, 2)).collect();
-    outln!(out, "duty       {} (LF LH RF RH)", duty.join(" "));
+    outln!(
+        out,
+        "duty       {} (LF LH RF RH), mean {}",
+        duty.join(" "),
+        opt(m.mean_duty, 2)
+    );
     let phases = m.phases.map_or("-".to_string(), |p| {
         format!("{:.2} {:.2} {:.2}", p[0], p[1], p[2])
     });
@@ -177,7 +191,17 @@ fn print_summary(s: &Summary) {
         m.max_roll
     );
     outln!(out, "stumbles   {}", m.stumbles);
-    outln!(out, "slip       {:.3} m/s mean in stance", m.stance_slip);
+    outln!(
+        out,
+        "slip       {:.3} m/s mean in stance; CPG stance to touchdown {} s mean lag",
+        m.stance_slip,
+        opt(m.stance_lag, 3)
+    );
+    outln!(
+        out,
+        "heave      {} m (trunk height above the stance feet, std)",
+        opt(m.heave, 4)
+    );
     outln!(out, "CoT        {}", opt(m.cost_of_transport, 2));
     match m.fell_at {
         Some(t) => outln!(out, "fall       at {t:.3} s"),

@@ -321,12 +321,20 @@ impl Criterion {
                 }
                 Form::Compare(a, *op, b)
             }
-            [Token::Number(lo), Token::Op(o1), Token::Word(x), Token::Op(o2), Token::Number(hi)] => {
+            [
+                Token::Number(lo),
+                Token::Op(o1),
+                Token::Word(x),
+                Token::Op(o2),
+                Token::Number(hi),
+            ] => {
                 if !(matches!(o1, Op::Lt | Op::Le) && matches!(o2, Op::Lt | Op::Le)) {
                     return Err("a band is written LOW <= figure <= HIGH (or with <)".into());
                 }
                 if lo >= hi {
-                    return Err(format!("the band's low end {lo} is not below its high end {hi}"));
+                    return Err(format!(
+                        "the band's low end {lo} is not below its high end {hi}"
+                    ));
                 }
                 let r = reference(x, run, duration)?;
                 if r.kind != Kind::Number {
@@ -334,12 +342,19 @@ impl Criterion {
                 }
                 Form::Band(*lo, *o1, r, *o2, *hi)
             }
-            [Token::Word(x), Token::Word(is_in), Token::Open, rest @ .., Token::Close]
-                if is_in == "in" =>
-            {
+            [
+                Token::Word(x),
+                Token::Word(is_in),
+                Token::Open,
+                rest @ ..,
+                Token::Close,
+            ] if is_in == "in" => {
                 let r = reference(x, run, duration)?;
                 if r.kind != Kind::Gait {
-                    return Err(format!("'{}' is not a gait label: `in` takes labels", r.name));
+                    return Err(format!(
+                        "'{}' is not a gait label: `in` takes labels",
+                        r.name
+                    ));
                 }
                 let mut labels = Vec::new();
                 for (i, t) in rest.iter().enumerate() {
@@ -403,34 +418,35 @@ impl Criterion {
             .alternatives
             .iter()
             .map(|form| match form {
-            Form::Compare(a, op, b) => {
-                let holds = match (value(a), value(b)) {
-                    (Figure::Number(Some(x)), Figure::Number(Some(y))) => op.holds(x, y),
-                    (Figure::Flag(x), Figure::Flag(y)) => op.holds(x, y),
-                    (Figure::Gait(x), Figure::Gait(y)) => op.holds(x.name(), y.name()),
-                    _ => false,
-                };
-                (holds, format!("{} {} {}", show(a), op.text(), show(b)))
-            }
-            Form::Band(lo, o1, r, o2, hi) => {
-                let holds = match read(r) {
-                    Figure::Number(Some(x)) => o1.holds(*lo, x) && o2.holds(x, *hi),
-                    _ => false,
-                };
-                let x = Operand::Figure(r.clone());
-                (
-                    holds,
-                    format!("{lo} {} {} {} {hi}", o1.text(), show(&x), o2.text()),
-                )
-            }
-            Form::OneOf(r, labels) => {
-                let holds = matches!(read(r), Figure::Gait(g) if labels.contains(&g));
-                let names: Vec<String> = labels.iter().map(|g| format!("'{}'", g.name())).collect();
-                (
-                    holds,
-                    format!("{}={} in [{}]", r.text, read(r), names.join(", ")),
-                )
-            }
+                Form::Compare(a, op, b) => {
+                    let holds = match (value(a), value(b)) {
+                        (Figure::Number(Some(x)), Figure::Number(Some(y))) => op.holds(x, y),
+                        (Figure::Flag(x), Figure::Flag(y)) => op.holds(x, y),
+                        (Figure::Gait(x), Figure::Gait(y)) => op.holds(x.name(), y.name()),
+                        _ => false,
+                    };
+                    (holds, format!("{} {} {}", show(a), op.text(), show(b)))
+                }
+                Form::Band(lo, o1, r, o2, hi) => {
+                    let holds = match read(r) {
+                        Figure::Number(Some(x)) => o1.holds(*lo, x) && o2.holds(x, *hi),
+                        _ => false,
+                    };
+                    let x = Operand::Figure(r.clone());
+                    (
+                        holds,
+                        format!("{lo} {} {} {} {hi}", o1.text(), show(&x), o2.text()),
+                    )
+                }
+                Form::OneOf(r, labels) => {
+                    let holds = matches!(read(r), Figure::Gait(g) if labels.contains(&g));
+                    let names: Vec<String> =
+                        labels.iter().map(|g| format!("'{}'", g.name())).collect();
+                    (
+                        holds,
+                        format!("{}={} in [{}]", r.text, read(r), names.join(", ")),
+                    )
+                }
             })
             .collect();
         Verdict {
@@ -468,7 +484,13 @@ mod tests {
                 ..Default::default()
             },
             (Run::With, Some(w)) => {
-                assert_eq!(w, Window { start: 5.0, end: 10.0 });
+                assert_eq!(
+                    w,
+                    Window {
+                        start: 5.0,
+                        end: 10.0
+                    }
+                );
                 RunMetrics {
                     distance: 1.2,
                     ..Default::default()
@@ -500,7 +522,11 @@ mod tests {
         assert!(holds(with("gait in ['walk_ls', 'trot']")));
         assert!(!holds(with("gait in ['pace']")));
         assert!(holds(with("distance@5..10 > 1.0")));
-        assert!(holds(Criterion::parse("fell == true", Some(Run::Without), 10.0)));
+        assert!(holds(Criterion::parse(
+            "fell == true",
+            Some(Run::Without),
+            10.0
+        )));
         // A figure the run did not give fails.
         assert!(!holds(with("stride_period > 0")));
         assert!(!holds(with("0 < stride_period < 1")));
@@ -520,8 +546,13 @@ mod tests {
         assert!(holds(compare("without.fell_at < 2.5")));
         assert!(holds(compare("with.fell == true or with.distance > 2")));
         assert!(!holds(compare("with.fell == true or without.distance > 2")));
-        let v = compare("with.fell == true or without.distance > 2").unwrap().evaluate(&runs);
-        assert_eq!(v.shown, "with.fell=false == true or without.distance=0.500 > 2");
+        let v = compare("with.fell == true or without.distance > 2")
+            .unwrap()
+            .evaluate(&runs);
+        assert_eq!(
+            v.shown,
+            "with.fell=false == true or without.distance=0.500 > 2"
+        );
         let v = with("2.5 <= distance <= 3.5").unwrap().evaluate(&runs);
         assert_eq!(v.shown, "2.5 <= distance=3.00 <= 3.5");
     }

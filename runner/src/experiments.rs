@@ -136,7 +136,9 @@ impl Experiment {
             fault(source, &key, e.into_inner().to_string())
         })?;
         let digits = t.id.strip_prefix('E').unwrap_or_default();
-        if digits.is_empty() || digits.starts_with('0') || !digits.bytes().all(|b| b.is_ascii_digit())
+        if digits.is_empty()
+            || digits.starts_with('0')
+            || !digits.bytes().all(|b| b.is_ascii_digit())
         {
             return Err(fault(
                 source,
@@ -191,7 +193,9 @@ impl Experiment {
             controller: Default::default(),
             ..s.clone()
         };
-        if bare(&with) == bare(&without) && with.controller_params()? == without.controller_params()? {
+        if bare(&with) == bare(&without)
+            && with.controller_params()? == without.controller_params()?
+        {
             return Err(fault(
                 source,
                 "experiment.without",
@@ -357,7 +361,12 @@ impl Outcome {
     pub fn describe(&self) -> String {
         let s = &self.summary;
         let m = &s.metrics;
-        let travel = format!("{:.2} m, {:.2} m/s, {}", m.distance, m.mean_speed, m.gait.name());
+        let travel = format!(
+            "{:.2} m, {:.2} m/s, {}",
+            m.distance,
+            m.mean_speed,
+            m.gait.name()
+        );
         match (&s.stopped, m.fell_at) {
             // The plant's reasons run long; the first clause says what (the JSON rows keep the whole summary).
             (Some(reason), _) => {
@@ -477,7 +486,7 @@ impl Row {
         let runs = [("with", with), ("without", without)];
         if self.plots.iter().any(|p| p == "gait") {
             for (name, o) in runs {
-                let title = format!("{} {name}: {}", self.id, self.mechanism);
+                let title = format!("{}, {name}", o.summary.scenario);
                 out.push((
                     format!("{}-{name}-gait", self.id),
                     plot::gait_diagram(&o.summary.stances, o.summary.duration, &title),
@@ -652,25 +661,68 @@ compare = ["with.stumbles <= without.stumbles"]
     #[test]
     fn an_experiment_file_is_a_scenario_and_its_table() {
         let e = Experiment::parse(GOOD, "x.toml").unwrap();
-        assert_eq!((e.id.as_str(), e.number(), e.paper.as_str()), ("E13", 13, "001"));
-        assert!(e.with.controller_params().unwrap().reflex.unwrap().stumble_flexor_reflex.enabled);
-        assert!(!e.without.controller_params().unwrap().reflex.unwrap().stumble_flexor_reflex.enabled);
-        assert_eq!(e.windows(Run::With), vec![Window { start: 0.1, end: 0.3 }]);
+        assert_eq!(
+            (e.id.as_str(), e.number(), e.paper.as_str()),
+            ("E13", 13, "001")
+        );
+        assert!(
+            e.with
+                .controller_params()
+                .unwrap()
+                .reflex
+                .unwrap()
+                .stumble_flexor_reflex
+                .enabled
+        );
+        assert!(
+            !e.without
+                .controller_params()
+                .unwrap()
+                .reflex
+                .unwrap()
+                .stumble_flexor_reflex
+                .enabled
+        );
+        assert_eq!(
+            e.windows(Run::With),
+            vec![Window {
+                start: 0.1,
+                end: 0.3
+            }]
+        );
         assert!(e.windows(Run::Without).is_empty());
-        assert!(e.with.text.contains("[experiment]"), "the trace keeps the whole file");
+        assert!(
+            e.with.text.contains("[experiment]"),
+            "the trace keeps the whole file"
+        );
     }
 
     #[test]
     fn faults_name_the_file_the_key_and_the_reason() {
         let e = fails("\"fell == false\", ", "\"fel == false\", ");
-        assert_eq!((e.file.as_str(), e.key.as_str()), ("x.toml", "experiment.expect.with[0]"));
-        assert!(e.reason.contains("'fel == false': unknown figure 'fel'"), "{e}");
+        assert_eq!(
+            (e.file.as_str(), e.key.as_str()),
+            ("x.toml", "experiment.expect.with[0]")
+        );
+        assert!(
+            e.reason.contains("'fel == false': unknown figure 'fel'"),
+            "{e}"
+        );
         let e = fails("compare = [\"with.stumbles", "compare = [\"stumbles");
         assert_eq!(e.key, "experiment.expect.compare[0]");
-        let e = fails("stumble_flexor_reflex.enabled\"", "stumble_flexor_reflex.enabld\"");
-        assert_eq!(e.key, "experiment.without.reflex.stumble_flexor_reflex.enabld");
+        let e = fails(
+            "stumble_flexor_reflex.enabled\"",
+            "stumble_flexor_reflex.enabld\"",
+        );
+        assert_eq!(
+            e.key,
+            "experiment.without.reflex.stumble_flexor_reflex.enabld"
+        );
         assert!(e.reason.contains("no 'enabld'"), "{e}");
-        let e = fails("= false\n\n[experiment.expect]", "= true\n\n[experiment.expect]");
+        let e = fails(
+            "= false\n\n[experiment.expect]",
+            "= true\n\n[experiment.expect]",
+        );
         assert_eq!(e.key, "experiment.without");
         assert!(e.reason.contains("changes nothing"), "{e}");
         let e = fails("why = \"falls\"\n", "");
@@ -682,7 +734,10 @@ compare = ["with.stumbles <= without.stumbles"]
         let e = fails("reproduced = false", "reproduced = false\nplot = 1");
         assert_eq!(e.key, "experiment.plot");
         assert!(e.reason.contains("unknown field `plot`"), "{e}");
-        let e = fails("reproduced = false", "reproduced = false\nplots = [\"bode\"]");
+        let e = fails(
+            "reproduced = false",
+            "reproduced = false\nplots = [\"bode\"]",
+        );
         assert_eq!(e.key, "experiment.plots");
         let e = fails("0.1..0.3", "0.1..0.4");
         assert!(e.reason.contains("window"), "{e}");
@@ -692,9 +747,15 @@ compare = ["with.stumbles <= without.stumbles"]
         let e = Experiment::parse(scenario_alone, "x.toml").unwrap_err();
         assert_eq!(e.key, "experiment");
         assert!(e.reason.contains("missing"), "{e}");
-        assert!(Scenario::parse(GOOD, "x.toml").is_ok(), "the file runs alone as a scenario");
+        assert!(
+            Scenario::parse(GOOD, "x.toml").is_ok(),
+            "the file runs alone as a scenario"
+        );
         let e = fails("duration = 0.3", "duration = 0.3\ndurtion = 1");
-        assert_eq!(e.key, "durtion", "the scenario part is checked as a scenario");
+        assert_eq!(
+            e.key, "durtion",
+            "the scenario part is checked as a scenario"
+        );
     }
 
     #[test]
@@ -705,7 +766,11 @@ compare = ["with.stumbles <= without.stumbles"]
         assert_eq!(number_of("E"), None);
         let e = Experiment::parse(GOOD, "x.toml").unwrap();
         assert_eq!(select(vec![e.clone()], &["E13".into()]).unwrap().len(), 1);
-        assert!(select(vec![e.clone()], &["E14".into()]).unwrap_err().contains("no experiment E14"));
+        assert!(
+            select(vec![e.clone()], &["E14".into()])
+                .unwrap_err()
+                .contains("no experiment E14")
+        );
         assert!(select(vec![e], &["x".into()]).unwrap_err().contains("'x'"));
     }
 
@@ -716,7 +781,10 @@ compare = ["with.stumbles <= without.stumbles"]
             "t",
         )
         .unwrap();
-        assert_eq!(describe_terrain(&t), "step down 70 mm at 1.00 m, box 30 mm × 40 mm at 0.98 m");
+        assert_eq!(
+            describe_terrain(&t),
+            "step down 70 mm at 1.00 m, box 30 mm × 40 mm at 0.98 m"
+        );
         assert_eq!(describe_terrain(&TerrainSpec::default()), "flat");
     }
 }

@@ -129,7 +129,8 @@ pub fn settle_time(history: &[(f64, [f64; 3])]) -> Option<f64> {
     let fin: Vec<f64> = (0..3)
         .map(|l| circular_mean(last.iter().map(|(_, p)| p[l])))
         .collect::<Option<_>>()?;
-    let in_gait = |p: &[f64; 3]| (0..3).all(|l| cyclic_distance(p[l], fin[l]) <= SETTLED_PHASE_TOLERANCE);
+    let in_gait =
+        |p: &[f64; 3]| (0..3).all(|l| cyclic_distance(p[l], fin[l]) <= SETTLED_PHASE_TOLERANCE);
     // The settled stretch is the longest tail of strides all in the final gait.
     let first = history
         .iter()
@@ -473,8 +474,11 @@ fn significant(x: f64) -> String {
     format!("{x:.digits$}")
 }
 
+/// How a figure is read from a run's metrics.
+pub type ReadFigure = fn(&RunMetrics) -> Figure;
+
 /// Every figure of [`RunMetrics`] by the name criteria use, once: name and how to read it.
-pub const FIGURES: &[(&str, fn(&RunMetrics) -> Figure)] = &[
+pub const FIGURES: &[(&str, ReadFigure)] = &[
     ("fell", |m| Figure::Flag(m.fell)),
     ("fell_at", |m| Figure::Number(m.fell_at)),
     ("distance", |m| Figure::Number(Some(m.distance))),
@@ -512,7 +516,10 @@ pub const FIGURES: &[(&str, fn(&RunMetrics) -> Figure)] = &[
 impl RunMetrics {
     /// The figure of this name, `None` for a name not in [`FIGURES`].
     pub fn figure(&self, name: &str) -> Option<Figure> {
-        FIGURES.iter().find(|(n, _)| *n == name).map(|(_, read)| read(self))
+        FIGURES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, read)| read(self))
     }
 }
 
@@ -631,7 +638,8 @@ impl MetricsAccumulator {
                 .map(|l| p.truth.feet[l][2])
                 .collect();
             if !stance_z.is_empty() {
-                let above = p.truth.position[2] - stance_z.iter().sum::<f64>() / stance_z.len() as f64;
+                let above =
+                    p.truth.position[2] - stance_z.iter().sum::<f64>() / stance_z.len() as f64;
                 self.heave.0 += above;
                 self.heave.1 += above * above;
                 self.heave.2 += 1;
@@ -681,7 +689,11 @@ impl MetricsAccumulator {
             .then(|| cpg_periods.iter().sum::<f64>() / cpg_periods.len() as f64);
         // The lag is measured against the CPG's own rhythm: a foot that lands half a CPG cycle off is not matched.
         let lags: Vec<f64> = cpg_period
-            .map(|t| (0..4).filter_map(|l| stance_lag(&cpg[l], &stances[l], t)).collect())
+            .map(|t| {
+                (0..4)
+                    .filter_map(|l| stance_lag(&cpg[l], &stances[l], t))
+                    .collect()
+            })
             .unwrap_or_default();
         let settle = stride.and_then(|t| settle_time(&phase_history(&stances, t)));
         let (sum, sum2, n) = self.heave;
@@ -1027,7 +1039,10 @@ mod tests {
         // Phases that keep wandering never settle; too few strides cannot tell.
         let wandering = strides(12, |k| [0.3 * k as f64 % 1.0, 0.5, 0.0]);
         assert_eq!(settle_time(&phase_history(&wandering, 0.5)), None);
-        assert_eq!(settle_time(&phase_history(&strides(3, |_| [0.5; 3]), 0.5)), None);
+        assert_eq!(
+            settle_time(&phase_history(&strides(3, |_| [0.5; 3]), 0.5)),
+            None
+        );
     }
 
     #[test]
@@ -1083,7 +1098,12 @@ mod tests {
         let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
         for k in 0..2000 {
             let t = k as f64 * 1e-3;
-            let feet = [[0.2, 0.1, 0.04], [-0.2, 0.1, 0.0], [0.2, -0.1, 0.04], [-0.2, -0.1, 0.0]];
+            let feet = [
+                [0.2, 0.1, 0.04],
+                [-0.2, 0.1, 0.0],
+                [0.2, -0.1, 0.04],
+                [-0.2, -0.1, 0.0],
+            ];
             let mut p = period_at(t, 0.0, 0.0, feet, [true; 4]);
             p.truth.position[2] = 0.22 + 0.01 * (std::f64::consts::TAU * 2.0 * t).sin();
             m.add(&p);
@@ -1104,7 +1124,10 @@ mod tests {
         };
         assert!(cpg_stance(&extensor, 0.0) && !cpg_stance(&flexor, 0.0));
         let silent = spinal_msgs::OscillatorState::default();
-        assert!(cpg_stance(&silent, 4.0) && !cpg_stance(&silent, 1.0), "sin φ < 0 is stance");
+        assert!(
+            cpg_stance(&silent, 4.0) && !cpg_stance(&silent, 1.0),
+            "sin φ < 0 is stance"
+        );
     }
 
     #[test]
@@ -1130,7 +1153,11 @@ mod tests {
         assert_eq!(m.figure("stride_period").unwrap().to_string(), "-");
         assert_eq!(Figure::Number(Some(1234.4)).to_string(), "1234");
         for g in Gait::ALL {
-            assert_eq!(serde_json::to_value(g).unwrap(), g.name(), "the serde name is the name");
+            assert_eq!(
+                serde_json::to_value(g).unwrap(),
+                g.name(),
+                "the serde name is the name"
+            );
         }
     }
 }
