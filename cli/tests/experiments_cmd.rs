@@ -23,15 +23,23 @@ fn one_experiment_prints_its_row_writes_json_and_plots_and_exits_by_its_outcome(
         .unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(stdout.contains("| E20 | 004 | owaki |"), "{stdout}");
-    let rows: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 1);
     let reproduced = rows[0]["reproduced"].as_bool().expect("a boolean");
-    assert_eq!(run.status.success(), reproduced, "exit status follows the row");
+    assert_eq!(
+        run.status.success(),
+        reproduced,
+        "exit status follows the row"
+    );
     assert!(!reproduced || run.status.code() == Some(0));
     for stem in ["E20-with-gait", "E20-without-gait", "E20-hildebrand"] {
         for ext in ["svg", "png"] {
-            assert!(plots.join(format!("{stem}.{ext}")).is_file(), "{stem}.{ext}");
+            assert!(
+                plots.join(format!("{stem}.{ext}")).is_file(),
+                "{stem}.{ext}"
+            );
         }
     }
     std::fs::remove_dir_all(&out).unwrap();
@@ -39,7 +47,10 @@ fn one_experiment_prints_its_row_writes_json_and_plots_and_exits_by_its_outcome(
 
 #[test]
 fn an_unknown_experiment_is_refused_by_name() {
-    let run = spinal().args(["experiments", "--only", "E99"]).output().unwrap();
+    let run = spinal()
+        .args(["experiments", "--only", "E99"])
+        .output()
+        .unwrap();
     assert_eq!(run.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(stderr.contains("no experiment E99"), "{stderr}");

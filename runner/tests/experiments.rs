@@ -14,10 +14,19 @@ fn dir() -> PathBuf {
 fn every_experiment_of_the_design_table_has_a_file_that_loads() {
     let all = experiments::load_dir(&dir()).unwrap_or_else(|e| panic!("{e}"));
     let numbers: Vec<u32> = all.iter().map(Experiment::number).collect();
-    assert_eq!(numbers, (1..=22).collect::<Vec<_>>(), "E1–E22, one file each");
+    assert_eq!(
+        numbers,
+        (1..=22).collect::<Vec<_>>(),
+        "E1–E22, one file each"
+    );
     for e in &all {
         let file = Path::new(&e.source).file_name().unwrap().to_str().unwrap();
-        assert_eq!(file, format!("E{:02}.toml", e.number()), "{}: the file is named by its id", e.id);
+        assert_eq!(
+            file,
+            format!("E{:02}.toml", e.number()),
+            "{}: the file is named by its id",
+            e.id
+        );
         assert!(
             e.with.name.starts_with(&format!("{} ", e.id)),
             "{}: the scenario's name starts with the id, got '{}'",
