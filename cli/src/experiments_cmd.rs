@@ -4,11 +4,9 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use crate::progress::Progress;
+use crate::progress::JobProgress;
 use spinal_runner::experiments;
 
 /// Where the experiment files live in the source tree, for a `spinal` run outside it.
@@ -44,17 +42,9 @@ pub fn execute(args: ExperimentsArgs) -> Result<ExitCode, String> {
     let selected = experiments::select(all, &args.only)?;
     let runs = 2 * selected.len();
     let start = Instant::now();
-    let finished = AtomicUsize::new(0);
-    let progress = Mutex::new(Progress::new(runs as f64, "runs", " runs/s", 0));
-    let rows = experiments::run_all(&selected, || {
-        let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Ok(mut p) = progress.lock() {
-            p.update(n as f64);
-        }
-    });
-    if let Ok(p) = progress.lock() {
-        p.finish();
-    }
+    let progress = JobProgress::new(runs, "runs", " runs/s");
+    let rows = experiments::run_all(&selected, || progress.done());
+    progress.finish();
     let wall = start.elapsed().as_secs_f64();
     print!("{}", experiments::table(&rows));
     let reproduced = rows.iter().filter(|r| r.reproduced).count();

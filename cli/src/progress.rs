@@ -71,3 +71,36 @@ impl Progress {
         }
     }
 }
+
+/// A progress bar over independent jobs finishing in any order on several threads (sweep points, experiment runs):
+/// each finished job calls [`JobProgress::done`].
+pub struct JobProgress {
+    finished: std::sync::atomic::AtomicUsize,
+    bar: std::sync::Mutex<Progress>,
+}
+
+impl JobProgress {
+    /// `unit` names the jobs (`points`, `runs`), `rate_unit` their rate (` points/s`).
+    pub fn new(total: usize, unit: &'static str, rate_unit: &'static str) -> JobProgress {
+        JobProgress {
+            finished: std::sync::atomic::AtomicUsize::new(0),
+            bar: std::sync::Mutex::new(Progress::new(total as f64, unit, rate_unit, 0)),
+        }
+    }
+
+    pub fn done(&self) {
+        let n = self
+            .finished
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            + 1;
+        if let Ok(mut bar) = self.bar.lock() {
+            bar.update(n as f64);
+        }
+    }
+
+    pub fn finish(&self) {
+        if let Ok(bar) = self.bar.lock() {
+            bar.finish();
+        }
+    }
+}

@@ -2,11 +2,9 @@
 //! point of the grid, on all cores, with the outcomes as CSV and JSON and a success map.
 
 use std::path::PathBuf;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use crate::progress::Progress;
+use crate::progress::JobProgress;
 use crate::run_cmd::scenario_with_sets;
 use spinal_runner::plot;
 use spinal_runner::sweep::{self, Vary};
@@ -37,17 +35,9 @@ pub fn execute(args: SweepArgs) -> Result<(), String> {
     let total = varies.iter().map(|v| v.values.len()).product::<usize>();
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let start = Instant::now();
-    let finished = AtomicUsize::new(0);
-    let progress = Mutex::new(Progress::new(total as f64, "points", " points/s", 0));
-    let points = sweep::sweep(&scenario, &varies, || {
-        let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Ok(mut p) = progress.lock() {
-            p.update(n as f64);
-        }
-    })?;
-    if let Ok(p) = progress.lock() {
-        p.finish();
-    }
+    let progress = JobProgress::new(total, "points", " points/s");
+    let points = sweep::sweep(&scenario, &varies, || progress.done())?;
+    progress.finish();
     let wall = start.elapsed().as_secs_f64();
     let write = |name: &str, text: String| {
         let path = args.out.join(name);
