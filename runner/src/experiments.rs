@@ -336,10 +336,18 @@ pub fn select(experiments: Vec<Experiment>, only: &[String]) -> Result<Vec<Exper
 }
 
 /// One run of an experiment: its summary and the figures over the windows its criteria read.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Outcome {
     pub summary: Summary,
+    #[serde(skip)]
     windows: Vec<(Window, RunMetrics)>,
+}
+
+/// The two runs of an experiment.
+#[derive(Clone, Debug, Serialize)]
+pub struct Runs {
+    pub with: Outcome,
+    pub without: Outcome,
 }
 
 impl Outcome {
@@ -422,8 +430,8 @@ pub struct Row {
     /// The status the file records, and why it is not reproduced.
     pub recorded: bool,
     pub why: Option<String>,
-    #[serde(skip)]
-    pub outcomes: Option<(Outcome, Outcome)>,
+    /// Both runs' summaries (every figure of `spinal run --summary`).
+    pub runs: Option<Runs>,
     /// A run that could not start (setup error).
     pub error: Option<String>,
     #[serde(skip)]
@@ -450,7 +458,7 @@ impl Row {
             reproduced: false,
             recorded: e.recorded,
             why: e.why.clone(),
-            outcomes: None,
+            runs: None,
             error: None,
             plots: e.plots.clone(),
         };
@@ -470,7 +478,7 @@ impl Row {
                 row.reproduced = complete && row.verdicts.iter().all(|v| v.holds);
                 row.with = with.describe();
                 row.without = without.describe();
-                row.outcomes = Some((with, without));
+                row.runs = Some(Runs { with, without });
             }
         }
         row
@@ -479,7 +487,7 @@ impl Row {
     /// The row's plots, as (file stem, figure): the gait diagram of each run, and the Hildebrand diagram of the
     /// two when the experiment asks for it.
     pub fn figures(&self) -> Vec<(String, Figure)> {
-        let Some((with, without)) = &self.outcomes else {
+        let Some(Runs { with, without }) = &self.runs else {
             return Vec::new();
         };
         let mut out = Vec::new();
@@ -665,24 +673,11 @@ compare = ["with.stumbles <= without.stumbles"]
             (e.id.as_str(), e.number(), e.paper.as_str()),
             ("E13", 13, "001")
         );
-        assert!(
-            e.with
-                .controller_params()
-                .unwrap()
-                .reflex
-                .unwrap()
-                .stumble_flexor_reflex
-                .enabled
-        );
-        assert!(
-            !e.without
-                .controller_params()
-                .unwrap()
-                .reflex
-                .unwrap()
-                .stumble_flexor_reflex
-                .enabled
-        );
+        let stumble_reflex = |s: &Scenario| {
+            let reflex = s.controller_params().unwrap().reflex.unwrap();
+            reflex.stumble_flexor_reflex.enabled
+        };
+        assert!(stumble_reflex(&e.with) && !stumble_reflex(&e.without));
         assert_eq!(
             e.windows(Run::With),
             vec![Window {
