@@ -124,7 +124,7 @@ fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
 /// notes that rolling feedback shifts Tekken2's gait toward a walk). What is asserted is what holds: no fall, the
 /// distance, and the hind legs half a cycle apart.
 #[test]
-fn tekken2_walks_over_the_default_course() {
+fn tekken2_trots_over_the_default_course() {
     let s = Scenario::default_scenario();
     let summary = run(&s, |_, _| {}).unwrap();
     let m = &summary.metrics;
@@ -146,4 +146,11 @@ fn tekken2_walks_over_the_default_course() {
         "hind legs alternate: RH {:.2} after LH",
         after_lh(rh)
     );
+    // The diagonal pairs move together: what makes it a trot, and what the summary says.
+    assert!(
+        metrics::cyclic_distance(after_lh(rf), 0.0) < 0.1,
+        "LH and RF together: RF {:.2} after LH",
+        after_lh(rf)
+    );
+    assert_eq!(m.gait, metrics::Gait::Trot, "{m:?}");
 }
