@@ -471,13 +471,21 @@ def test_fmpy_closed_loop_reproduces_the_in_process_run(tmp_path, controller_fmu
 # ------------------------------------------------------------------------------------------------------------
 
 def test_ssp_walks_in_fmpy(fmu_dir):
-    """FMPy's own SSP master (which hands each FMU the other's outputs of the previous communication point) runs the
-    packaged system for 5 s of the default course, and the robot walks."""
+    """FMPy's own SSP master runs the packaged system for 5 s of the default course, and the robot walks. That master
+    hands each FMU the other's outputs of the previous communication point, so the controller acts on sensors one
+    period older than in the one schedule: the trot (the default preset) walks backward under that delay, the
+    lateral-sequence walk does not, so the run adds the preset to the SSP's own parameter set."""
     from fmpy.ssp.simulation import simulate_ssp
-    from fmpy.ssp.ssd import read_ssv
+    from fmpy.ssp.ssd import Parameter, read_ssv
     ssp = str(fmu_dir / "Quadruped.ssp")
     params = read_ssv(ssp, resource="resources/Quadruped.ssv")
     assert {p.name for p in params.parameters} == {"controller.control_period", "plant.internal_step"}
+    description = read_model_description(str(fmu_dir / "NeuralController.fmu"))
+    preset = next(v for v in description.modelVariables if v.name == "preset")
+    walk = Parameter(name="controller.preset")
+    walk.type = "Integer"
+    walk.value = next(int(i.value) for i in preset.declaredType.items if i.name == "tekken2-walk")
+    params.parameters.append(walk)
     res = simulate_ssp(ssp, stop_time=5.0, step_size=H, parameter_set=params)
     names = res.dtype.names
     assert "plant.truth.position.x" in names and "controller.lf.hip_pitch.torque" in names
