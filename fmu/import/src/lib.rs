@@ -25,14 +25,21 @@ use std::sync::OnceLock;
 
 pub use spinal_fmu_package::{CONTROLLER, PLANT};
 
-/// The FMUs, packed once per process (a release `cargo build --workspace`, then the packer) into `dir`.
+/// The FMUs, packed once per process into `dir` from the binaries that `cargo build --release --workspace` left
+/// beside this executable's `deps/` folder (`scripts/test-all` builds them before it tests).
 ///
-/// Every test and benchmark of a process shares one packing: the cargo step is a no-op when the binaries are up
-/// to date, but the archives are tens of MB each.
+/// The packer is not asked to run cargo itself here: a cargo started from inside `cargo test` inherits the test's
+/// environment, which gives some build scripts (ring, under zenoh) other fingerprints, so it rebuilds a part of
+/// the workspace and the next plain build rebuilds it back.
 pub fn packed(dir: &Path) -> &'static Packed {
     static PACKED: OnceLock<Packed> = OnceLock::new();
     PACKED.get_or_init(|| {
-        spinal_fmu_package::build(&Binaries::Cargo { debug: false }, dir)
+        let exe = std::env::current_exe().expect("the path of this executable");
+        let built = exe
+            .ancestors()
+            .nth(2)
+            .expect("a test or bench executable lives in <target>/<profile>/deps/");
+        spinal_fmu_package::build(&Binaries::Dir(built.to_path_buf()), dir)
             .unwrap_or_else(|e| panic!("packing the FMUs into {}: {e}", dir.display()))
     })
 }
