@@ -36,35 +36,15 @@ enum State {
 }
 use State::*;
 
-/// The functions of a random sequence.
-#[derive(Clone, Copy, Debug)]
-enum Call {
-    SetDebugLogging,
-    SetupExperiment,
-    EnterInitializationMode,
-    ExitInitializationMode,
-    DoStep,
-    Terminate,
-    Reset,
-    GetReal,
-    GetInteger,
-    GetBoolean,
-    GetString,
-    SetReal,
-    SetInteger,
-    SetBoolean,
-    GetFmuState,
-    SetFmuState,
-    FreeFmuState,
-    Serialize,
-    Deserialize,
-    GetRealStatus,
-    CancelStep,
-    FreeInstance,
+/// The functions of a random sequence, and all of them in a list to draw from.
+macro_rules! calls {
+    ($($call:ident),* $(,)?) => {
+        #[derive(Clone, Copy, Debug)]
+        enum Call { $($call),* }
+        const CALLS: &[Call] = &[$(Call::$call),*];
+    };
 }
-use Call::*;
-
-const CALLS: [Call; 22] = [
+calls!(
     SetDebugLogging,
     SetupExperiment,
     EnterInitializationMode,
@@ -87,7 +67,8 @@ const CALLS: [Call; 22] = [
     GetRealStatus,
     CancelStep,
     FreeInstance,
-];
+);
+use Call::*;
 
 /// The states in which the standard allows `call` (FMI 2.0 §4.2.4, the co-simulation state table), as this
 /// project states it (fmu/README.md): after an error only getters, fmi2SetFMUstate, fmi2FreeFMUstate,
@@ -315,7 +296,8 @@ fn run(rng: &mut ChaCha8Rng, s: &mut Subject, call: Call, sane: bool) -> (u32, O
                 if st == OK {
                     s.time = t + h;
                 }
-                let doomed = off_time || !(h > 0.0) || past_stop;
+                // A NaN step is as doomed as a non-positive one.
+                let doomed = off_time || h.is_nan() || h <= 0.0 || past_stop;
                 (st, forbidden.or(doomed.then_some(ERROR)))
             }
             Terminate => (api.fmi2Terminate(c), forbidden),

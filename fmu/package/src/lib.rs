@@ -107,14 +107,14 @@ fn cargo_build(debug: bool) -> Result<Vec<PathBuf>, String> {
         }
         let name = msg["target"]["name"].as_str().unwrap_or("");
         for (k, (_, id, _)) in MODELS.iter().enumerate() {
-            if name == *id {
-                if let Some(files) = msg["filenames"].as_array() {
-                    libs[k] = files
-                        .iter()
-                        .filter_map(|f| f.as_str())
-                        .find(|f| f.ends_with(".so"))
-                        .map(PathBuf::from);
-                }
+            if name == *id
+                && let Some(files) = msg["filenames"].as_array()
+            {
+                libs[k] = files
+                    .iter()
+                    .filter_map(|f| f.as_str())
+                    .find(|f| f.ends_with(".so"))
+                    .map(PathBuf::from);
             }
         }
     }
