@@ -2,7 +2,7 @@
 //!
 //! One internal step is the whole pipeline, readable in [`Plant::substep`]:
 //! actuation (held commands, passive springs and dampers, joint limits) → articulated-body dynamics →
-//! integration → kinematics and contact springs of the new state → divergence check.
+//! implicit damping → integration → kinematics and contact springs of the new state → divergence check.
 //! Kinematics and contacts always describe the current state, so sensors and ground truth read them directly.
 
 use nalgebra::{UnitQuaternion, Vector3, Vector4};
