@@ -99,7 +99,8 @@ def mujoco_model(robot, step, extras):
         die(f"MJCF has {len(foot_geoms)} geoms named after the {len(feet)} foot contacts {sorted(feet)}")
     # Joint springs to the standing pose keep the robot up: MuJoCo computes them inside mj_step, so no Python
     # controller runs between steps. Passive joints keep the extras' springs (if the MJCF does not carry them).
-    springs = {j["name"]: j for j in extras["joint"]}
+    # (Driven joints appear in the extras too, for their rotor armature only: a spring is an entry with a stiffness.)
+    springs = {j["name"]: j for j in extras["joint"] if "stiffness" in j}
     for j in range(m.njnt):
         if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
             continue
