@@ -239,7 +239,15 @@ fn main() {
                         let o = scenarios
                             .iter()
                             .map(|sc| {
-                                evaluate(sc, seconds, &sets, &vary, values.clone(), gait, gait_weight)
+                                evaluate(
+                                    sc,
+                                    seconds,
+                                    &sets,
+                                    &vary,
+                                    values.clone(),
+                                    gait,
+                                    gait_weight,
+                                )
                             })
                             .min_by(|a, b| a.score.total_cmp(&b.score))
                             .expect("one scenario at least");
