@@ -154,3 +154,31 @@ fn tekken2_trots_over_the_default_course() {
     );
     assert_eq!(m.gait, metrics::Gait::Trot, "{m:?}");
 }
+
+/// The lateral-sequence walk is the robust Tekken2 gait: the default course at the default plant step and at half
+/// of it (the implicit dampers make the two agree), without a fall.
+#[test]
+fn tekken2_walk_crosses_the_default_course_at_two_plant_steps() {
+    for step in ["2e-4", "1e-4"] {
+        let mut s = Scenario::default_scenario();
+        for arg in [
+            "preset=\"tekken2-walk\"".to_string(),
+            format!("plant.internal_step={step}"),
+        ] {
+            s.set(&spinal_runner::overrides::Override::parse(&arg).unwrap())
+                .unwrap();
+        }
+        let summary = run(&s, |_, _| {}).unwrap();
+        let m = &summary.metrics;
+        assert_eq!(
+            summary.stopped, None,
+            "step {step}: the run must reach its end"
+        );
+        assert_eq!(m.fell_at, None, "step {step}: fell: {m:?}");
+        assert!(
+            m.distance > 4.0,
+            "step {step}: distance {:.2} m",
+            m.distance
+        );
+    }
+}
