@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use common::{launch, ports, probe_session, short_scenario, temp_dir};
+use common::{SensorProbe, launch, ports, probe_session, short_scenario, temp_dir};
 use spinal_runner::{RunRecorder, Scenario, run};
 use spinal_trace::compare::{Tolerance, compare};
 use spinal_trace::read_trace;
@@ -96,7 +96,6 @@ fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str
 #[test]
 fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     use std::process::Stdio;
-    use std::time::Duration;
     use zenoh::Wait;
 
     let dir = temp_dir("garbage");
@@ -114,27 +113,9 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
         .unwrap();
 
     let session = probe_session(port, 5);
-    let (tx, rx) = std::sync::mpsc::channel();
-    let _sensors = session
-        .declare_subscriber(format!("spinal/{robot}/sensors"))
-        .callback(move |s| {
-            let _ = tx.send(s.payload().to_bytes().into_owned());
-        })
-        .wait()
-        .unwrap();
-    let _token = session
-        .liveliness()
-        .declare_token(format!("spinal/{robot}/alive/probe"))
-        .wait()
-        .unwrap();
+    let probe = SensorProbe::join(&session, robot);
     // Mid-run: a real sensors envelope of period 10.
-    let real = loop {
-        let bytes = rx.recv_timeout(Duration::from_secs(60)).unwrap();
-        let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-        if v["seq"] == 10 {
-            break v;
-        }
-    };
+    let real = probe.period(10);
     let mut wrong_version = real.clone();
     wrong_version["version"] = 99.into();
     // An end-of-run event of the wrong version must not end the run.
@@ -489,7 +470,6 @@ fn secure_client_without_mtls(
 #[test]
 fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     use std::process::Stdio;
-    use std::time::Duration;
     use zenoh::Wait;
 
     let dir = temp_dir("secure");
@@ -578,26 +558,8 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
             .spawn()
             .unwrap();
         let session = secure_client(&router_at, "probe", &pw, (&tls, Some("probe"))).unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        let _sensors = session
-            .declare_subscriber(format!("spinal/{robot}/sensors"))
-            .callback(move |s| {
-                let _ = tx.send(s.payload().to_bytes().into_owned());
-            })
-            .wait()
-            .unwrap();
-        let _token = session
-            .liveliness()
-            .declare_token(format!("spinal/{robot}/alive/probe"))
-            .wait()
-            .unwrap();
-        loop {
-            let bytes = rx.recv_timeout(Duration::from_secs(60)).unwrap();
-            let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-            if v["seq"] == 10 {
-                break;
-            }
-        }
+        let probe = SensorProbe::join(&session, robot);
+        probe.period(10);
         for suffix in ["commands", "events"] {
             for _ in 0..3 {
                 session

@@ -65,3 +65,51 @@ pub fn probe_session(port: u16, nodes: u16) -> zenoh::Session {
         .unwrap();
     zenoh::open(config).wait().unwrap()
 }
+
+/// The `probe` peer the lock-step nodes wait for (`--wait-for probe`): its liveliness token releases step 0, and
+/// it hears every sensors envelope of the run.
+#[allow(dead_code)] // each test binary compiles this module; not every one uses every helper
+pub struct SensorProbe {
+    sensors: std::sync::mpsc::Receiver<Vec<u8>>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+#[allow(dead_code)]
+impl SensorProbe {
+    pub fn join(session: &zenoh::Session, robot: &str) -> SensorProbe {
+        use zenoh::Wait;
+        let (tx, sensors) = std::sync::mpsc::channel();
+        let _subscriber = session
+            .declare_subscriber(format!("spinal/{robot}/sensors"))
+            .callback(move |s| {
+                let _ = tx.send(s.payload().to_bytes().into_owned());
+            })
+            .wait()
+            .unwrap();
+        let _token = session
+            .liveliness()
+            .declare_token(format!("spinal/{robot}/alive/probe"))
+            .wait()
+            .unwrap();
+        SensorProbe {
+            sensors,
+            _subscriber,
+            _token,
+        }
+    }
+
+    /// The sensors envelope of period `seq`, once the run gets there.
+    pub fn period(&self, seq: u64) -> serde_json::Value {
+        loop {
+            let bytes = self
+                .sensors
+                .recv_timeout(std::time::Duration::from_secs(60))
+                .unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            if v["seq"] == seq {
+                return v;
+            }
+        }
+    }
+}
