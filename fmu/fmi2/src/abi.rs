@@ -239,22 +239,6 @@ impl<M: FmuModel> Instance<M> {
         Ok(())
     }
 
-    fn variable(&self, vr: Fmi2ValueReference, kind: Kind) -> Result<&Variable, String> {
-        let v = self
-            .vars
-            .get(vr as usize)
-            .ok_or_else(|| format!("unknown value reference {vr}"))?;
-        if v.ty.kind() != kind {
-            return Err(format!(
-                "'{}' (value reference {vr}) is a {}, not a {}",
-                v.name,
-                v.ty.kind().as_str(),
-                kind.as_str()
-            ));
-        }
-        Ok(v)
-    }
-
     /// May variable `v` be set now?
     fn settable(&self, v: &Variable) -> Result<(), String> {
         let st = self.state;
@@ -291,8 +275,11 @@ impl<M: FmuModel> Instance<M> {
     fn get_values(&mut self, vr: &[Fmi2ValueReference], kind: Kind) -> Result<Vec<Value>, String> {
         let mut out = Vec::with_capacity(vr.len());
         for &r in vr {
-            let name = self.variable(r, kind)?.name.clone();
-            let value = self.model.get(r).map_err(|e| format!("'{name}': {e}"))?;
+            let v = variable(&self.vars, r, kind)?;
+            let value = self
+                .model
+                .get(r)
+                .map_err(|e| format!("'{}': {e}", v.name))?;
             out.push(value);
         }
         Ok(out)
@@ -306,7 +293,7 @@ impl<M: FmuModel> Instance<M> {
     ) -> Result<(), String> {
         // Check every value first, so a rejected call changes nothing.
         for (&r, value) in vr.iter().zip(&values) {
-            let v = self.variable(r, kind)?;
+            let v = variable(&self.vars, r, kind)?;
             self.settable(v)?;
             match (&v.ty, value) {
                 (VarType::Real { min, max, .. }, Value::Real(x)) => {
@@ -345,9 +332,9 @@ impl<M: FmuModel> Instance<M> {
         }
         let initialized = !matches!(self.state, State::Instantiated | State::InitializationMode);
         for (&r, value) in vr.iter().zip(values) {
-            let name = self.vars[r as usize].name.clone();
+            let name = &self.vars[r as usize].name;
             self.model.set(r, value, initialized).map_err(|e| {
-                if e.contains(&name) {
+                if e.contains(name.as_str()) {
                     e
                 } else {
                     format!("'{name}': {e}")
@@ -455,6 +442,23 @@ unsafe fn with<M: FmuModel>(
             FMI2_ERROR
         }
     }
+}
+
+/// The variable `vr` names, if it is of `kind`. A free function over the table, so that callers can hold the
+/// variable while the model (another field of the instance) is borrowed mutably, without copying its name.
+fn variable(vars: &[Variable], vr: Fmi2ValueReference, kind: Kind) -> Result<&Variable, String> {
+    let v = vars
+        .get(vr as usize)
+        .ok_or_else(|| format!("unknown value reference {vr}"))?;
+    if v.ty.kind() != kind {
+        return Err(format!(
+            "'{}' (value reference {vr}) is a {}, not a {}",
+            v.name,
+            v.ty.kind().as_str(),
+            kind.as_str()
+        ));
+    }
+    Ok(v)
 }
 
 fn status_of(inst: &mut impl ErrorSink, r: Result<(), String>, function: &str) -> Fmi2Status {
