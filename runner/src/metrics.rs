@@ -535,7 +535,8 @@ pub struct MetricsAccumulator {
     cpg_stances: [Vec<(f64, bool)>; 4],
     /// Σ and Σ² of the trunk's height above its stance feet, and their count.
     heave: (f64, f64, usize),
-    start: Option<([f64; 3], f64)>,
+    /// The first sample's trunk position, yaw and time: a window's accumulator starts mid-run.
+    start: Option<([f64; 3], f64, f64)>,
     last: Option<([f64; 3], f64, f64)>,
     min_wsm: f64,
     wsm_sum: f64,
@@ -616,7 +617,7 @@ impl MetricsAccumulator {
             }
         }
         self.start
-            .get_or_insert((p.truth.position, yaw_of(p.truth.orientation)));
+            .get_or_insert((p.truth.position, yaw_of(p.truth.orientation), t));
         self.last = Some((p.truth.position, yaw_of(p.truth.orientation), t));
         if self.fell_at.is_none() && crate::fallen(&p.truth) {
             self.fell_at = Some(t);
@@ -711,12 +712,12 @@ impl MetricsAccumulator {
             Some([p(1)?, p(2)?, p(3)?])
         });
         let diag = phases.map(|p| diagonality(p[0]));
-        let ((x0, yaw0), (x1, yaw1, t1)) = match (self.start, self.last) {
+        let ((x0, yaw0, t0), (x1, yaw1, t1)) = match (self.start, self.last) {
             (Some(s), Some(l)) => (s, l),
-            _ => (([0.0; 3], 0.0), ([0.0; 3], 0.0, 0.0)),
+            _ => (([0.0; 3], 0.0, 0.0), ([0.0; 3], 0.0, 0.0)),
         };
         let distance = x1[0] - x0[0];
-        let duration = t1 + self.period;
+        let duration = t1 - t0 + self.period;
         RunMetrics {
             duty_factors,
             mean_duty,
@@ -958,6 +959,25 @@ mod tests {
         assert!((r.cost_of_transport.unwrap() - cot).abs() < 1e-9);
         assert_eq!((r.fell_at, r.stumbles), (None, 0));
         assert!(r.max_roll < 1e-12 && r.max_pitch < 1e-12);
+    }
+
+    #[test]
+    fn a_window_that_starts_mid_run_divides_its_distance_by_its_own_length() {
+        // Samples from 5 s to 7 s only, as the accumulator of `mean_speed@5..7` gets them, at 0.5 m/s.
+        let (h, n) = (1e-3, 2000);
+        let mut m = MetricsAccumulator::for_body(0.2, 40.0, h);
+        let feet = [[0.0; 3]; 4];
+        for k in 0..n {
+            let t = 5.0 + k as f64 * h;
+            m.add(&period_at(t, 0.5 * t, 0.0, feet, [true; 4]));
+        }
+        let r = m.finish();
+        assert!((r.distance - 0.9995).abs() < 1e-9, "{}", r.distance);
+        assert!(
+            (r.mean_speed - 0.9995 / 2.0).abs() < 1e-9,
+            "{}",
+            r.mean_speed
+        );
     }
 
     #[test]
