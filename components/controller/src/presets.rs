@@ -340,10 +340,17 @@ pub const TEKKEN2_STANDING_HIP: f64 = -0.342461421765;
 /// Seeds 003 and 001 call θ0 "the hip joint angle when standing" (Tekken −0.87, Tekken2 −1.06 rad): the papers'
 /// θ of the robot's standing pose. That is the one mapping, θ_paper = θ_encoder + (θ0 − standing hip); see
 /// components/README.md for the cross-check against seed 001 eq. 8 and Table 1's 155 mm.
+///
+/// Tekken's θ0 is tuned (paper −0.87): in the paper's frame its θ_stance −0.7 / −0.8 (seed 003 §4) lies 0.17 /
+/// 0.07 rad *ahead* of standing, so every stance ended with the feet ahead of the hips; on this body the centre of
+/// mass then fell behind the hind feet and the robot tipped over backward within 0.6–1 s, whatever the gains. With
+/// θ0 = −0.66 the same θ_stance commands end the stance 0.04 / 0.14 rad behind standing, as Tekken2's searched gait
+/// does (components/README.md, "Closed loop on the plant").
+const TEKKEN_THETA0: f64 = -0.66; // tuned; paper −0.87 (seed 003 Table 2)
 const TEKKEN_LEG: LegGeometry = LegGeometry {
     thigh: 0.099,
     shank: 0.124,
-    hip_offset: -0.87 - TEKKEN_STANDING_HIP,
+    hip_offset: TEKKEN_THETA0 - TEKKEN_STANDING_HIP,
 };
 const TEKKEN2_LEG: LegGeometry = LegGeometry {
     thigh: 0.111,
@@ -355,29 +362,6 @@ const TEKKEN_LIMITS: TorqueLimits = TorqueLimits {
     hip_pitch: 4.0,
     knee: 3.0,
 };
-
-/// Seed 003 Table 1(a), fore and hind alike.
-fn tekken_walking_girdle() -> GirdleSpringDamper {
-    GirdleSpringDamper {
-        hip_a_factor: 1.2,
-        hip_a_gain: 7.0,
-        hip_b_target: -0.17,
-        hip_b_gain: SpeedGain {
-            constant: 0.4,
-            per_speed: 0.5,
-        },
-        hip_c_target: -0.7,
-        hip_c_gain: SpeedGain {
-            constant: 0.83,
-            per_speed: 0.38,
-        },
-        knee_ab_gain: 1.0,
-        knee_c_target: 0.61,
-        knee_c_gain: 2.6,
-        yaw_target: 0.0,
-        yaw_gain: 1.0,
-    }
-}
 
 fn tekken_reflexes(
     fore: GirdleSpringDamper,
@@ -412,19 +396,56 @@ fn tekken_oscillator(tau: f64) -> OscillatorParams {
     }
 }
 
+/// Tekken's walk and trot (seed 003 §4–5): Table 2's network and responses, θ_stance as the speed command. The
+/// numbers marked "tuned" differ from Tables 1–2: the paper's joint gains cannot carry this plant (the same finding
+/// as for Tekken2), so they started from tekken2-walk's searched gains scaled to Tekken's weight and legs (×0.63,
+/// m g l) and were then searched with `runner/examples/tune.rs` on E10 and E11 (components/README.md, "Closed loop
+/// on the plant").
 fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
-    let mut responses = responses_off(-0.87);
+    let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
+    responses.tonic_stretch.gain = 3.7828; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        gain: 3.3,
+        gain: 12.6538, // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (as Tekken2's)
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
+    let fore = GirdleSpringDamper {
+        hip_a_factor: 0.9119,  // tuned; paper 1.2
+        hip_a_gain: 9.2661,    // tuned; paper 7.0
+        hip_b_target: -0.1715, // tuned; paper −0.17
+        hip_b_gain: SpeedGain {
+            constant: 0.4,
+            per_speed: 0.5,
+        },
+        hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
+        hip_c_gain: SpeedGain {
+            constant: 2.0874, // tuned; paper 0.83
+            per_speed: 0.38,
+        },
+        knee_ab_gain: 6.0,     // tuned; paper 1.0
+        knee_c_target: 0.4905, // tuned; paper 0.61
+        knee_c_gain: 17.3972,  // tuned; paper 2.6
+        yaw_target: 0.0,
+        yaw_gain: 3.5027, // tuned; paper 1.0
+    };
+    let hind = GirdleSpringDamper {
+        knee_c_target: 0.4641, // tuned; paper 0.61
+        knee_c_gain: 27.512,   // tuned; paper 2.6
+        ..fore
+    };
+    let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::ThetaStance);
+    let sd = reflex
+        .spring_damper
+        .as_mut()
+        .expect("tekken_reflexes has a spring-damper");
+    sd.d_gain = 0.147; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.5659; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -434,16 +455,15 @@ fn tekken_walk() -> ControllerParams {
         },
         vestibular: vestibular(false),
         cpg: Some(cpg(
-            tekken_oscillator(0.04),
+            OscillatorParams {
+                tau_prime: 0.2987, // tuned; paper 0.6
+                ..tekken_oscillator(0.04)
+            },
             Weights::tekken_walking(),
             staggered(),
             responses,
         )),
-        reflex: Some(tekken_reflexes(
-            tekken_walking_girdle(),
-            tekken_walking_girdle(),
-            SpeedCommand::ThetaStance,
-        )),
+        reflex: Some(reflex),
         phase: None,
     }
 }
