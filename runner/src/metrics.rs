@@ -288,67 +288,9 @@ pub fn cyclic_distance(a: f64, b: f64) -> f64 {
     d.min(1.0 - d)
 }
 
-/// Kimura's wide stability margin (seed 001 §2.2): the shortest distance from the ground projection of the centre of
-/// mass to the edges of the polygon of all four feet (swing feet included, at their current positions), normalized
-/// by the body width; negative when the projection is outside the polygon.
-pub fn wide_stability_margin(com: [f64; 2], feet: [[f64; 2]; 4], body_width: f64) -> f64 {
-    // LF, LH, RF, RH → around the polygon: LF, LH, RH, RF.
-    let ring = [feet[0], feet[1], feet[3], feet[2]];
-    let hull = convex_hull(&ring);
-    if hull.len() < 3 {
-        return f64::NEG_INFINITY;
-    }
-    let inside = point_in_convex(&hull, com);
-    let d = (0..hull.len())
-        .map(|i| segment_distance(com, hull[i], hull[(i + 1) % hull.len()]))
-        .fold(f64::INFINITY, f64::min);
-    (if inside { d } else { -d }) / body_width
-}
-
-fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-/// Counter-clockwise convex hull (monotone chain).
-fn convex_hull(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let mut p = points.to_vec();
-    p.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    let mut hull: Vec<[f64; 2]> = Vec::new();
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for q in iter {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], *q) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(*q);
-        }
-        hull.pop();
-    }
-    hull
-}
-
-fn point_in_convex(hull: &[[f64; 2]], p: [f64; 2]) -> bool {
-    (0..hull.len()).all(|i| cross(hull[i], hull[(i + 1) % hull.len()], p) >= 0.0)
-}
-
-fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (ab, ap) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let t = if len2 > 0.0 {
-        ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let (dx, dy) = (ap[0] - t * ab[0], ap[1] - t * ab[1]);
-    (dx * dx + dy * dy).sqrt()
-}
+/// Kimura's wide stability margin (seed 001 §2.2), here of the ground truth: its one home is `spinal-wsm`, which
+/// the controller's own estimate shares.
+pub use spinal_wsm::wide_stability_margin;
 
 /// Lateral distance between the left and right hips, m: the body width that normalizes the WSM.
 pub fn body_width(plant: &Plant) -> f64 {
