@@ -532,29 +532,54 @@ impl Terrain {
         };
         let (h, grad) = self.surface(center.x, center.y);
         let normal = Vector3::new(-grad[0], -grad[1], 1.0).normalize();
-        offer(Touch {
+        let mut ground = Touch {
             depth: (h - center.z) * normal.z + radius,
             normal,
-        });
-        // Step edges within reach: the side the centre is not on is a quarter-space with a vertical face.
+        };
+        // Step edges: the riser is a vertical face between the two levels. One touch per sphere has to be the
+        // way out of the solid, so where the riser and a floor meet in a concave corner both push together (the
+        // sum of the two overlaps, which is the least translation that frees the sphere when they are at right
+        // angles). Taking only the deeper of the two lets the other sink in: a toe wedged at the foot of a riser
+        // was pushed out sideways while it sank through the floor.
+        let eps = 1e-9;
         for (at, _) in &self.steps {
-            if (center.x - at).abs() >= radius {
+            let to_face = (center.x - at).abs();
+            // Within a radius of the face, or inside the upper side with the face nearer than its top.
+            if to_face >= radius.max(ground.depth - radius) {
                 continue;
             }
-            let eps = 1e-9;
-            let (other_h, toward) = if center.x < *at {
-                (self.surface(at + eps, center.y).0, 1.0)
-            } else {
-                (self.surface(at - eps, center.y).0, -1.0)
-            };
-            let corner = Vector3::new(*at, center.y, center.z.min(other_h));
-            offer(sphere_vs_point(
-                center,
-                radius,
-                &corner,
-                &Vector3::new(-toward, 0.0, 0.0),
-            ));
+            let other_x = if center.x >= *at { at - eps } else { at + eps };
+            let (other_h, other_grad) = self.surface(other_x, center.y);
+            // Horizontal, from the face toward the centre's side.
+            let away = Vector3::new(if center.x >= *at { 1.0 } else { -1.0 }, 0.0, 0.0);
+            if other_h > h && to_face < radius {
+                // On the lower side, facing the riser of the upper one.
+                if center.z < other_h {
+                    let v = away * (radius - to_face) + ground.normal * ground.depth.max(0.0);
+                    ground = Touch {
+                        depth: v.norm(),
+                        normal: v.normalize(),
+                    };
+                } else {
+                    // Above the riser: its top edge is a convex corner, one point.
+                    let corner = Vector3::new(*at, center.y, other_h);
+                    offer(sphere_vs_point(center, radius, &corner, &away));
+                }
+            } else if other_h < h && center.z < h {
+                // Inside the upper side below its top (a toe come back under the edge of a step down, or run into
+                // a step up): out through the face onto the lower floor, if that is nearer than the top.
+                let floor_normal = Vector3::new(-other_grad[0], -other_grad[1], 1.0).normalize();
+                let floor = radius - (center.z - other_h) * floor_normal.z;
+                let v = -away * (to_face + radius) + floor_normal * floor.max(0.0);
+                if v.norm() < ground.depth {
+                    ground = Touch {
+                        depth: v.norm(),
+                        normal: v.normalize(),
+                    };
+                }
+            }
         }
+        offer(ground);
         for s in self.nearby_solids(center) {
             offer(sphere_vs_box(center, radius, s));
         }
@@ -686,6 +711,56 @@ mod tests {
         }]);
         let touch = down.touch(&Vector3::new(1.005, 0.0, 0.003), 0.01).unwrap();
         assert!(touch.normal.x > 0.0 && touch.normal.z > 0.0, "{touch:?}");
+    }
+
+    #[test]
+    fn a_toe_back_under_the_edge_of_a_step_down_is_pushed_out_through_the_riser() {
+        let down = terrain(vec![Feature::Step {
+            at: 0.8,
+            height: -0.07,
+        }]);
+        // A toe on the lower level slid 3 mm back under the upper level's edge, its centre 1 cm above the lower
+        // level and 6 cm below the top: the nearest surface is the riser, not the top.
+        let touch = down.touch(&Vector3::new(0.797, 0.0, -0.06), 0.01).unwrap();
+        assert!((touch.normal - Vector3::x()).norm() < 1e-12, "{touch:?}");
+        assert!((touch.depth - 0.013).abs() < 1e-9, "{touch:?}");
+        // The same against a step up, from the low side: 2 mm into the riser, 1.5 cm below its top.
+        let up = terrain(vec![Feature::Step {
+            at: 1.0,
+            height: 0.02,
+        }]);
+        // Out through the face it lands 5 mm deep in the lower floor: the way out is the sum of both.
+        let touch = up.touch(&Vector3::new(1.002, 0.0, 0.005), 0.01).unwrap();
+        let way_out = Vector3::new(-0.012, 0.0, 0.005);
+        assert!(
+            (touch.normal - way_out.normalize()).norm() < 1e-12,
+            "{touch:?}"
+        );
+        assert!((touch.depth - way_out.norm()).abs() < 1e-9, "{touch:?}");
+        // Just under the top the top is nearer: pushed up as before.
+        let touch = up.touch(&Vector3::new(1.005, 0.0, 0.018), 0.01).unwrap();
+        assert!((touch.normal - Vector3::z()).norm() < 1e-12, "{touch:?}");
+        assert!((touch.depth - 0.012).abs() < 1e-9, "{touch:?}");
+    }
+
+    #[test]
+    fn a_toe_in_the_corner_at_the_foot_of_a_riser_is_held_by_floor_and_face_together() {
+        let down = terrain(vec![Feature::Step {
+            at: 0.8,
+            height: -0.07,
+        }]);
+        // 5 mm into the floor and 5 mm into the face: pushed out up and away from the face at once.
+        let touch = down.touch(&Vector3::new(0.805, 0.0, -0.065), 0.01).unwrap();
+        let way_out = Vector3::new(0.005, 0.0, 0.005);
+        assert!(
+            (touch.normal - way_out.normalize()).norm() < 1e-12,
+            "{touch:?}"
+        );
+        assert!((touch.depth - way_out.norm()).abs() < 1e-9, "{touch:?}");
+        // Away from the face, the floor alone.
+        let touch = down.touch(&Vector3::new(0.85, 0.0, -0.065), 0.01).unwrap();
+        assert_eq!(touch.normal, Vector3::z());
+        assert!((touch.depth - 0.005).abs() < 1e-12);
     }
 
     #[test]
