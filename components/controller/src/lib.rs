@@ -13,7 +13,8 @@
 //! 1. vestibular: `Attitude_k` from `Sensors_k`;
 //! 2. cerebellum: compares the CPG stance (at t_k) with the foot contacts of `Sensors_k`;
 //! 3. cpg: the responses build each leg's drive from `Sensors_k`, `Attitude_k`, the upper-level inputs and the
-//!    corrective stepping reflex of the previous period; the network advances over [t_k, t_k + h];
+//!    corrective stepping reflex of the previous period; the wide stability margin is estimated from the joint
+//!    angles of `Sensors_k` and `Attitude_k` (for τ = 0.12·WSM); the network advances over [t_k, t_k + h];
 //! 4. reflex: `Commands_k` from `Sensors_k`, `Attitude_k` and the CPG state at t_k + h.
 //!
 //! For the phase-oscillator preset, step 3 advances the phases with the loads of `Sensors_k` and step 4 is the
@@ -48,7 +49,9 @@ pub const STATE_VERSION: u32 = 1;
 pub struct ControllerState {
     pub version: u32,
     pub upper: UpperLevel,
-    /// Wide stability margin (normalized by body width) given by the caller, if any.
+    /// The controller's own wide stability margin at the last cpg stage, in body widths (seed 001 §2.2), from
+    /// its joint angles, the vestibular attitude and the body schema (`reflex.body_schema`); `None` without a
+    /// schema.
     pub wsm: Option<f64>,
     pub vestibular: Vestibular,
     pub network: Option<MatsuokaNetwork>,
@@ -165,9 +168,10 @@ impl Controller {
         self.state.upper
     }
 
-    /// The wide stability margin for τ = 0.12·WSM (seed 001 eq. 3), computed by the caller from the plant.
-    pub fn set_wsm(&mut self, wsm: Option<f64>) {
-        self.state.wsm = wsm;
+    /// The wide stability margin the controller estimated at the last cpg stage (τ = 0.12·WSM, seed 001 eq. 3),
+    /// if its parameters have a body schema.
+    pub fn wsm(&self) -> Option<f64> {
+        self.state.wsm
     }
 
     pub fn attitude(&self) -> &Attitude {
@@ -262,6 +266,11 @@ impl Controller {
                     feedback.corrective_stepping[leg.index()],
                 )
             });
+            // The margin is the cpg stage's own reading of its inputs, so every deployment of the stages gets it
+            // with no signal of its own.
+            st.wsm = reflex
+                .body_schema
+                .map(|b| b.wide_stability_margin(&reflex.geometry, sensors, attitude));
             let tc = cpg
                 .responses
                 .time_constants(&cpg.oscillator, st.wsm, st.cerebellum.factor);

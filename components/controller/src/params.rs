@@ -137,6 +137,12 @@ impl ControllerParams {
                 ki.finite("v_f", n.v_f)?;
             }
             c.responses.validate(&k.child("responses"))?;
+            root.require(
+                "cpg.responses.wsm_tau.enabled",
+                !c.responses.wsm_tau.enabled
+                    || self.reflex.as_ref().is_some_and(|r| r.body_schema.is_some()),
+                "τ = 0.12·WSM needs the controller's own WSM, hence a body schema (reflex.body_schema)",
+            )?;
         }
         if let Some(r) = &self.reflex {
             r.validate(&root.child("reflex"))?;

@@ -114,6 +114,7 @@ fn responses_off(theta0: f64) -> ResponseParams {
 fn reflexes_off(geometry: LegGeometry, torque_limits: TorqueLimits) -> ReflexParams {
     ReflexParams {
         geometry,
+        body_schema: None,
         spring_damper: None,
         oscillator_torque: None,
         speed_estimate: SpeedEstimate { time_constant: 0.2 },
@@ -349,6 +350,18 @@ const TEKKEN2_LEG: LegGeometry = LegGeometry {
     thigh: 0.111,
     shank: 0.141,
     hip_offset: -1.06 - TEKKEN2_STANDING_HIP,
+};
+/// Where Tekken2's legs join its trunk and its centre of mass (plant/robots/tekken2/tekken2.urdf: the hip pitch
+/// axes; the mass-weighted centre of trunk and legs at the standing pose), for its own WSM. The hips are 135 mm
+/// apart, seed 001's body width.
+const TEKKEN2_BODY: BodySchema = BodySchema {
+    hips: [
+        [0.12, 0.0675, -0.055],
+        [-0.12, 0.0675, -0.055],
+        [0.12, -0.0675, -0.055],
+        [-0.12, -0.0675, -0.055],
+    ],
+    center_of_mass: [-0.0043, 0.0, -0.0501],
 };
 const TEKKEN_LIMITS: TorqueLimits = TorqueLimits {
     hip_yaw: 1.0,
@@ -594,6 +607,7 @@ fn tekken2_walk() -> ControllerParams {
     reflex.corrective_stepping.hip_reference = -0.871;
     reflex.corrective_stepping.knee_reference = 0.5;
     reflex.crossed_flexor.enabled = true;
+    reflex.body_schema = Some(TEKKEN2_BODY);
     ControllerParams {
         preset: "tekken2-walk".into(),
         upper: UpperLevelParams {

@@ -51,9 +51,6 @@ fn run(c: &mut Controller, seconds: f64) -> Vec<Vec<f64>> {
 fn tekken_trot_networks_oscillate_in_trot_once_the_hip_feedback_closes_the_loop() {
     for name in ["tekken-walk", "tekken2-trot"] {
         let mut c = Controller::from_preset(name).unwrap();
-        if name == "tekken2-trot" {
-            c.set_wsm(Some(0.5));
-        }
         let crossings = run(&mut c, 10.0);
         let period =
             mean_period(&crossings[0], 4).unwrap_or_else(|| panic!("{name} does not oscillate"));

@@ -14,9 +14,6 @@ fn run(
     out: &mut Vec<Commands>,
 ) -> Commands {
     for k in from..to {
-        if k == 1500 {
-            c.set_wsm(Some(0.4));
-        }
         last = c.step(&sensors(k, &last), 0.001);
         out.push(last);
     }

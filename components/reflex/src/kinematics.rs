@@ -13,7 +13,7 @@
 //! evidence for the offset of each robot.
 
 use serde::{Deserialize, Serialize};
-use spinal_msgs::Sensors;
+use spinal_msgs::{Attitude, Leg, Sensors};
 use spinal_params::{Key, ParamError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -70,6 +70,83 @@ impl LegGeometry {
     }
 }
 
+/// The rest of the controller's body schema (the legs are [`LegGeometry`]): where the legs join the trunk and where
+/// the centre of mass sits, in the trunk frame (x forward, y left, z up; m). With the joint angles and the
+/// vestibular attitude it places the feet and the centre of mass under gravity, for the controller's own wide
+/// stability margin (seed 001 §2.2: "WSM is calculated using measured joint angles").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySchema {
+    /// The hip pitch axes, legs LF, LH, RF, RH. The hip yaw axis is taken to pass through them (vertical in the
+    /// trunk), as on Tekken and Tekken2.
+    pub hips: [[f64; 3]; 4],
+    /// The whole robot's centre of mass in the trunk frame at the standing pose (its shift as the legs swing is
+    /// left out, as the paper leaves out inertia).
+    pub center_of_mass: [f64; 3],
+}
+
+impl BodySchema {
+    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+        for (leg, hip) in Leg::ALL.iter().zip(&self.hips) {
+            let name = format!("hips[{}]", leg.index());
+            let k = key.child(&name);
+            for (axis, v) in ["x", "y", "z"].iter().zip(hip) {
+                k.in_range(axis, *v, -2.0, 2.0)?;
+            }
+            let side_ok = if leg.is_right() {
+                hip[1] < 0.0
+            } else {
+                hip[1] > 0.0
+            };
+            key.require(
+                &name,
+                side_ok,
+                "a left hip has y > 0 and a right hip y < 0 (y points left)",
+            )?;
+        }
+        let k = key.child("center_of_mass");
+        for (axis, v) in ["x", "y", "z"].iter().zip(&self.center_of_mass) {
+            k.in_range(axis, *v, -2.0, 2.0)?;
+        }
+        Ok(())
+    }
+
+    /// The lateral distance between the fore hips, m: the width that normalizes the WSM (seed 001: "normalized
+    /// using the body width of Tekken2 (135 mm)").
+    pub fn body_width(&self) -> f64 {
+        (self.hips[Leg::LF.index()][1] - self.hips[Leg::RF.index()][1]).abs()
+    }
+
+    /// The toes in the trunk frame from the joint angles of `sensors` (hip pitch in the papers' θ, as the
+    /// controller holds them after [`LegGeometry::paper_frame`]; knee; hip yaw).
+    pub fn feet(&self, leg: &LegGeometry, sensors: &Sensors) -> [[f64; 3]; 4] {
+        Leg::ALL.map(|l| {
+            let s = sensors.leg(l);
+            let (forward, down) = leg.toe(s.hip_pitch.angle, s.knee.angle);
+            let (sy, cy) = s.hip_yaw.angle.sin_cos();
+            let hip = self.hips[l.index()];
+            [hip[0] + forward * cy, hip[1] + forward * sy, hip[2] - down]
+        })
+    }
+
+    /// The controller's estimate of the wide stability margin, in body widths: the polygon of the four feet and
+    /// the centre of mass from the joint angles, projected along gravity as the vestibular attitude has it.
+    pub fn wide_stability_margin(
+        &self,
+        leg: &LegGeometry,
+        sensors: &Sensors,
+        attitude: &Attitude,
+    ) -> f64 {
+        spinal_wsm::wide_stability_margin_in_trunk(
+            self.center_of_mass,
+            self.feet(leg, sensors),
+            attitude.pitch,
+            attitude.roll,
+            self.body_width(),
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -113,5 +190,65 @@ mod tests {
         assert_eq!(p.legs[2].hip_pitch.rate, 1.5);
         assert_eq!(p.legs[2].knee, s.legs[2].knee);
         assert_eq!(p.legs[0].hip_pitch.angle, -0.7);
+    }
+
+    fn tekken2() -> (LegGeometry, BodySchema) {
+        let leg = LegGeometry {
+            thigh: 0.111,
+            shank: 0.141,
+            hip_offset: 0.0,
+        };
+        let hips = [
+            [0.12, 0.0675, -0.055],
+            [-0.12, 0.0675, -0.055],
+            [0.12, -0.0675, -0.055],
+            [-0.12, -0.0675, -0.055],
+        ];
+        let schema = BodySchema {
+            hips,
+            center_of_mass: [0.0, 0.0, -0.05],
+        };
+        (leg, schema)
+    }
+
+    #[test]
+    fn the_schema_places_the_toes_from_the_joint_angles() {
+        let (leg, schema) = tekken2();
+        assert!((schema.body_width() - 0.135).abs() < 1e-12);
+        let mut s = Sensors::default();
+        // Straight legs straight down: the toes under the hips, a leg length below.
+        let feet = schema.feet(&leg, &s);
+        assert!((feet[Leg::RH.index()][2] - (-0.055 - 0.252)).abs() < 1e-12);
+        assert!((feet[Leg::RH.index()][0] + 0.12).abs() < 1e-12);
+        // A fore leg swung forward and yawed left: its toe ahead of the hip and to its left.
+        let lf = &mut s.legs[Leg::LF.index()];
+        lf.hip_pitch.angle = 0.3;
+        lf.hip_yaw.angle = 0.2;
+        let feet = schema.feet(&leg, &s);
+        let reach = 0.252 * 0.3f64.sin();
+        assert!((feet[0][0] - (0.12 + reach * 0.2f64.cos())).abs() < 1e-12);
+        assert!((feet[0][1] - (0.0675 + reach * 0.2f64.sin())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_estimated_margin_is_the_polygon_under_gravity() {
+        let (leg, schema) = tekken2();
+        let s = Sensors::default();
+        // Level, legs straight down: the centre of mass in the middle of a 0.24 × 0.135 rectangle.
+        let level = schema.wide_stability_margin(&leg, &s, &Attitude::default());
+        assert!((level - 0.5).abs() < 1e-12, "{level}");
+        // Rolled right side down: the centre of mass, above the feet, leans toward the right edge; the margin
+        // falls by the lean over the body width.
+        let roll = 0.1;
+        let rolled = schema.wide_stability_margin(
+            &leg,
+            &s,
+            &Attitude {
+                roll,
+                ..Default::default()
+            },
+        );
+        let to_right = 0.0675 * roll.cos() - (0.307 - 0.05) * roll.sin();
+        assert!((rolled - to_right / 0.135).abs() < 1e-12, "{rolled}");
     }
 }

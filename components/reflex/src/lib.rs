@@ -6,7 +6,7 @@ pub mod layer;
 pub mod params;
 pub mod timing;
 
-pub use kinematics::LegGeometry;
+pub use kinematics::{BodySchema, LegGeometry};
 pub use layer::{LegReflexState, ReflexLayer};
 pub use params::*;
 pub use timing::{ReflexTimer, ReflexTiming};

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use spinal_params::{Key, ParamError};
 
-use crate::kinematics::LegGeometry;
+use crate::kinematics::{BodySchema, LegGeometry};
 use crate::timing::ReflexTiming;
 
 /// A P-gain that rises with the measured walking speed v: constant + per_speed·v (seed 003 Table 1, seed 001
@@ -227,6 +227,9 @@ pub struct SpeedEstimate {
 #[serde(deny_unknown_fields)]
 pub struct ReflexParams {
     pub geometry: LegGeometry,
+    /// The rest of the body schema, for the controller's own wide stability margin (τ = 0.12·WSM).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_schema: Option<BodySchema>,
     /// Exactly one motor scheme.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spring_damper: Option<SpringDamperParams>,
@@ -269,6 +272,9 @@ fn validate_girdle(g: &GirdleSpringDamper, key: &Key) -> Result<(), ParamError> 
 impl ReflexParams {
     pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
         self.geometry.validate(&key.child("geometry"))?;
+        if let Some(b) = &self.body_schema {
+            b.validate(&key.child("body_schema"))?;
+        }
         key.require(
             "spring_damper",
             self.spring_damper.is_some() != self.oscillator_torque.is_some(),
