@@ -349,6 +349,43 @@ fn crossed_flexor_lowers_the_contralateral_swing_height_after_a_yielding_touchdo
 }
 
 #[test]
+fn crossed_flexor_raises_the_next_swing_of_a_leg_still_in_stance_and_ends_with_it() {
+    // In a trot the contralateral leg lands just before this one lifts off: RF lands yielding at 0.3 s while LF
+    // is still in stance; LF swings 0.35–0.5 s.
+    let script = |_k: usize, t: f64| {
+        let mut s = Sensors::default();
+        stand(&mut s);
+        s.legs[2].foot_contact = t >= 0.3 - 1e-9;
+        s.legs[2].knee.angle = 1.6;
+        s.legs[0].knee.angle = 1.7;
+        let y_lf = if within(t, 0.35, 0.5) { 0.2 } else { -0.2 };
+        (s, Attitude::default(), [y_lf, -0.2, -0.2, 0.2])
+    };
+    let on = compare(
+        "tekken2-trot",
+        "crossed_flexor",
+        Reflex::CrossedFlexor,
+        &[LegJoint::Knee],
+        &script,
+    );
+    let lf = flagged(&on, Leg::LF, Reflex::CrossedFlexor);
+    assert_eq!(lf.first(), Some(&0.3));
+    assert_eq!(
+        lf.len(),
+        200,
+        "held through the swing, released as it ends at 0.5 s"
+    );
+    // The raised swing is what it is for: LF's knee is driven differently in its swing than without the reflex.
+    let (off_params, upper) = {
+        let mut p = preset("tekken2-trot").unwrap();
+        p.set_enabled("crossed_flexor", false).unwrap();
+        (p.reflex.unwrap(), p.upper.into())
+    };
+    let off = run(&off_params, &upper, &script);
+    assert_ne!(on[400].legs[0].knee, off[400].legs[0].knee);
+}
+
+#[test]
 fn stepping_reflex_stiffens_the_forward_swing_with_speed() {
     // Stance legs sweep back at 2 rad/s: the body moves forward at ≈ 0.5 m/s.
     let script = |_k: usize, t: f64| {

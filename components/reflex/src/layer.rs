@@ -118,6 +118,7 @@ impl ReflexLayer {
             std::array::from_fn(|i| s.legs[i].foot_contact && !self.legs[i].was_contact);
 
         // State machine (seed 003 §3.4): C→A on y > 0, A→B when the hip reaches its A target, A/B→C on y ≤ 0.
+        let mut swing_ended = [false; 4];
         for leg in Leg::ALL {
             let i = leg.index();
             let ls = &s.legs[i];
@@ -131,6 +132,7 @@ impl ReflexLayer {
                 SpringDamperState::A | SpringDamperState::B if !swing[i] => {
                     st.state = SpringDamperState::C;
                     st.contact_since_stance = false;
+                    swing_ended[i] = true;
                 }
                 SpringDamperState::A => {
                     let target =
@@ -196,7 +198,10 @@ impl ReflexLayer {
                 );
             }
             if p.crossed_flexor.enabled {
-                if st.state == SpringDamperState::C {
+                // The raised swing is for this leg's next swing: the contralateral leg lands while this one is
+                // still in stance (in a trot it lifts off just after), so the reflex ends only when that swing
+                // does, not while the leg waits in C.
+                if swing_ended[i] {
                     st.crossed_flexor.release();
                 }
                 let usual = p.spring_damper.map_or(0.0, |sd| sd.swing_height);
