@@ -549,7 +549,11 @@ fn tekken2_walk() -> ControllerParams {
         gain: 12.7426, // tuned; paper 2.25: the roll entrainment is what keeps a point-foot trot upright here
     };
     responses.corrective_stepping_response.enabled = true;
-    responses.wsm_tau.enabled = true;
+    // tuned: τ = 0.12·WSM (seed 001 eq. 3) off, the tuned τ below in its place. The search found that τ while the
+    // margin was not fed to the controller; fed with its own estimate (≈ 0.39 on this gait, so τ ≈ 0.047), the
+    // paper's gain makes tekken2-trot fall at 5.0 s and tekken2-walk stop at 3.4 m of the default course (4.7 m
+    // without). E18 switches it on; the body schema below is what it needs.
+    responses.wsm_tau.enabled = false;
     let fore = GirdleSpringDamper {
         hip_a_factor: 0.8746, // tuned; paper 1.2
         hip_a_gain: 12.7881,  // tuned; paper 7.0 (G1)
