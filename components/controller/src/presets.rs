@@ -114,6 +114,7 @@ fn responses_off(theta0: f64) -> ResponseParams {
 fn reflexes_off(geometry: LegGeometry, torque_limits: TorqueLimits) -> ReflexParams {
     ReflexParams {
         geometry,
+        body_schema: None,
         spring_damper: None,
         oscillator_torque: None,
         speed_estimate: SpeedEstimate { time_constant: 0.2 },
@@ -357,6 +358,18 @@ const TEKKEN2_LEG: LegGeometry = LegGeometry {
     shank: 0.141,
     hip_offset: -1.06 - TEKKEN2_STANDING_HIP,
 };
+/// Where Tekken2's legs join its trunk and its centre of mass (plant/robots/tekken2/tekken2.urdf: the hip pitch
+/// axes; the mass-weighted centre of trunk and legs at the standing pose), for its own WSM. The hips are 135 mm
+/// apart, seed 001's body width.
+const TEKKEN2_BODY: BodySchema = BodySchema {
+    hips: [
+        [0.12, 0.0675, -0.055],
+        [-0.12, 0.0675, -0.055],
+        [0.12, -0.0675, -0.055],
+        [-0.12, -0.0675, -0.055],
+    ],
+    center_of_mass: [-0.0043, 0.0, -0.0501],
+};
 const TEKKEN_LIMITS: TorqueLimits = TorqueLimits {
     hip_yaw: 1.0,
     hip_pitch: 4.0,
@@ -556,7 +569,11 @@ fn tekken2_walk() -> ControllerParams {
         gain: 12.7426, // tuned; paper 2.25: the roll entrainment is what keeps a point-foot trot upright here
     };
     responses.corrective_stepping_response.enabled = true;
-    responses.wsm_tau.enabled = true;
+    // tuned: τ = 0.12·WSM (seed 001 eq. 3) off, the tuned τ below in its place. The search found that τ while the
+    // margin was not fed to the controller; fed with its own estimate (≈ 0.39 on this gait, so τ ≈ 0.047), the
+    // paper's gain makes tekken2-trot fall at 5.0 s and tekken2-walk stop at 3.4 m of the default course (4.7 m
+    // without). E18 switches it on; the body schema below is what it needs.
+    responses.wsm_tau.enabled = false;
     let fore = GirdleSpringDamper {
         hip_a_factor: 0.8746, // tuned; paper 1.2
         hip_a_gain: 12.7881,  // tuned; paper 7.0 (G1)
@@ -614,6 +631,7 @@ fn tekken2_walk() -> ControllerParams {
     reflex.corrective_stepping.hip_reference = -0.871;
     reflex.corrective_stepping.knee_reference = 0.5;
     reflex.crossed_flexor.enabled = true;
+    reflex.body_schema = Some(TEKKEN2_BODY);
     ControllerParams {
         preset: "tekken2-walk".into(),
         upper: UpperLevelParams {
