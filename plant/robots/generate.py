@@ -114,8 +114,16 @@ PATRUSH = dict(
         knee=(-0.1, 2.0, 6.0, 12.0),
         ankle=(-0.6, 0.6, 2.0, 30.0),
     ),
-    damping=dict(hip_pitch=0.02, knee=0.02, ankle=0.01),
+    # Seed 000 §2.3: the oscillator's torque "is output to a DC servo motor", i.e. as a voltage: the motor's
+    # back-EMF then damps the joint by k_t^2 N^2 / R = 0.0234^2 * 28^2 / 2.3 = 0.19 N m s/rad (a 20 W coreless
+    # motor, gear 28 as below), on top of the gear train's friction. The ankle is passive: friction only.
+    damping=dict(hip_pitch=0.19, knee=0.19, ankle=0.01),
     ankle_spring=dict(stiffness=3.0, rest=0.0),
+    # Reflected rotor inertia J_rotor * N^2 (kg m^2): seed 000 names DC motors without their type or gears; a
+    # 20-25 W class motor (Tekken2's, 1.08e-6 kg m^2) with gear 28 on both joints of the heavier robot is assumed.
+    # Without rotors and back-EMF the hips had only the thigh's inertia and the oscillator torque whipped the legs
+    # through +-1.5 rad in a tenth of a second.
+    armature=dict(hip_pitch=1.08e-6 * 28**2, knee=1.08e-6 * 28**2),
 )
 
 OWAKI = dict(

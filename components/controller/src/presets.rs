@@ -222,10 +222,11 @@ const PATRUSH_LEG: LegGeometry = LegGeometry {
     // Seed 000 gives no standing hip angle (θ0 = 0 in its tonic stretch response): the encoder zero.
     hip_offset: 0.0,
 };
+// The plant's Patrush motors (plant/robots/patrush, docs/provenance.md: 6 N m); 4 N m was Tekken's figure.
 const PATRUSH_LIMITS: TorqueLimits = TorqueLimits {
     hip_yaw: 1.0,
-    hip_pitch: 4.0,
-    knee: 4.0,
+    hip_pitch: 6.0,
+    knee: 6.0,
 };
 
 fn patrush_oscillator(tau: f64) -> OscillatorParams {
@@ -238,24 +239,28 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
     }
 }
 
+/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs` on E1's
+/// flat ground, the worst of the runs with and without the stretch reflex (components/README.md, "Closed loop on
+/// the plant"). The search left four digits; the optimum is narrow (the stance knee at exactly 3° falls at 7.6 s).
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 1.0,
+        gain: 1.1115, // tuned
         theta0: 0.0,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 1.5,
-        knee_swing_target: 60f64.to_radians(),
-        knee_stance_target: 3f64.to_radians(),
-        knee_swing_gain: 4.0,
-        knee_stance_gain: 6.0,
-        knee_d_gain: 0.1,
+        hip_gain: 3.2431,           // tuned
+        knee_swing_target: 0.8854,  // tuned; paper 60°
+        knee_stance_target: 0.0545, // tuned; paper 3° (0.0524)
+        knee_swing_gain: 10.427,    // tuned
+        knee_stance_gain: 14.7077,  // tuned
+        knee_d_gain: 0.3289,        // tuned
     });
     reflex.stretch_reflex.enabled = true;
+    reflex.stretch_reflex.hip_torque = 0.7676; // tuned
     reflex.flexor_reflex.enabled = true;
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
@@ -273,7 +278,11 @@ fn patrush_trot() -> ControllerParams {
         },
         vestibular: vestibular(true),
         cpg: Some(cpg(
-            patrush_oscillator(0.044),
+            OscillatorParams {
+                tau: 0.0268,       // tuned
+                tau_prime: 0.1979, // tuned
+                ..patrush_oscillator(0.044)
+            },
             Weights::patrush(Gait::Trot),
             staggered(),
             responses,
