@@ -91,8 +91,10 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
     if let Some(e) = failure {
         return Err(format!("recording failed: {e}"));
     }
+    let loop_cpu = spinal_runner::record::thread_cpu_time();
+    let mut writer_cpu = None;
     if let Some(r) = recorder {
-        r.finish().map_err(|e| e.to_string())?;
+        writer_cpu = r.finish().map_err(|e| e.to_string())?;
         println!("trace      {}", args.out.display());
     }
     let title = format!(
@@ -112,6 +114,14 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
         );
     }
     print_summary(&summary);
+    // The loop's CPU time includes building the scenario and recording's share of the loop; the writer's is
+    // serializing and compressing (bench/closed_loop.py reads this line).
+    if let Some(t) = loop_cpu {
+        match writer_cpu {
+            Some(w) => println!("cpu        {t:.3} s loop thread, {w:.3} s trace writer"),
+            None => println!("cpu        {t:.3} s loop thread"),
+        }
+    }
     if let Some(path) = &args.summary {
         let text = serde_json::to_string_pretty(&summary).expect("summaries serialize");
         std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;

@@ -6,34 +6,93 @@ use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 
+use serde::Serialize;
 use serde_json::Value;
 
 use spinal_plant::Plant;
 use spinal_plant::robot::ContactRole;
 use spinal_trace::foxglove::{self, Entity, Frame, Shape};
-use spinal_trace::{TraceError, TraceMeta, TraceWriter, topics};
+use spinal_trace::{Compressor, TraceError, TraceMeta, TraceWriter, topics};
 
 use crate::{Period, Scenario};
 
-/// The frames go out at this rate: enough to watch, a small share of the recording cost.
+/// The frames and the contacts go out at this rate: enough to watch, a small share of the recording cost.
 const FRAME_RATE_HZ: f64 = 100.0;
 
-/// Work for the writer thread.
-enum Job {
-    Period(Box<Period>),
-    Frames(f64, Value),
+/// Periods handed over to the writer at a time: one wake-up of the writer per batch instead of per period.
+const BATCH: usize = 64;
+
+/// Batches in flight, filled or being written, before the loop waits for the writer (about a second of a 1 kHz
+/// run).
+const POOL: usize = 16;
+
+/// One contact sphere's state at a period, without its name (the writer has the names).
+#[derive(Clone, Copy, Debug)]
+struct ContactState {
+    active: bool,
+    point: [f64; 3],
+    force: [f64; 3],
+    slipping: bool,
 }
 
-/// Records a run. Serializing and compressing happen on a writer thread, so the loop only hands over each
-/// period by value; the frames for the 3D panel are taken from the plant on the loop's thread, at a display rate.
+/// A body's pose in the world: translation, rotation quaternion (x, y, z, w).
+type BodyPose = ([f64; 3], [f64; 4]);
+
+/// One period as the loop hands it over.
+struct Entry {
+    /// The period's messages, its ground truth without the contacts.
+    period: Period,
+    /// This period's contact states follow in [`Batch::contacts`] (at the display rate).
+    contacts: bool,
+    /// The frames taken after this period, at this time, follow in [`Batch::poses`].
+    frames: Option<f64>,
+}
+
+/// Periods for the writer, in plain values: the batches go round between the loop and the writer and are reused,
+/// so the loop's thread neither allocates nor frees per period, and serializing happens on the writer's thread.
+#[derive(Default)]
+struct Batch {
+    entries: Vec<Entry>,
+    contacts: Vec<ContactState>,
+    poses: Vec<BodyPose>,
+}
+
+impl Batch {
+    /// The contacts and poses grow to their size in a batch's first round and keep it.
+    fn new() -> Batch {
+        Batch {
+            entries: Vec::with_capacity(BATCH),
+            ..Batch::default()
+        }
+    }
+
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.contacts.clear();
+        self.poses.clear();
+    }
+}
+
+/// What the writer needs to name the contacts and frames.
+struct Names {
+    contacts: Vec<String>,
+    bodies: Vec<String>,
+}
+
+/// Records a run. Serializing and compressing happen on a writer thread: the loop copies each period into a
+/// reused batch, and the poses for the 3D panel at a display rate.
 pub struct RunRecorder {
-    jobs: Option<SyncSender<Job>>,
-    writer: Option<JoinHandle<Result<(), TraceError>>>,
+    batch: Batch,
+    /// Filled batches to the writer.
+    jobs: Option<SyncSender<Batch>>,
+    /// Written batches back from it, to be filled again.
+    spare: Receiver<Batch>,
+    /// Batches made so far (at most [`POOL`]).
+    made: usize,
+    writer: Option<JoinHandle<Result<Option<f64>, TraceError>>>,
     next_frames: f64,
+    next_contacts: f64,
 }
-
-/// Periods that may wait for the writer before the loop blocks (about a second of a 1 kHz run).
-const QUEUE: usize = 1024;
 
 impl RunRecorder {
     /// Opens the trace with the scenario's metadata and attachments, and the terrain and robot scene at t = 0.
@@ -68,12 +127,14 @@ impl RunRecorder {
                 scenario.text.clone().into_bytes(),
             ),
         ];
-        let mut trace = TraceWriter::create(
+        // The writer has a thread of its own: compressing there too leaves the other core to the loop.
+        let mut trace = TraceWriter::create_with(
             path,
             &TraceMeta {
                 metadata,
                 attachments,
             },
+            Compressor::Inline,
         )?;
         let scene = foxglove::scene_update(0.0, &scene_entities(plant));
         trace.write_value(
@@ -83,58 +144,85 @@ impl RunRecorder {
             0.0,
             &scene,
         )?;
-        let (jobs, queue) = sync_channel(QUEUE);
+        let names = Names {
+            contacts: robot.contacts.iter().map(|c| c.name.clone()).collect(),
+            bodies: robot.model.bodies.iter().map(|b| b.name.clone()).collect(),
+        };
+        let mut poses = Vec::new();
+        take_poses(plant, &mut poses);
+        let frame_schema = foxglove::frame_transforms_schema();
+        write_frames(&mut trace, &frame_schema, &names, plant.time(), &poses)?;
+        let (jobs, queue) = sync_channel(POOL);
+        let (give_back, spare) = sync_channel(POOL);
         let writer = std::thread::Builder::new()
             .name("trace-writer".into())
-            .spawn(move || write_jobs(trace, queue))
+            .spawn(move || write_batches(trace, names, queue, give_back))
             .map_err(|e| TraceError::Io {
                 path: path.display().to_string(),
                 reason: format!("cannot start the writer thread: {e}"),
             })?;
-        let mut recorder = RunRecorder {
+        Ok(RunRecorder {
+            batch: Batch::new(),
             jobs: Some(jobs),
+            spare,
+            made: 1,
             writer: Some(writer),
-            next_frames: 0.0,
-        };
-        recorder.record_frames(plant)?;
-        Ok(recorder)
+            next_frames: plant.time() + 1.0 / FRAME_RATE_HZ,
+            next_contacts: 0.0,
+        })
     }
 
     /// Records one period; `plant` is the plant after it.
-    pub fn record(&mut self, period: Period, plant: &Plant) -> Result<(), TraceError> {
-        self.send(Job::Period(Box::new(period)))?;
+    pub fn record(&mut self, mut period: Period, plant: &Plant) -> Result<(), TraceError> {
+        let t = period.sensors.time;
+        // Every contact at every period would be half the trace: they go out at the display rate.
+        let contacts = t + 1e-12 >= self.next_contacts;
+        if contacts {
+            self.next_contacts = t + 1.0 / FRAME_RATE_HZ;
+            self.batch
+                .contacts
+                .extend(period.truth.contacts.iter().map(|c| ContactState {
+                    active: c.active,
+                    point: c.point,
+                    force: c.force,
+                    slipping: c.slipping,
+                }));
+        }
+        // The names stay here, freed where they were made.
+        period.truth.contacts = Vec::new();
+        let mut frames = None;
         if plant.time() + 1e-12 >= self.next_frames {
-            self.record_frames(plant)?;
+            frames = Some(plant.time());
+            self.next_frames = plant.time() + 1.0 / FRAME_RATE_HZ;
+            take_poses(plant, &mut self.batch.poses);
+        }
+        self.batch.entries.push(Entry {
+            period,
+            contacts,
+            frames,
+        });
+        if self.batch.entries.len() >= BATCH {
+            self.hand_over()?;
         }
         Ok(())
     }
 
-    fn record_frames(&mut self, plant: &Plant) -> Result<(), TraceError> {
-        let model = &plant.robot().model;
-        let frames: Vec<Frame> = model
-            .bodies
-            .iter()
-            .zip(&plant.kinematics().pose)
-            .map(|(b, pose)| {
-                let q = pose.quaternion();
-                Frame {
-                    parent: "world".into(),
-                    child: b.name.clone(),
-                    translation: pose.origin.into(),
-                    rotation: [q.i, q.j, q.k, q.w],
-                }
-            })
-            .collect();
-        let t = plant.time();
-        self.next_frames = t + 1.0 / FRAME_RATE_HZ;
-        self.send(Job::Frames(t, foxglove::frame_transforms(t, &frames)))
-    }
-
-    fn send(&mut self, job: Job) -> Result<(), TraceError> {
-        let delivered = self
-            .jobs
-            .as_ref()
-            .is_some_and(|jobs| jobs.send(job).is_ok());
+    /// Sends the filled batch to the writer and takes an empty one: a written one back, a new one while the pool
+    /// is not full, else waits for the writer.
+    fn hand_over(&mut self) -> Result<(), TraceError> {
+        let next = match self.spare.try_recv() {
+            Ok(b) => Some(b),
+            Err(_) if self.made < POOL => {
+                self.made += 1;
+                Some(Batch::new())
+            }
+            Err(_) => self.spare.recv().ok(),
+        };
+        let delivered = next.is_some()
+            && self.jobs.as_ref().is_some_and(|jobs| {
+                jobs.send(std::mem::replace(&mut self.batch, next.unwrap()))
+                    .is_ok()
+            });
         if delivered {
             return Ok(());
         }
@@ -149,8 +237,15 @@ impl RunRecorder {
         }
     }
 
-    /// Drains the queue, writes the summary and closes the file.
-    pub fn finish(mut self) -> Result<(), TraceError> {
+    /// Hands over the last periods, waits for the writer to write everything, then the summary, and closes the
+    /// file. Returns the writer thread's CPU time, s, where the system tells it.
+    pub fn finish(mut self) -> Result<Option<f64>, TraceError> {
+        if !self.batch.entries.is_empty()
+            && let Some(jobs) = self.jobs.as_ref()
+        {
+            // A failed send means the writer stopped: joining it below gives its error.
+            let _ = jobs.send(std::mem::take(&mut self.batch));
+        }
         self.jobs = None;
         match self.writer.take().map(|w| w.join()) {
             Some(Ok(result)) => result,
@@ -158,52 +253,124 @@ impl RunRecorder {
                 path: "trace".into(),
                 reason: "the writer thread panicked".into(),
             }),
-            None => Ok(()),
+            None => Ok(None),
         }
     }
 }
 
-fn write_jobs(mut trace: TraceWriter, jobs: Receiver<Job>) -> Result<(), TraceError> {
+/// CPU time of the calling thread, s (Linux: `/proc/thread-self/schedstat`): what recording costs the loop's
+/// thread, however loaded the machine.
+pub fn thread_cpu_time() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns as f64 * 1e-9)
+}
+
+fn take_poses(plant: &Plant, poses: &mut Vec<BodyPose>) {
+    poses.extend(plant.kinematics().pose.iter().map(|pose| {
+        let q = pose.quaternion();
+        (pose.origin.into(), [q.i, q.j, q.k, q.w])
+    }));
+}
+
+fn write_frames(
+    trace: &mut TraceWriter,
+    schema: &Value,
+    names: &Names,
+    t: f64,
+    poses: &[BodyPose],
+) -> Result<(), TraceError> {
+    let frames: Vec<Frame> = names
+        .bodies
+        .iter()
+        .zip(poses)
+        .map(|(name, &(translation, rotation))| Frame {
+            parent: "world",
+            child: name,
+            translation,
+            rotation,
+        })
+        .collect();
+    trace.write(
+        topics::FRAMES,
+        foxglove::FRAME_TRANSFORMS,
+        Some(schema),
+        t,
+        &foxglove::FrameTransforms {
+            time: t,
+            frames: &frames,
+        },
+    )
+}
+
+/// A contact as `/contacts` carries it: its fields in the order a JSON object's keys sort in.
+#[derive(Serialize)]
+struct NamedContact<'a> {
+    active: bool,
+    force: [f64; 3],
+    name: &'a str,
+    point: [f64; 3],
+    slipping: bool,
+}
+
+#[derive(Serialize)]
+struct Contacts<'a> {
+    contacts: Vec<NamedContact<'a>>,
+}
+
+fn write_batches(
+    mut trace: TraceWriter,
+    names: Names,
+    jobs: Receiver<Batch>,
+    give_back: SyncSender<Batch>,
+) -> Result<Option<f64>, TraceError> {
     let frame_schema = foxglove::frame_transforms_schema();
-    let mut next_contacts = 0.0;
-    for job in jobs {
-        match job {
-            Job::Period(mut p) => {
-                let t = p.sensors.time;
-                trace.write(topics::SENSORS.0, topics::SENSORS.1, None, t, &p.sensors)?;
-                trace.write(topics::ATTITUDE.0, topics::ATTITUDE.1, None, t, &p.attitude)?;
-                trace.write(topics::CPG.0, topics::CPG.1, None, t, &p.cpg)?;
-                trace.write(topics::COMMANDS.0, topics::COMMANDS.1, None, t, &p.commands)?;
-                // Every contact at every period would be half the trace: they go out at the display rate.
-                let contacts = std::mem::take(&mut p.truth.contacts);
-                if t + 1e-12 >= next_contacts {
-                    trace.write(
-                        topics::CONTACTS.0,
-                        topics::CONTACTS.1,
-                        None,
-                        t,
-                        &serde_json::json!({ "contacts": contacts }),
-                    )?;
-                    next_contacts = t + 1.0 / FRAME_RATE_HZ;
-                }
-                trace.write(
-                    topics::GROUND_TRUTH.0,
-                    topics::GROUND_TRUTH.1,
-                    None,
-                    t,
-                    &p.truth,
-                )?;
+    let (nc, nb) = (names.contacts.len(), names.bodies.len());
+    for mut batch in jobs {
+        let (mut contacts, mut poses) = (batch.contacts.chunks(nc), batch.poses.chunks(nb));
+        for e in &batch.entries {
+            let p = &e.period;
+            let t = p.sensors.time;
+            trace.write(topics::SENSORS.0, topics::SENSORS.1, None, t, &p.sensors)?;
+            trace.write(topics::ATTITUDE.0, topics::ATTITUDE.1, None, t, &p.attitude)?;
+            trace.write(topics::CPG.0, topics::CPG.1, None, t, &p.cpg)?;
+            trace.write(topics::COMMANDS.0, topics::COMMANDS.1, None, t, &p.commands)?;
+            if e.contacts {
+                let states = contacts.next().unwrap_or_default();
+                let message = Contacts {
+                    contacts: names
+                        .contacts
+                        .iter()
+                        .zip(states)
+                        .map(|(name, c)| NamedContact {
+                            active: c.active,
+                            force: c.force,
+                            name,
+                            point: c.point,
+                            slipping: c.slipping,
+                        })
+                        .collect(),
+                };
+                trace.write(topics::CONTACTS.0, topics::CONTACTS.1, None, t, &message)?;
             }
-            Job::Frames(t, message) => trace.write_value(
-                topics::FRAMES,
-                foxglove::FRAME_TRANSFORMS,
-                Some(&frame_schema),
+            trace.write(
+                topics::GROUND_TRUTH.0,
+                topics::GROUND_TRUTH.1,
+                None,
                 t,
-                &message,
-            )?,
+                &p.truth,
+            )?;
+            if let Some(t) = e.frames {
+                let body_poses = poses.next().unwrap_or_default();
+                write_frames(&mut trace, &frame_schema, &names, t, body_poses)?;
+            }
         }
+        batch.clear();
+        // The loop may have finished and gone: then the batch is not needed.
+        let _ = give_back.try_send(batch);
     }
-    trace.finish()
+    trace.finish()?;
+    Ok(thread_cpu_time())
 }
 
 /// The terrain in the world frame, and the robot's bodies and contact spheres in their own frames.

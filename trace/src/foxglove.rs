@@ -3,6 +3,8 @@
 //! The schemas below are the subset of Foxglove's published JSON Schemas that these messages use, under the exact
 //! schema names Foxglove recognizes.
 
+use serde::Serialize;
+use serde::ser::{SerializeStruct, Serializer};
 use serde_json::{Value, json};
 
 pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
@@ -22,25 +24,94 @@ fn quaternion(q: [f64; 4]) -> Value {
 }
 
 /// A frame placed in its parent: translation and rotation quaternion (x, y, z, w).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Frame {
-    pub parent: String,
-    pub child: String,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame<'a> {
+    pub parent: &'a str,
+    pub child: &'a str,
     pub translation: [f64; 3],
     pub rotation: [f64; 4],
 }
 
-pub fn frame_transforms(time: f64, frames: &[Frame]) -> Value {
-    let transforms: Vec<Value> = frames
-        .iter()
-        .map(|f| {
-            json!({
-                "timestamp": time_of(time), "parent_frame_id": f.parent, "child_frame_id": f.child,
-                "translation": vector(f.translation), "rotation": quaternion(f.rotation),
-            })
-        })
-        .collect();
-    json!({ "transforms": transforms })
+/// `foxglove.FrameTransforms` at `time`, serialized straight from the frames: they go out at a display rate all
+/// run long, where building a JSON value first would cost several times the writing. The keys come in sorted
+/// order, as in the messages built as values.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameTransforms<'a> {
+    pub time: f64,
+    pub frames: &'a [Frame<'a>],
+}
+
+#[derive(Serialize)]
+struct Time {
+    nsec: u64,
+    sec: u64,
+}
+
+impl Time {
+    fn of(seconds: f64) -> Time {
+        let ns = crate::log_time(seconds);
+        Time {
+            nsec: ns % 1_000_000_000,
+            sec: ns / 1_000_000_000,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Vector3 {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Quaternion {
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Transform<'a> {
+    child_frame_id: &'a str,
+    parent_frame_id: &'a str,
+    rotation: Quaternion,
+    timestamp: Time,
+    translation: Vector3,
+}
+
+impl Serialize for FrameTransforms<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        struct Transforms<'a>(&'a FrameTransforms<'a>);
+        impl Serialize for Transforms<'_> {
+            fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                let FrameTransforms { time, frames } = *self.0;
+                serializer.collect_seq(frames.iter().map(|f| {
+                    let ([tx, ty, tz], [qx, qy, qz, qw]) = (f.translation, f.rotation);
+                    Transform {
+                        child_frame_id: f.child,
+                        parent_frame_id: f.parent,
+                        rotation: Quaternion {
+                            w: qw,
+                            x: qx,
+                            y: qy,
+                            z: qz,
+                        },
+                        timestamp: Time::of(time),
+                        translation: Vector3 {
+                            x: tx,
+                            y: ty,
+                            z: tz,
+                        },
+                    }
+                }))
+            }
+        }
+        let mut message = serializer.serialize_struct("FrameTransforms", 1)?;
+        message.serialize_field("transforms", &Transforms(self))?;
+        message.end()
+    }
 }
 
 /// A shape of a scene entity, in the entity's frame.

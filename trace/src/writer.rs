@@ -34,6 +34,18 @@ pub struct TraceMeta {
     pub attachments: Vec<(String, String, Vec<u8>)>,
 }
 
+/// Where the chunks are compressed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compressor {
+    /// zstd's worker threads, one per core: the writing thread only serializes (the controller FMU writes on
+    /// its importer's thread).
+    #[default]
+    Workers,
+    /// The writing thread itself: for a writer with a thread of its own, where workers would only compete with
+    /// the simulation for the cores.
+    Inline,
+}
+
 /// An MCAP file being written: JSON messages, one channel per topic, schemas derived from the first message.
 pub struct TraceWriter {
     path: PathBuf,
@@ -47,6 +59,15 @@ pub struct TraceWriter {
 impl TraceWriter {
     /// Creates the file and writes the metadata and attachments first, outside any chunk.
     pub fn create(path: &Path, meta: &TraceMeta) -> Result<TraceWriter, TraceError> {
+        Self::create_with(path, meta, Compressor::Workers)
+    }
+
+    /// [`TraceWriter::create`], compressing where `compressor` says.
+    pub fn create_with(
+        path: &Path,
+        meta: &TraceMeta,
+        compressor: Compressor,
+    ) -> Result<TraceWriter, TraceError> {
         let io = |e: &dyn std::fmt::Display| TraceError::Io {
             path: path.display().to_string(),
             reason: e.to_string(),
@@ -59,6 +80,10 @@ impl TraceWriter {
             // Level 1: JSON of numbers compresses about as well, at a fraction of the time of the default.
             .compression_level(1)
             .chunk_size(Some(CHUNK_BYTES));
+        let options = match compressor {
+            Compressor::Workers => options,
+            Compressor::Inline => options.compression_threads(0),
+        };
         let mut mcap = options.create(BufWriter::new(file)).map_err(|e| io(&e))?;
         mcap.write_metadata(&mcap::records::Metadata {
             name: "spinal".into(),
