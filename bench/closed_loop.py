@@ -6,7 +6,11 @@ clock of the whole process (start-up included, a few ms; noisy on a loaded machi
 (the `cpu` line `spinal run` prints; what recording costs the loop, however loaded the machine), and of the whole
 process's CPU time (loop, trace writer and all).
 
-Usage: python bench/closed_loop.py [--repeat N]   (after `cargo build --release`)
+On a shared machine `--fifo` runs each `spinal` at SCHED_FIFO priority (root only), ahead of the other jobs, which
+comes close to an idle machine for the wall clock; the kernel's real-time throttling (5 % of each second left to
+the other jobs) still applies, and weighs more on the recorded run, whose two threads are both real-time.
+
+Usage: python bench/closed_loop.py [--repeat N] [--fifo]   (after `cargo build --release`)
 """
 
 import argparse
@@ -27,10 +31,15 @@ def children_cpu():
     return r.ru_utime + r.ru_stime
 
 
-def timed(args):
+def fifo():
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+
+
+def timed(args, realtime):
     """Wall time, the loop thread's CPU time (None if not printed) and the process's CPU time, s."""
     cpu0, t0 = children_cpu(), time.perf_counter()
-    out = subprocess.run([str(SPINAL), *args], check=True, stdout=subprocess.PIPE, text=True).stdout
+    out = subprocess.run([str(SPINAL), *args], check=True, stdout=subprocess.PIPE, text=True,
+                         preexec_fn=fifo if realtime else None).stdout
     wall, cpu = time.perf_counter() - t0, children_cpu() - cpu0
     loop = next((float(l.split()[1]) for l in out.splitlines() if l.startswith("cpu ")), None)
     return wall, loop, cpu
@@ -39,6 +48,7 @@ def timed(args):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--fifo", action="store_true", help="run spinal at SCHED_FIFO priority 10 (root)")
     args = ap.parse_args()
     if not SPINAL.is_file():
         raise SystemExit(f"{SPINAL} not found: run `cargo build --release` first")
@@ -46,14 +56,16 @@ def main():
         trace = Path(tmp) / "run.mcap"
         bare, recorded = [], []
         for _ in range(args.repeat):
-            bare.append(timed(["run", "--no-trace", "--gait-plot", str(Path(tmp) / "gait.svg")]))
-            recorded.append(timed(["run", "--out", str(trace), "--gait-plot", str(Path(tmp) / "gait.svg")]))
+            bare.append(timed(["run", "--no-trace", "--gait-plot", str(Path(tmp) / "gait.svg")], args.fifo))
+            recorded.append(timed(["run", "--out", str(trace), "--gait-plot", str(Path(tmp) / "gait.svg")],
+                                  args.fifo))
         size = trace.stat().st_size
     best = lambda runs, i: min(r[i] for r in runs if r[i] is not None) if any(r[i] is not None for r in runs) else None
     b, r = best(bare, 0), best(recorded, 0)
     cpu = os.cpu_count()
     model = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
-    print(f"machine: {model}, {cpu} logical CPUs; load average {os.getloadavg()[0]:.2f}; best of {args.repeat}")
+    print(f"machine: {model}, {cpu} logical CPUs; load average {os.getloadavg()[0]:.2f}; best of {args.repeat}"
+          f"{', SCHED_FIFO' if args.fifo else ''}")
     print(f"without trace: {b:.3f} s wall for {SIMULATED:.0f} s simulated = {SIMULATED / b:.1f}x real time")
     print(f"with trace:    {r:.3f} s wall = {SIMULATED / r:.1f}x real time; trace {size / 1e6:.1f} MB")
     print(f"recording overhead, wall clock:       {100 * (r / b - 1):4.0f} % (ratio {r / b:.3f})")
