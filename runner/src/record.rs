@@ -42,10 +42,10 @@ type BodyPose = ([f64; 3], [f64; 4]);
 struct Entry {
     /// The period's messages, its ground truth without the contacts.
     period: Period,
-    /// This period's contact states follow in [`Batch::contacts`] (at the display rate).
-    contacts: bool,
-    /// The frames taken after this period, at this time, follow in [`Batch::poses`].
-    frames: Option<f64>,
+    /// This many of this period's contact states follow in [`Batch::contacts`] (at the display rate).
+    contacts: Option<usize>,
+    /// The frames taken after this period, at this time, follow in [`Batch::poses`], this many.
+    frames: Option<(f64, usize)>,
 }
 
 /// Periods for the writer, in plain values: the batches go round between the loop and the writer and are reused,
@@ -176,9 +176,10 @@ impl RunRecorder {
     pub fn record(&mut self, mut period: Period, plant: &Plant) -> Result<(), TraceError> {
         let t = period.sensors.time;
         // Every contact at every period would be half the trace: they go out at the display rate.
-        let contacts = t + 1e-12 >= self.next_contacts;
-        if contacts {
+        let mut contacts = None;
+        if t + 1e-12 >= self.next_contacts {
             self.next_contacts = t + 1.0 / FRAME_RATE_HZ;
+            contacts = Some(period.truth.contacts.len());
             self.batch
                 .contacts
                 .extend(period.truth.contacts.iter().map(|c| ContactState {
@@ -192,9 +193,8 @@ impl RunRecorder {
         period.truth.contacts = Vec::new();
         let mut frames = None;
         if plant.time() + 1e-12 >= self.next_frames {
-            frames = Some(plant.time());
             self.next_frames = plant.time() + 1.0 / FRAME_RATE_HZ;
-            take_poses(plant, &mut self.batch.poses);
+            frames = Some((plant.time(), take_poses(plant, &mut self.batch.poses)));
         }
         self.batch.entries.push(Entry {
             period,
@@ -237,16 +237,21 @@ impl RunRecorder {
         }
     }
 
-    /// Hands over the last periods, waits for the writer to write everything, then the summary, and closes the
-    /// file. Returns the writer thread's CPU time, s, where the system tells it.
-    pub fn finish(mut self) -> Result<Option<f64>, TraceError> {
+    /// Hands over the periods of the batch being filled, if the writer is still there.
+    fn hand_over_last(&mut self) {
         if !self.batch.entries.is_empty()
             && let Some(jobs) = self.jobs.as_ref()
         {
-            // A failed send means the writer stopped: joining it below gives its error.
+            // A failed send means the writer stopped: joining it gives its error.
             let _ = jobs.send(std::mem::take(&mut self.batch));
         }
         self.jobs = None;
+    }
+
+    /// Hands over the last periods, waits for the writer to write everything, then the summary, and closes the
+    /// file. Returns the writer thread's CPU time, s, where the system tells it.
+    pub fn finish(mut self) -> Result<Option<f64>, TraceError> {
+        self.hand_over_last();
         match self.writer.take().map(|w| w.join()) {
             Some(Ok(result)) => result,
             Some(Err(_)) => Err(TraceError::Io {
@@ -258,6 +263,13 @@ impl RunRecorder {
     }
 }
 
+/// A recorder dropped unfinished (a failed run) still writes what it was given, as far as the process lives.
+impl Drop for RunRecorder {
+    fn drop(&mut self) {
+        self.hand_over_last();
+    }
+}
+
 /// CPU time of the calling thread, s (Linux: `/proc/thread-self/schedstat`): what recording costs the loop's
 /// thread, however loaded the machine.
 pub fn thread_cpu_time() -> Option<f64> {
@@ -266,11 +278,14 @@ pub fn thread_cpu_time() -> Option<f64> {
     Some(ns as f64 * 1e-9)
 }
 
-fn take_poses(plant: &Plant, poses: &mut Vec<BodyPose>) {
-    poses.extend(plant.kinematics().pose.iter().map(|pose| {
+/// Appends the bodies' poses to `poses`; returns how many.
+fn take_poses(plant: &Plant, poses: &mut Vec<BodyPose>) -> usize {
+    let bodies = &plant.kinematics().pose;
+    poses.extend(bodies.iter().map(|pose| {
         let q = pose.quaternion();
         (pose.origin.into(), [q.i, q.j, q.k, q.w])
     }));
+    bodies.len()
 }
 
 fn write_frames(
@@ -325,9 +340,8 @@ fn write_batches(
     give_back: SyncSender<Batch>,
 ) -> Result<Option<f64>, TraceError> {
     let frame_schema = foxglove::frame_transforms_schema();
-    let (nc, nb) = (names.contacts.len(), names.bodies.len());
     for mut batch in jobs {
-        let (mut contacts, mut poses) = (batch.contacts.chunks(nc), batch.poses.chunks(nb));
+        let (mut contacts, mut poses) = (&batch.contacts[..], &batch.poses[..]);
         for e in &batch.entries {
             let p = &e.period;
             let t = p.sensors.time;
@@ -335,8 +349,9 @@ fn write_batches(
             trace.write(topics::ATTITUDE.0, topics::ATTITUDE.1, None, t, &p.attitude)?;
             trace.write(topics::CPG.0, topics::CPG.1, None, t, &p.cpg)?;
             trace.write(topics::COMMANDS.0, topics::COMMANDS.1, None, t, &p.commands)?;
-            if e.contacts {
-                let states = contacts.next().unwrap_or_default();
+            if let Some(n) = e.contacts {
+                let states;
+                (states, contacts) = contacts.split_at(n);
                 let message = Contacts {
                     contacts: names
                         .contacts
@@ -360,8 +375,9 @@ fn write_batches(
                 t,
                 &p.truth,
             )?;
-            if let Some(t) = e.frames {
-                let body_poses = poses.next().unwrap_or_default();
+            if let Some((t, n)) = e.frames {
+                let body_poses;
+                (body_poses, poses) = poses.split_at(n);
                 write_frames(&mut trace, &frame_schema, &names, t, body_poses)?;
             }
         }
