@@ -1,8 +1,16 @@
 //! Four decoupled phase oscillators with local load feedback (seed 004 eq. 2.1, appendix B):
 //!
 //! dφ_i/dt = ω − σ N_i cos φ_i, no coupling between legs;
-//! foot target: fore–aft −B cos φ_i, height A sin φ_i in swing (sin φ_i ≥ 0) and A' sin φ_i in stance;
-//! inverse kinematics to the leg's hip pitch and prismatic extension, PD to torque and force.
+//! foot target (appendix B): sagittal X_i = −B cos φ_i, lateral Y_i = A sin φ_i in swing (sin φ_i ≥ 0) and
+//! A' sin φ_i in stance, Y positive away from the body; inverse kinematics to the leg's hip pitch and prismatic
+//! extension, PD to torque and force.
+//!
+//! The paper's leg is rigid (0.16 m, no knee) and its second servo moves the foot *laterally*: the swing lifts the
+//! foot by abducting the leg 0.09 m outward, the stance draws it 0.03 m in under the body. Our model has no hip
+//! roll; its two foot-placing DoF are hip pitch and a leg length (docs/provenance.md). We keep the vertical effect
+//! of the lateral target exactly: a rigid leg of length L whose foot is Y to the side reaches sqrt(L² − Y²) in the
+//! sagittal plane, so that is the extension's target (the swing lifts the foot by 0.028 m at Y = A, the stance
+//! shortens the leg by 0.003 m at Y = −A'). The lateral shift of the feet itself is lost.
 //!
 //! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither gives a
 //! plausible step rate for a 0.16 m leg. What shapes the gait is the ratio ω/σ = 7.7 N, the load at which a leg
@@ -11,7 +19,7 @@
 //! command multiplies ω (1 = nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
 //!
 //! The paper's X axis points backward (the foot must advance while swinging, φ from 0 to π), so the forward
-//! target is −B cos φ. Height is measured up from the nominal foot position one leg length below the hip.
+//! target is −B cos φ.
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::{Commands, CpgState, Leg, LegCommand, Sensors, SpringDamperState};
@@ -26,9 +34,9 @@ pub struct PhaseParams {
     pub sigma: f64,
     /// The local load feedback −σ N cos φ; off, every leg runs at ω.
     pub load_feedback: bool,
-    /// A: foot lift in swing, m.
+    /// A: the foot's lateral excursion away from the body in swing, m.
     pub swing_amplitude: f64,
-    /// A': foot push in stance, m.
+    /// A': the foot's lateral excursion toward the body in stance, m.
     pub stance_amplitude: f64,
     /// B: fore–aft amplitude, m.
     pub stride_amplitude: f64,
@@ -103,21 +111,24 @@ impl PhaseParams {
         key.positive("max_substep", self.max_substep)
     }
 
-    /// Foot target (forward, up) relative to the nominal foot position, m.
+    /// Foot target (forward, lateral away from the body) relative to the hip, m (appendix B).
     pub fn foot_target(&self, phi: f64) -> (f64, f64) {
         let s = phi.sin();
-        let up = if s >= 0.0 {
+        let lateral = if s >= 0.0 {
             self.swing_amplitude * s
         } else {
             self.stance_amplitude * s
         };
-        (-self.stride_amplitude * phi.cos(), up)
+        (-self.stride_amplitude * phi.cos(), lateral)
     }
 
-    /// Hip pitch (toe forward +) and leg extension for a foot target.
-    pub fn inverse_kinematics(&self, forward: f64, up: f64) -> (f64, f64) {
-        let down = self.leg_length - up;
-        (forward.atan2(down), forward.hypot(down) - self.leg_length)
+    /// Hip pitch (toe forward +) and leg extension that put the foot of a rigid leg of `leg_length` at a target:
+    /// the leg's sagittal projection is sqrt(L² − Y²) long and reaches `forward` ahead of the hip.
+    pub fn inverse_kinematics(&self, forward: f64, lateral: f64) -> (f64, f64) {
+        let l = self.leg_length;
+        let sagittal = (l * l - lateral * lateral).max(0.0).sqrt();
+        let theta = (forward / sagittal).clamp(-1.0, 1.0).asin();
+        (theta, sagittal - l)
     }
 }
 
@@ -260,7 +271,7 @@ mod tests {
     }
 
     #[test]
-    fn foot_trajectory_swings_forward_high_and_pushes_back_low() {
+    fn foot_trajectory_swings_forward_and_out_and_pushes_back_under_the_body() {
         let p = PhaseParams::owaki();
         let (x0, y0) = p.foot_target(0.0);
         let (xs, ys) = p.foot_target(0.5 * PI);
@@ -270,9 +281,20 @@ mod tests {
         assert!((ys - 0.09).abs() < 1e-12 && y0.abs() < 1e-12);
         assert!((yst + 0.03).abs() < 1e-12 && xst.abs() < 1e-12);
         assert!(xs.abs() < 1e-12);
+        // A rigid 0.16 m leg abducted 0.09 m lifts its foot by 0.16 − sqrt(0.16² − 0.09²) = 0.0277 m…
+        let (theta, ext) = p.inverse_kinematics(xs, ys);
+        assert!(theta.abs() < 1e-12);
+        assert!((ext + 0.02771).abs() < 1e-5, "{ext}");
+        // …drawn 0.03 m in, by 0.0028 m: the stance leg stays nearly at full length.
+        let (_, ext) = p.inverse_kinematics(xst, yst);
+        assert!((ext + 0.00284).abs() < 1e-5, "{ext}");
+        // Fore–aft the leg keeps its length and pitches: the foot 0.04 m ahead is asin(0.04 / 0.16) forward.
         let (theta, ext) = p.inverse_kinematics(0.04, 0.0);
-        assert!(theta > 0.0 && ext > 0.0);
-        let (theta, ext) = p.inverse_kinematics(0.0, 0.09);
-        assert!(theta.abs() < 1e-12 && (ext + 0.09).abs() < 1e-12);
+        assert!((theta - 0.25f64.asin()).abs() < 1e-12 && ext.abs() < 1e-12);
+        let (theta, _) = p.inverse_kinematics(-0.04, 0.09);
+        assert!(
+            theta < -0.25f64.asin(),
+            "an abducted leg pitches further for the same X"
+        );
     }
 }
