@@ -66,10 +66,13 @@ impl PhaseParams {
             stride_amplitude: 0.04,
             leg_length: 0.16,
             initial_phase: [0.0; 4],
-            hip_gain: 2.0,
-            hip_d_gain: 0.05,
-            extension_gain: 800.0,
-            extension_d_gain: 10.0,
+            // The servos hold their targets: at the earlier 2 N m/rad and 800 N/m the stance legs gave way under
+            // the body (hip 0.3 rad off its target) and the robot fell within 1 s. These four came from
+            // runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
+            hip_gain: 10.67,        // tuned
+            hip_d_gain: 0.394,      // tuned
+            extension_gain: 1630.0, // tuned
+            extension_d_gain: 31.6, // tuned
             hip_torque_limit: 1.5,
             extension_force_limit: 20.0,
             max_substep: 0.001,
