@@ -126,7 +126,7 @@ OWAKI = dict(
     spine=dict(mass=0.02, size=(0.02, 0.04, 0.02)),  # backbone joint block between the two roll/yaw springs
     hip_x_front=0.05,  # fore hip pitch axes, from the centre of the front segment
     hip_x_hind=-0.12,  # hind hip pitch axes, from the spine joint (which is the hind segment's origin)
-    hip_y=0.06,
+    hip_y=0.08,  # a 0.16 m track (the paper gives none): at 0.12 m the robot rolled over its lateral support pairs
     hip_z=-0.02,  # at the underside of the segment
     thigh=dict(length=0.08, mass=0.10, size=(0.03, 0.03, 0.08)),  # the two servos and their bracket
     shank=dict(length=0.07, mass=0.03, radius=0.006),  # the sliding lower leg with the FSR foot pad

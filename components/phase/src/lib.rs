@@ -13,10 +13,11 @@
 //! shortens the leg by 0.003 m at Y = −A'). The lateral shift of the feet itself is lost.
 //!
 //! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither gives a
-//! plausible step rate for a 0.16 m leg. What shapes the gait is the ratio ω/σ = 7.7 N, the load at which a leg
-//! late in stance stalls (about half the 1.6 kg robot's weight). We keep that ratio and choose the time scale so
-//! that the unloaded period is 1 s: ω = 2π rad/s, σ = 2π·0.0052/0.04 = 0.817 rad/(s N). The upper-level speed
-//! command multiplies ω (1 = nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
+//! plausible step rate for a 0.16 m leg. What shapes the gait is the ratio ω/σ, the load at which a leg late in
+//! stance stalls: 7.7 N in the paper's units (about half the 1.6 kg robot's weight). We choose the time scale so that
+//! the unloaded period is 1 s, ω = 2π rad/s, and tune σ to 1.219 rad/(s N) (ω/σ = 5.2 N, a third of the weight; the
+//! paper's ratio would give 0.817; see `PhaseParams::owaki`). The upper-level speed command multiplies ω (1 =
+//! nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
 //!
 //! The paper's X axis points backward (the foot must advance while swinging, φ from 0 to π), so the forward
 //! target is −B cos φ.
@@ -59,7 +60,11 @@ impl PhaseParams {
         let omega = 2.0 * std::f64::consts::PI;
         Self {
             omega,
-            sigma: omega * 0.0052 / 0.04,
+            // The paper's ratio ω/σ = 7.7 N stalls a leg only under about half the weight; on this plant the legs
+            // then rarely stall, and the robot shuffles in place. σ = 1.219 (ω/σ = 5.2 N, a third of the weight)
+            // came from the search that tuned the gains below (components/README.md). The paper's N is an FSR
+            // reading, not a calibrated force, so the ratio is the least certain number of its table.
+            sigma: 1.219, // tuned (paper ratio: ω·0.0052/0.04 = 0.817)
             load_feedback: true,
             swing_amplitude: 0.09,
             stance_amplitude: 0.03,
@@ -69,10 +74,10 @@ impl PhaseParams {
             // The servos hold their targets: at the earlier 2 N m/rad and 800 N/m the stance legs gave way under
             // the body (hip 0.3 rad off its target) and the robot fell within 1 s. These four came from
             // runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
-            hip_gain: 10.67,        // tuned
-            hip_d_gain: 0.394,      // tuned
-            extension_gain: 1630.0, // tuned
-            extension_d_gain: 31.6, // tuned
+            hip_gain: 4.545,         // tuned
+            hip_d_gain: 0.2553,      // tuned
+            extension_gain: 3149.0,  // tuned
+            extension_d_gain: 26.48, // tuned
             hip_torque_limit: 1.5,
             extension_force_limit: 20.0,
             max_substep: 0.001,
@@ -237,7 +242,7 @@ mod tests {
             "half a period in 0.5 s: {}",
             o.phase[0]
         );
-        // A load above ω/σ = 7.7 N holds a leg at the stable point φ = 2π − acos(ω/σN) late in stance…
+        // A load above ω/σ = 5.2 N holds a leg at the stable point φ = 2π − acos(ω/σN) late in stance…
         let mut o = PhaseOscillators {
             time: 0.0,
             phase: [1.5 * PI; 4],

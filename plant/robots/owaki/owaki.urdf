@@ -54,7 +54,7 @@
   <joint name="lf_hip_pitch" type="revolute">
     <parent link="body_front"/>
     <child link="lf_thigh"/>
-    <origin xyz="0.05 0.06 -0.02" rpy="0 0 0"/>
+    <origin xyz="0.05 0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
@@ -92,7 +92,7 @@
   <joint name="lh_hip_pitch" type="revolute">
     <parent link="body_hind"/>
     <child link="lh_thigh"/>
-    <origin xyz="-0.12 0.06 -0.02" rpy="0 0 0"/>
+    <origin xyz="-0.12 0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
@@ -130,7 +130,7 @@
   <joint name="rf_hip_pitch" type="revolute">
     <parent link="body_front"/>
     <child link="rf_thigh"/>
-    <origin xyz="0.05 -0.06 -0.02" rpy="0 0 0"/>
+    <origin xyz="0.05 -0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
@@ -168,7 +168,7 @@
   <joint name="rh_hip_pitch" type="revolute">
     <parent link="body_hind"/>
     <child link="rh_thigh"/>
-    <origin xyz="-0.12 -0.06 -0.02" rpy="0 0 0"/>
+    <origin xyz="-0.12 -0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
