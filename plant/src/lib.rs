@@ -31,4 +31,6 @@ pub mod terrain;
 
 pub use error::{DescriptionError, Divergence, InputError, ScenarioError};
 pub use model::{Base, Model};
-pub use plant::{GroundTruth, Integrator, Plant, PlantConfig, PlantError, PlantSnapshot};
+pub use plant::{
+    GroundTruth, Integrator, Plant, PlantConfig, PlantError, PlantSnapshot, TrunkLoad,
+};

@@ -96,6 +96,39 @@ pub struct PlantSnapshot {
     pub command: Vec<f64>,
     /// How many sensor readings have been drawn (the noise stream position).
     pub readings: u64,
+    /// The external force on the trunk's centre of mass, world frame, N: held like the commands (a push).
+    #[serde(default)]
+    pub trunk_force: [f64; 3],
+    /// The masses fixed to the trunk so far, in the order they were added (they change its inertia).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub trunk_loads: Vec<TrunkLoad>,
+}
+
+/// A point mass fixed to the trunk (a carried load).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrunkLoad {
+    /// kg.
+    pub mass: f64,
+    /// In the trunk frame, m.
+    pub position: [f64; 3],
+}
+
+impl TrunkLoad {
+    fn check(&self) -> Result<(), InputError> {
+        if !(self.mass.is_finite() && self.mass > 0.0) {
+            return Err(InputError {
+                what: "load mass".into(),
+                reason: format!("must be > 0 kg, got {}", self.mass),
+            });
+        }
+        if self.position.iter().any(|p| !p.is_finite()) {
+            return Err(InputError {
+                what: "load position".into(),
+                reason: format!("must be finite, got {:?}", self.position),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// The ground truth of one instant: not available to the controller, recorded for traces and metrics.
@@ -140,6 +173,16 @@ pub enum PlantError {
     Diverged(#[from] Divergence),
 }
 
+fn check_trunk_force(force: [f64; 3]) -> Result<(), InputError> {
+    if force.iter().any(|f| !f.is_finite()) {
+        return Err(InputError {
+            what: "trunk force".into(),
+            reason: format!("must be finite, got {force:?}"),
+        });
+    }
+    Ok(())
+}
+
 /// A robot on terrain.
 #[derive(Clone, Debug)]
 pub struct Plant {
@@ -157,9 +200,8 @@ pub struct Plant {
     tau: Vec<f64>,
     /// The anchors after the latest contact evaluation: the input of the next one.
     anchors: Vec<Option<Vector3<f64>>>,
-    /// An external force on the trunk's centre of mass, world frame: an input held like the commands (a push), so
-    /// snapshots leave it to whoever holds it.
-    trunk_force: Vector3<f64>,
+    /// The trunk's own inertia, before any load was fixed to it.
+    bare_trunk: RigidInertia,
     /// The contact forces plus the push, rebuilt at each evaluation while a push is held.
     pushed: Vec<Force>,
 }
@@ -204,7 +246,7 @@ impl Plant {
             external: vec![Force::zeros(); n_bodies],
             tau: vec![0.0; n_joints],
             anchors: vec![None; n_contacts],
-            trunk_force: Vector3::zeros(),
+            bare_trunk: model.bodies[model.root_body()].inertia,
             pushed: vec![Force::zeros(); n_bodies],
             gravity: Vector3::from(config.gravity),
             now: PlantSnapshot {
@@ -213,6 +255,8 @@ impl Plant {
                 anchors: vec![None; n_contacts],
                 command: vec![0.0; n_joints],
                 readings: 0,
+                trunk_force: [0.0; 3],
+                trunk_loads: Vec::new(),
             },
             robot,
             terrain,
@@ -268,8 +312,20 @@ impl Plant {
                 reason: format!("is for a different robot than '{}'", self.robot.name),
             });
         }
+        let in_snapshot = |mut e: InputError| {
+            e.what = format!("plant snapshot: {}", e.what);
+            e
+        };
+        check_trunk_force(snapshot.trunk_force).map_err(in_snapshot)?;
+        for load in &snapshot.trunk_loads {
+            load.check().map_err(in_snapshot)?;
+        }
+        let reload = snapshot.trunk_loads != self.now.trunk_loads;
         self.anchors.clone_from(&snapshot.anchors);
         self.now = snapshot;
+        if reload {
+            self.fit_trunk_loads();
+        }
         self.sense_contacts();
         Ok(())
     }
@@ -333,46 +389,46 @@ impl Plant {
     /// Holds an external force on the trunk's centre of mass, world frame, N, until the next call (zero ends a
     /// push).
     pub fn hold_trunk_force(&mut self, force: [f64; 3]) -> Result<(), InputError> {
-        if force.iter().any(|f| !f.is_finite()) {
-            return Err(InputError {
-                what: "trunk force".into(),
-                reason: format!("must be finite, got {force:?}"),
-            });
-        }
-        self.trunk_force = Vector3::from(force);
+        check_trunk_force(force)?;
+        self.now.trunk_force = force;
         Ok(())
     }
 
     pub fn trunk_force(&self) -> [f64; 3] {
-        self.trunk_force.into()
+        self.now.trunk_force
     }
 
     /// Fixes a point mass (a carried load) to the trunk at `position` in the trunk frame, from now on. The trunk's
     /// inertia changes, not the state: the motion goes on continuously with the new mass.
     pub fn add_trunk_load(&mut self, mass: f64, position: [f64; 3]) -> Result<(), InputError> {
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(InputError {
-                what: "load mass".into(),
-                reason: format!("must be > 0 kg, got {mass}"),
-            });
-        }
-        if position.iter().any(|p| !p.is_finite()) {
-            return Err(InputError {
-                what: "load position".into(),
-                reason: format!("must be finite, got {position:?}"),
-            });
-        }
+        let load = TrunkLoad { mass, position };
+        load.check()?;
+        self.now.trunk_loads.push(load);
+        self.fit_trunk_loads();
+        Ok(())
+    }
+
+    pub fn trunk_loads(&self) -> &[TrunkLoad] {
+        &self.now.trunk_loads
+    }
+
+    /// The trunk's inertia: its own with every load fixed to it.
+    fn fit_trunk_loads(&mut self) {
         let model = &mut self.robot.model;
         let trunk = model.root_body();
-        let load = RigidInertia {
-            mass,
-            com: Vector3::from(position),
-            inertia_com: nalgebra::Matrix3::zeros(),
-        };
-        model.bodies[trunk].inertia = model.bodies[trunk].inertia.combined(&load);
+        model.bodies[trunk].inertia =
+            self.now
+                .trunk_loads
+                .iter()
+                .fold(self.bare_trunk, |inertia, load| {
+                    inertia.combined(&RigidInertia {
+                        mass: load.mass,
+                        com: Vector3::from(load.position),
+                        inertia_com: nalgebra::Matrix3::zeros(),
+                    })
+                });
         // The articulated-body pass caches each body's spatial inertia.
         self.aba = ArticulatedBodies::new(&self.robot.model);
-        Ok(())
     }
 
     fn limit_command(&mut self) {
@@ -452,11 +508,12 @@ impl Plant {
     fn accelerate(&mut self) {
         // The push joins the contact forces here, where it is used, so it acts from the first internal step after
         // it is held.
-        let external = if self.trunk_force == Vector3::zeros() {
+        let external = if self.now.trunk_force == [0.0; 3] {
             &self.external
         } else {
             let trunk = self.robot.model.root_body();
-            let f_body = self.kin.pose[trunk].rotation.transpose() * self.trunk_force;
+            let f_body =
+                self.kin.pose[trunk].rotation.transpose() * Vector3::from(self.now.trunk_force);
             let com = self.robot.model.bodies[trunk].inertia.com;
             self.pushed.clone_from(&self.external);
             self.pushed[trunk] += spatial(com.cross(&f_body), f_body);

@@ -439,6 +439,43 @@ fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
     assert!(plant.hold_trunk_force([f64::INFINITY, 0.0, 0.0]).is_err());
 }
 
+/// A save carries the running push and the loads: restored into a fresh plant (no load, no push) it resumes
+/// bit-identically, and restoring a save from before the load takes the load off again.
+#[test]
+fn a_snapshot_carries_the_push_and_the_trunk_loads() {
+    let mut plant = floating_tekken2();
+    let m0 = plant.robot().model.total_mass();
+    let before_load = plant.snapshot();
+    plant.add_trunk_load(0.5, [0.1, 0.02, 0.03]).unwrap();
+    plant.hold_trunk_force([3.0, -1.0, 0.5]).unwrap();
+    plant.advance(0.05).unwrap();
+    let saved = plant.snapshot();
+    let mut unbroken = plant.clone();
+    unbroken.advance(0.05).unwrap();
+
+    let mut restored = floating_tekken2();
+    restored.restore(saved.clone()).unwrap();
+    assert_eq!(restored.trunk_force(), [3.0, -1.0, 0.5]);
+    assert!((restored.robot().model.total_mass() - m0 - 0.5).abs() < 1e-12);
+    restored.advance(0.05).unwrap();
+    assert_eq!(restored.snapshot(), unbroken.snapshot());
+    assert_eq!(restored.ground_truth(), unbroken.ground_truth());
+
+    restored.restore(before_load).unwrap();
+    assert!(restored.trunk_loads().is_empty());
+    assert_eq!(restored.trunk_force(), [0.0; 3]);
+    assert!((restored.robot().model.total_mass() - m0).abs() < 1e-12);
+
+    let mut bad = saved;
+    bad.trunk_loads[0].mass = -1.0;
+    let e = restored.restore(bad).unwrap_err();
+    assert!(e.to_string().contains("plant snapshot: load mass"), "{e}");
+    assert!(
+        restored.trunk_loads().is_empty(),
+        "a rejected snapshot changes nothing"
+    );
+}
+
 /// The implicit damping step against a dense solve built independently: point Jacobians by evaluating the
 /// point's velocity under unit rates of each coordinate, and nalgebra's Cholesky.
 #[test]
