@@ -154,12 +154,17 @@ impl Switch {
     }
 }
 
-/// The events of a run as it goes: which are due, which push is on.
-#[derive(Clone, Debug, Default)]
+/// The events of a run as it goes: which are due, which push is on. The plant's half (loads, pushes) and the
+/// controller's half (upper-level inputs, switched parameters) keep separate cursors, so a deployment that runs the
+/// two apart (a plant FMU or node, controller nodes) applies each half where it runs, at the same periods.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Schedule {
     /// (first period, event), in time order (file order among equal times).
     events: Vec<(u64, Event)>,
-    next: usize,
+    /// The first event whose plant half is not applied yet.
+    next_for_plant: usize,
+    /// The first event whose controller half is not applied yet.
+    next_for_controller: usize,
     /// The period index at which the running push ends.
     push_ends: Option<u64>,
 }
@@ -173,13 +178,12 @@ impl Schedule {
         events.sort_by_key(|(k, _)| *k);
         Schedule {
             events,
-            next: 0,
-            push_ends: None,
+            ..Schedule::default()
         }
     }
 
-    /// Applies what is due at communication point `k` (t_k = k h); called once per period, before anything
-    /// reads t_k.
+    /// Applies what is due at communication point `k` (t_k = k h) to both; called once per period, before
+    /// anything reads t_k.
     pub fn apply_due(
         &mut self,
         k: u64,
@@ -187,19 +191,39 @@ impl Schedule {
         plant: &mut Plant,
         controller: &mut Controller,
     ) -> Result<(), String> {
+        self.apply_to_plant(k, period, plant)?;
+        self.apply_to_controller(k, controller)
+    }
+
+    /// The plant's half of what is due at `k`: a push ends or starts, a load is fixed to the trunk.
+    pub fn apply_to_plant(&mut self, k: u64, period: f64, plant: &mut Plant) -> Result<(), String> {
         if self.push_ends.is_some_and(|end| k >= end) {
             plant
                 .hold_trunk_force([0.0; 3])
                 .map_err(|e| e.to_string())?;
             self.push_ends = None;
         }
-        while let Some((due, event)) = self.events.get(self.next) {
-            if *due > k {
-                break;
+        while let Some((_, event)) = due(&self.events, self.next_for_plant, k) {
+            if let Some(load) = &event.load {
+                plant
+                    .add_trunk_load(load.mass, load.position)
+                    .map_err(|e| failed(event, "load", &e))?;
             }
-            let at = |what: &str, e: &dyn std::fmt::Display| {
-                format!("event at {} s: {what}: {e}", event.at)
-            };
+            if let Some(push) = &event.push {
+                plant
+                    .hold_trunk_force(push.force)
+                    .map_err(|e| failed(event, "push", &e))?;
+                let periods = ((push.duration / period).round() as u64).max(1);
+                self.push_ends = Some(k + periods);
+            }
+            self.next_for_plant += 1;
+        }
+        Ok(())
+    }
+
+    /// The controller's half of what is due at `k`: the upper-level inputs and the switched parameters.
+    pub fn apply_to_controller(&mut self, k: u64, controller: &mut Controller) -> Result<(), String> {
+        while let Some((_, event)) = due(&self.events, self.next_for_controller, k) {
             if event.u0.is_some() || event.speed.is_some() || event.turn.is_some() {
                 let now = controller.upper_level();
                 controller.set_upper_level(UpperLevel {
@@ -208,27 +232,32 @@ impl Schedule {
                     turn: event.turn.unwrap_or(now.turn),
                 });
             }
-            if let Some(load) = &event.load {
-                plant
-                    .add_trunk_load(load.mass, load.position)
-                    .map_err(|e| at("load", &e))?;
-            }
-            if let Some(push) = &event.push {
-                plant
-                    .hold_trunk_force(push.force)
-                    .map_err(|e| at("push", &e))?;
-                let periods = ((push.duration / period).round() as u64).max(1);
-                self.push_ends = Some(k + periods);
-            }
             if let Some(switch) = &event.switch {
                 let params = overrides::apply(controller.params(), &[switch.as_override()])
-                    .map_err(|e| at("switch", &e))?;
+                    .map_err(|e| failed(event, "switch", &e))?;
                 controller
                     .set_params(params)
-                    .map_err(|e| at("switch", &e))?;
+                    .map_err(|e| failed(event, "switch", &e))?;
             }
-            self.next += 1;
+            self.next_for_controller += 1;
         }
         Ok(())
     }
+
+    /// The controller's half of the events, for a deployment whose controller the plant's side cannot reach
+    /// (a plant FMU: the importer drives the controller's inputs and parameters).
+    pub fn controller_events(&self) -> impl Iterator<Item = &Event> {
+        self.events.iter().map(|(_, e)| e).filter(|e| {
+            e.u0.is_some() || e.speed.is_some() || e.turn.is_some() || e.switch.is_some()
+        })
+    }
+}
+
+/// The event at `next` if it is due at `k`.
+fn due(events: &[(u64, Event)], next: usize, k: u64) -> Option<&(u64, Event)> {
+    events.get(next).filter(|(at, _)| *at <= k)
+}
+
+fn failed(event: &Event, what: &str, e: &dyn std::fmt::Display) -> String {
+    format!("event at {} s: {what}: {e}", event.at)
 }

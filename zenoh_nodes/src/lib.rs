@@ -13,6 +13,11 @@
 //! over [t_k, t_k + h] and publishes its state at t_k + h for the recorder. Every message carries its period k, so
 //! nothing is matched by arrival order.
 //!
+//! A scenario's timed `[[event]]`s act where their target runs, at the periods `spinal run` applies them
+//! (`spinal_runner::Schedule`): the plant node fixes the loads and holds the pushes before `Sensors_k`; every
+//! controller-side node applies the upper-level inputs and switched parameters to its own copy before its stage of
+//! period k; the recorder's plant takes the loads too, for the ground truth.
+//!
 //! **Real time** (`--mode realtime`): the plant steps on the wall clock, period k starting at k h after step 0;
 //! it publishes `Sensors_k`, takes commands as they arrive until the period's deadline and holds the newest. The
 //! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped).

@@ -22,7 +22,7 @@ use zenoh::{Session, Wait};
 use spinal_controller::{Controller, CpgOutput, ReflexFeedback};
 use spinal_msgs::{Attitude, Commands, Leg, LegJoint, Reflex, Sensors};
 use spinal_plant::{Plant, PlantSnapshot};
-use spinal_runner::{Period, RunRecorder, Scenario};
+use spinal_runner::{Period, RunRecorder, Scenario, Schedule};
 
 use crate::envelope::{Decoder, Envelope, RealtimeReport, RunEvent, schema};
 use crate::keys::{self, Keys};
@@ -306,7 +306,7 @@ struct Stage<'a> {
     setup: &'a NodeSetup,
     node: &'static str,
     /// The node's own copy of the controller; it updates only its stage's part of the state.
-    controller: Controller,
+    controller: ScheduledController,
     session: Session,
     _subscriptions: Vec<Subscriber<()>>,
     rx: Receiver<Input>,
@@ -315,7 +315,11 @@ struct Stage<'a> {
 
 impl<'a> Stage<'a> {
     fn open(setup: &'a NodeSetup, node: &'static str, inputs: &[String]) -> Result<Self, String> {
-        let controller = setup.scenario.build().map_err(err)?.controller;
+        let lp = setup.scenario.build().map_err(err)?;
+        let controller = ScheduledController {
+            controller: lp.controller,
+            schedule: lp.schedule,
+        };
         let session = open(setup, node)?;
         let k_ = &setup.keys;
         let mut subscribed = inputs.to_vec();
@@ -345,7 +349,7 @@ impl<'a> Stage<'a> {
     /// close.
     fn serve(
         mut self,
-        mut on: impl FnMut(&mut Decoder, &mut Controller, &str, &[u8]) -> Result<(), String>,
+        mut on: impl FnMut(&mut Decoder, &mut ScheduledController, &str, &[u8]) -> Result<(), String>,
     ) -> Result<(), String> {
         let (setup, node) = (self.setup, self.node);
         let presence = announce(&self.session, setup, node)?;
@@ -354,7 +358,7 @@ impl<'a> Stage<'a> {
         loop {
             let (key, bytes) = match recv(&self.rx, setup, node, "inputs")? {
                 Input::Query(query) => {
-                    self.params.answer(&query, &mut self.controller);
+                    self.params.answer(&query, &mut self.controller.controller);
                     continue;
                 }
                 Input::Sample(key, bytes) => (key, bytes),
@@ -368,7 +372,7 @@ impl<'a> Stage<'a> {
                 }
             } else if key == self.params.changed {
                 self.params
-                    .apply(&mut decoder, &mut self.controller, &key, &bytes);
+                    .apply(&mut decoder, &mut self.controller.controller, &key, &bytes);
             } else {
                 on(&mut decoder, &mut self.controller, &key, &bytes)?;
             }
@@ -376,6 +380,21 @@ impl<'a> Stage<'a> {
         report_dropped(node, &decoder);
         drop(presence);
         self.session.close().wait().map_err(err)
+    }
+}
+
+/// A controller-side node's controller with the controller's half of the scenario's events: every node applies
+/// them at the same periods as `spinal run`, so each copy holds the same upper-level inputs and parameters.
+struct ScheduledController {
+    controller: Controller,
+    schedule: Schedule,
+}
+
+impl ScheduledController {
+    /// The controller as it is at period `k`, with the events due by then applied.
+    fn at(&mut self, k: u64) -> Result<&mut Controller, String> {
+        self.schedule.apply_to_controller(k, &mut self.controller)?;
+        Ok(&mut self.controller)
     }
 }
 
@@ -580,13 +599,15 @@ fn periods(s: &Scenario) -> u64 {
     (s.duration / s.control_period).round() as u64
 }
 
-/// The plant node. Lock-step: publish `Sensors_k`, wait for `Commands_k`, hold them over [t_k, t_k + h], publish
+/// The plant node. Lock-step: apply the plant's half of the events due at t_k (loads, pushes; the controller-side
+/// nodes apply the other half), publish `Sensors_k`, wait for `Commands_k`, hold them over [t_k, t_k + h], publish
 /// the state at t_k + h. Real time: the same on the wall clock, holding the newest commands at each period's
 /// deadline, under the watchdog ([`Watchdog`]). It starts step 0 once every node is ready, and ends the run when
 /// they have left.
 pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     const NODE: &str = keys::PLANT;
-    let mut plant = setup.scenario.build().map_err(err)?.plant;
+    let lp = setup.scenario.build().map_err(err)?;
+    let (mut plant, mut schedule) = (lp.plant, lp.schedule);
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
     let session = open(setup, NODE)?;
@@ -633,7 +654,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
             let (done, stopped) =
-                plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps)?;
+                plant_lockstep(setup, &mut plant, &mut schedule, &out, &rx, &mut decoder, steps)?;
             (done, stopped, None)
         }
         Mode::Realtime => {
@@ -645,6 +666,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             let (done, stopped, report) = plant_realtime(
                 setup,
                 &mut plant,
+                &mut schedule,
                 &out,
                 &rx,
                 &mut watch,
@@ -717,6 +739,7 @@ struct PlantOutputs {
 fn plant_lockstep(
     setup: &NodeSetup,
     plant: &mut Plant,
+    schedule: &mut Schedule,
     out: &PlantOutputs,
     rx: &Receiver<Input>,
     decoder: &mut Decoder,
@@ -726,6 +749,9 @@ fn plant_lockstep(
     let h = setup.scenario.control_period;
     let robot = &out.robot;
     for k in 0..steps {
+        if let Err(e) = schedule.apply_to_plant(k, h, plant) {
+            return Ok((k, Some(e)));
+        }
         let sensors = plant.sensors();
         put(
             &out.sensors,
@@ -885,6 +911,7 @@ impl Latencies {
 fn plant_realtime(
     setup: &NodeSetup,
     plant: &mut Plant,
+    schedule: &mut Schedule,
     out: &PlantOutputs,
     rx: &Receiver<Input>,
     watch: &mut Liveliness,
@@ -911,6 +938,9 @@ fn plant_realtime(
             report.max_lag = report.max_lag.max(lag);
             if now > deadline {
                 report.overruns += 1;
+            }
+            if let Err(e) = schedule.apply_to_plant(k, h, plant) {
+                break 'run (k, Some(e));
             }
             let sensors = plant.sensors();
             latencies.sent(k, Instant::now());
@@ -1011,7 +1041,7 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
         while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
-            let attitude = controller.vestibular_stage(&sensors, h);
+            let attitude = controller.at(k)?.vestibular_stage(&sensors, h);
             put(
                 &attitude_pub,
                 &Envelope::new(schema::ATTITUDE, &k_.robot, k, attitude),
@@ -1039,7 +1069,7 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let cpg_pub = stage.publisher(k_.cpg())?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
-    let initial = stage.controller.reflex_feedback();
+    let initial = stage.controller.controller.reflex_feedback();
     // In real time, the newest feedback there is (a restarted cpg, or one whose feedback is late, goes on).
     let mut latest = initial;
     let realtime = setup.mode == Mode::Realtime;
@@ -1068,7 +1098,7 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
             let feedback = p
                 .feedback
                 .unwrap_or(if realtime { latest } else { initial });
-            let out = controller.cpg_stage(&sensors, &attitude, &feedback, h);
+            let out = controller.at(k)?.cpg_stage(&sensors, &attitude, &feedback, h);
             put(&cpg_pub, &Envelope::new(schema::CPG, &k_.robot, k, out))?;
         }
         Ok(())
@@ -1106,6 +1136,7 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
             let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg) else {
                 unreachable!("taken complete")
             };
+            let controller = controller.at(k)?;
             let commands = controller.reflex_stage(&sensors, &attitude, &cpg, h);
             // The feedback first: the plant answers the commands with the next sensors, which the cpg can only
             // use with this feedback.
@@ -1136,6 +1167,7 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
         while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
+            let controller = controller.at(k)?;
             let commands = controller.step(&sensors, h);
             // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
             let out = CpgOutput {
@@ -1173,7 +1205,8 @@ struct Partial {
 pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     const NODE: &str = keys::RECORDER;
     let lp = setup.scenario.build().map_err(err)?;
-    let mut plant = lp.plant;
+    let (mut plant, mut schedule) = (lp.plant, lp.schedule);
+    let h = setup.scenario.control_period;
     let parameters = lp.controller.params().to_toml();
     let mut recorder =
         RunRecorder::create(out, &setup.scenario, &plant, &parameters).map_err(err)?;
@@ -1225,7 +1258,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
             _ => {}
         }
         // Record every complete period, in order.
-        while let Some((_, p)) = periods.take(|_, p| {
+        while let Some((k, p)) = periods.take(|_, p| {
             p.sensors.is_some()
                 && p.attitude.is_some()
                 && p.cpg.is_some()
@@ -1237,7 +1270,9 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
             else {
                 unreachable!("taken complete")
             };
-            // The ground truth at t_k is the plant's before the period; the frames are taken after it.
+            // The ground truth at t_k is the plant's before the period, with the loads fixed at t_k (the restore
+            // after it brings the same); the frames are taken after it.
+            schedule.apply_to_plant(k, h, &mut plant)?;
             let truth = plant.ground_truth();
             plant.restore(state).map_err(err)?;
             let period = Period {

@@ -593,3 +593,47 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The scenario's `[[event]]`s act across the processes exactly as in process: an upper-level input and a switched
+/// parameter (controller-side nodes), a push and a load (the plant; the recorder's ground truth carries the load).
+#[test]
+fn lockstep_with_scheduled_events_equals_in_process_exactly() {
+    let dir = temp_dir("events");
+    let short = short_scenario(&dir, "short", 0.5);
+    let mut text = std::fs::read_to_string(&short).unwrap();
+    text.push_str(
+        r#"
+[[event]]
+at = 0.1
+speed = 2.5  # G5, tekken2-trot's speed command
+[[event]]
+at = 0.15
+switch = { key = "reflex.stretch_reflex.enabled", value = false }
+[[event]]
+at = 0.2
+push = { force = [0.0, 15.0, 0.0], duration = 0.05 }
+[[event]]
+at = 0.3
+load = { mass = 0.4, position = [0.05, 0.0, 0.03] }
+"#,
+    );
+    let scenario = dir.join("events.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let reference = dir.join("run.mcap");
+    let lockstep = dir.join("lockstep.mcap");
+    in_process(&scenario, &reference);
+    let status = launch("events", ports(8), &scenario, &lockstep)
+        .args(["--config", PEER])
+        .status()
+        .unwrap();
+    assert!(status.success(), "spinal launch failed: {status}");
+    assert_traces_equal(&reference, &lockstep);
+
+    // The events did act: the same run without them differs.
+    let without = dir.join("without.mcap");
+    in_process(&short, &without);
+    let (a, _) = read_trace(&reference).unwrap();
+    let (b, _) = read_trace(&without).unwrap();
+    assert!(!compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None).pass);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -13,9 +13,10 @@ pub fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// A loopback port range of this test's own (tests of other runs may be listening too), `slot` apart per test:
-/// room for 8 nodes each.
+/// 16 slots per test process, room for 8 nodes each.
 pub fn ports(slot: u16) -> u16 {
-    20000 + ((std::process::id() % 500) as u16 * 64 + slot * 8) % 40000
+    assert!(slot < 16, "port slot {slot} is past this process's range");
+    20000 + ((std::process::id() % 300) as u16 * 128 + slot * 8) % 40000
 }
 
 /// The default scenario cut to `duration` seconds, written to `dir/<name>.toml`; everything else as embedded.
