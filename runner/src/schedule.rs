@@ -222,7 +222,11 @@ impl Schedule {
     }
 
     /// The controller's half of what is due at `k`: the upper-level inputs and the switched parameters.
-    pub fn apply_to_controller(&mut self, k: u64, controller: &mut Controller) -> Result<(), String> {
+    pub fn apply_to_controller(
+        &mut self,
+        k: u64,
+        controller: &mut Controller,
+    ) -> Result<(), String> {
         while let Some((_, event)) = due(&self.events, self.next_for_controller, k) {
             if event.u0.is_some() || event.speed.is_some() || event.turn.is_some() {
                 let now = controller.upper_level();

@@ -653,8 +653,15 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let started = Instant::now();
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
-            let (done, stopped) =
-                plant_lockstep(setup, &mut plant, &mut schedule, &out, &rx, &mut decoder, steps)?;
+            let (done, stopped) = plant_lockstep(
+                setup,
+                &mut plant,
+                &mut schedule,
+                &out,
+                &rx,
+                &mut decoder,
+                steps,
+            )?;
             (done, stopped, None)
         }
         Mode::Realtime => {
@@ -1098,7 +1105,9 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
             let feedback = p
                 .feedback
                 .unwrap_or(if realtime { latest } else { initial });
-            let out = controller.at(k)?.cpg_stage(&sensors, &attitude, &feedback, h);
+            let out = controller
+                .at(k)?
+                .cpg_stage(&sensors, &attitude, &feedback, h);
             put(&cpg_pub, &Envelope::new(schema::CPG, &k_.robot, k, out))?;
         }
         Ok(())

@@ -9,6 +9,11 @@
 //! H into equal internal steps no longer than `internal_step`, so any H works) and then outputs `Sensors_{k+1}`.
 //! The sensors are read once per communication point, as the runner reads them, so sensor noise streams agree.
 //!
+//! **Events.** The plant's half of the scenario's `[[event]]`s (loads, pushes) applies at the communication point
+//! they are due at, before its outputs are read, as `spinal run` applies them (periods of the scenario's control
+//! period). The controller's half (u0, speed, turn, switched parameters) is the importer's to give the controller
+//! FMU as inputs and parameters; instantiating a scenario that has such events logs a warning naming them.
+//!
 //! **Variables.** Inputs: `lf.hip_pitch.torque`, … (every leg joint slot; passive joints ignore theirs).
 //! Outputs: the sensor signals under the same names as the controller's inputs (`lf.hip_pitch.angle`, …) and the
 //! ground truth `truth.position.x`, `truth.orientation.w`, …, `truth.body_touches_ground`.
@@ -26,7 +31,8 @@ use spinal_fmi2::{
 use spinal_fmu_signals::{SensorSlot, read_sensor, sensor_variables, torque_variables};
 use spinal_msgs::{Commands, Leg, LegJoint, Sensors};
 use spinal_plant::{Plant, PlantSnapshot};
-use spinal_runner::Scenario;
+use spinal_runner::schedule::period_index;
+use spinal_runner::{Scenario, Schedule};
 use std::path::PathBuf;
 
 const IDENTIFIER: &str = "QuadrupedPlant";
@@ -215,6 +221,9 @@ struct Saved {
     setup: Setup,
     torques: [[f64; 5]; 4],
     plant: Option<PlantSnapshot>,
+    /// Which of the scenario's events are applied (with the plant snapshot).
+    #[serde(default)]
+    schedule: Schedule,
     sensors: Sensors,
     truth: Truth,
 }
@@ -225,6 +234,9 @@ pub struct QuadrupedPlant {
     setup: Setup,
     torques: [[f64; 5]; 4],
     plant: Option<Plant>,
+    /// The plant's half of the scenario's events, and the control period they are counted in.
+    schedule: Schedule,
+    control_period: f64,
     /// The plant was built with the current setup.
     built_for: Option<Setup>,
     sensors: Sensors,
@@ -275,9 +287,21 @@ impl QuadrupedPlant {
         let s = self.scenario()?;
         let lp = s.build().map_err(|e| e.to_string())?;
         self.plant = Some(lp.plant);
+        self.schedule = lp.schedule;
+        self.control_period = s.control_period;
         self.built_for = Some(self.setup.clone());
+        self.apply_events_due(0.0)?;
         self.sense();
         Ok(())
+    }
+
+    /// The plant's half of the events due at the communication point `t`, before its outputs are read.
+    fn apply_events_due(&mut self, t: f64) -> Result<(), String> {
+        let p = self.plant.as_mut().expect("built");
+        let k = period_index(t, self.control_period);
+        self.schedule
+            .apply_to_plant(k, self.control_period, p)
+            .map_err(|e| format!("scenario '{}': {e}", self.setup.scenario))
     }
 
     fn sense(&mut self) {
@@ -343,6 +367,8 @@ impl FmuModel for QuadrupedPlant {
             },
             torques: [[0.0; 5]; 4],
             plant: None,
+            schedule: Schedule::default(),
+            control_period: 1e-3,
             built_for: None,
             sensors: Sensors::default(),
             truth: Truth::default(),
@@ -420,6 +446,22 @@ impl FmuModel for QuadrupedPlant {
                 p.config().internal_step
             ),
         );
+        let ignored: Vec<String> = self
+            .schedule
+            .controller_events()
+            .map(|e| format!("{} s", e.at))
+            .collect();
+        if !ignored.is_empty() {
+            log(
+                Category::Warning,
+                &format!(
+                    "scenario {}: the events at {} change the controller's inputs or parameters; this plant \
+                     applies only loads and pushes, so give those to the controller FMU",
+                    self.setup.scenario,
+                    ignored.join(", ")
+                ),
+            );
+        }
         Ok(())
     }
 
@@ -429,6 +471,7 @@ impl FmuModel for QuadrupedPlant {
         let p = self.plant.as_mut().expect("built");
         p.hold_commands(&commands).map_err(|e| e.to_string())?;
         p.advance(h).map_err(|e| e.to_string())?;
+        self.apply_events_due(t + h)?;
         self.sense();
         Ok(())
     }
@@ -442,6 +485,7 @@ impl FmuModel for QuadrupedPlant {
             } else {
                 None
             },
+            schedule: self.schedule.clone(),
             sensors: self.sensors,
             truth: self.truth,
         };
@@ -458,6 +502,7 @@ impl FmuModel for QuadrupedPlant {
             }
             let p = self.plant.as_mut().expect("built");
             p.restore(snap).map_err(|e| format!("plant state: {e}"))?;
+            self.schedule = s.schedule;
         }
         self.torques = s.torques;
         self.sensors = s.sensors;
@@ -489,6 +534,86 @@ mod tests {
             lp.plant.advance(1e-3).unwrap();
             t += 1e-3;
         }
+    }
+}
+
+#[cfg(test)]
+mod event_tests {
+    use super::*;
+
+    /// The plant's half of a scenario's events, as the runner applies them: same sensors and ground truth at every
+    /// communication point, through a save and restore in the middle of the push.
+    #[test]
+    fn scenario_loads_and_pushes_act_as_in_the_runner() {
+        let text = spinal_runner::DEFAULT_SCENARIO.to_string()
+            + "\n[[event]]\nat = 0.01\npush = { force = [0.0, 20.0, 0.0], duration = 0.02 }\n\
+               [[event]]\nat = 0.015\nload = { mass = 0.5, position = [0.05, 0.0, 0.03] }\n\
+               [[event]]\nat = 0.02\nspeed = 2.5\n";
+        let path = std::env::temp_dir().join(format!(
+            "spinal-plant-fmu-events-{}.toml",
+            std::process::id()
+        ));
+        std::fs::write(&path, text).unwrap();
+        let ctx = Context {
+            instance_name: "p".into(),
+            resources: None,
+        };
+        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        m.set(
+            table()
+                .iter()
+                .position(|(_, s)| matches!(s, Slot::Scenario))
+                .unwrap() as u32,
+            Value::String(path.display().to_string()),
+            false,
+        )
+        .unwrap();
+        let mut warnings = Vec::new();
+        m.initialize(0.0, &mut |c, text| {
+            if c == Category::Warning {
+                warnings.push(text.to_string())
+            }
+        })
+        .unwrap();
+        assert!(
+            warnings.len() == 1 && warnings[0].contains("0.02 s"),
+            "the speed event is the importer's: {warnings:?}"
+        );
+        let mut lp = Scenario::load(&path).unwrap().build().unwrap();
+        let mut saved = None;
+        let mut t = 0.0;
+        for k in 0..40u64 {
+            lp.schedule.apply_to_plant(k, 1e-3, &mut lp.plant).unwrap();
+            assert_eq!(m.sensors, lp.plant.sensors(), "sensors at period {k}");
+            assert_eq!(
+                m.truth.center_of_mass,
+                lp.plant.ground_truth().center_of_mass
+            );
+            if k == 20 {
+                assert_ne!(lp.plant.trunk_force(), [0.0; 3], "mid-push");
+                saved = Some(m.save().unwrap());
+            }
+            m.do_step(t, 1e-3, &mut |_, _| {}).unwrap();
+            lp.plant.hold_commands(&Commands::default()).unwrap();
+            lp.plant.advance(1e-3).unwrap();
+            t += 1e-3;
+        }
+        assert_eq!(lp.plant.trunk_loads().len(), 1);
+        assert_eq!(lp.plant.trunk_force(), [0.0; 3], "the push is over");
+        let end = m.sensors;
+        m.restore(&saved.unwrap()).unwrap();
+        let mut t = 0.02;
+        for k in 20..40u64 {
+            m.do_step(t, 1e-3, &mut |_, _| {}).unwrap();
+            t += 1e-3;
+            if k == 39 {
+                assert_eq!(
+                    m.sensors, end,
+                    "restored mid-push, the run ends where the unbroken one did"
+                );
+            }
+        }
+        let _ = std::fs::remove_file(&path);
     }
 }
 
