@@ -607,7 +607,10 @@ fn periods(s: &Scenario) -> u64 {
 pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     const NODE: &str = keys::PLANT;
     let lp = setup.scenario.build().map_err(err)?;
-    let (mut plant, mut schedule) = (lp.plant, lp.schedule);
+    let mut plant = ScheduledPlant {
+        plant: lp.plant,
+        schedule: lp.schedule,
+    };
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
     let session = open(setup, NODE)?;
@@ -653,15 +656,8 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let started = Instant::now();
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
-            let (done, stopped) = plant_lockstep(
-                setup,
-                &mut plant,
-                &mut schedule,
-                &out,
-                &rx,
-                &mut decoder,
-                steps,
-            )?;
+            let (done, stopped) =
+                plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps)?;
             (done, stopped, None)
         }
         Mode::Realtime => {
@@ -673,7 +669,6 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             let (done, stopped, report) = plant_realtime(
                 setup,
                 &mut plant,
-                &mut schedule,
                 &out,
                 &rx,
                 &mut watch,
@@ -735,6 +730,20 @@ fn ms(latency: Option<f64>) -> String {
     latency.map_or("none".into(), |l| format!("{:.3} ms", l * 1e3))
 }
 
+/// The plant node's plant with the plant's half of the scenario's events (loads, pushes).
+struct ScheduledPlant {
+    plant: Plant,
+    schedule: Schedule,
+}
+
+impl ScheduledPlant {
+    /// The plant at t_k, with the events due by then applied.
+    fn at(&mut self, k: u64, h: f64) -> Result<&mut Plant, String> {
+        self.schedule.apply_to_plant(k, h, &mut self.plant)?;
+        Ok(&mut self.plant)
+    }
+}
+
 struct PlantOutputs {
     sensors: Publisher<'static>,
     state: Publisher<'static>,
@@ -745,8 +754,7 @@ struct PlantOutputs {
 /// Lock-step periods; returns how many were done and why the run stopped early, if it did.
 fn plant_lockstep(
     setup: &NodeSetup,
-    plant: &mut Plant,
-    schedule: &mut Schedule,
+    plant: &mut ScheduledPlant,
     out: &PlantOutputs,
     rx: &Receiver<Input>,
     decoder: &mut Decoder,
@@ -756,9 +764,10 @@ fn plant_lockstep(
     let h = setup.scenario.control_period;
     let robot = &out.robot;
     for k in 0..steps {
-        if let Err(e) = schedule.apply_to_plant(k, h, plant) {
-            return Ok((k, Some(e)));
-        }
+        let plant = match plant.at(k, h) {
+            Ok(p) => p,
+            Err(e) => return Ok((k, Some(e))),
+        };
         let sensors = plant.sensors();
         put(
             &out.sensors,
@@ -917,8 +926,7 @@ impl Latencies {
 /// period. Returns the periods done, why the run stopped early, and the deadline statistics.
 fn plant_realtime(
     setup: &NodeSetup,
-    plant: &mut Plant,
-    schedule: &mut Schedule,
+    plant: &mut ScheduledPlant,
     out: &PlantOutputs,
     rx: &Receiver<Input>,
     watch: &mut Liveliness,
@@ -946,9 +954,10 @@ fn plant_realtime(
             if now > deadline {
                 report.overruns += 1;
             }
-            if let Err(e) = schedule.apply_to_plant(k, h, plant) {
-                break 'run (k, Some(e));
-            }
+            let plant = match plant.at(k, h) {
+                Ok(p) => p,
+                Err(e) => break 'run (k, Some(e)),
+            };
             let sensors = plant.sensors();
             latencies.sent(k, Instant::now());
             put(
