@@ -173,6 +173,46 @@ fn stretch_reflex_fires_at_touchdown_for_its_active_time_and_reaches_the_diagona
 }
 
 #[test]
+fn stretch_reflex_waits_for_the_stance_and_reaches_only_a_supporting_diagonal_leg() {
+    // LF's oscillator swings until 0.3 s; its foot scuffs the ground at 0.1 s and is down again from 0.25 s, before
+    // the stance begins. RH, its diagonal, swings until 0.4 s.
+    let script = |_k: usize, t: f64| {
+        let mut s = Sensors::default();
+        stand(&mut s);
+        s.legs[0].foot_contact = within(t, 0.1, 0.15) || t >= 0.25 - 1e-9;
+        let y_lf = if t < 0.3 - 1e-9 { 0.1 } else { -0.1 };
+        let y_rh = if t < 0.4 - 1e-9 { 0.1 } else { -0.1 };
+        (s, Attitude::default(), [y_lf, -0.1, -0.1, y_rh])
+    };
+    let on = compare(
+        "patrush-trot",
+        "stretch_reflex",
+        Reflex::StretchReflex,
+        &[LegJoint::HipPitch],
+        &script,
+    );
+    // No reflex for the scuff nor for the early landing: it fires when the supporting phase begins.
+    assert_eq!(onsets(&on, Leg::LF, Reflex::StretchReflex), vec![0.3]);
+    let lf = flagged(&on, Leg::LF, Reflex::StretchReflex);
+    assert_eq!(lf.len(), 200, "one active time of 0.2 s");
+    // RH gets the transmitted torque only once it supports too.
+    let rh = flagged(&on, Leg::RH, Reflex::StretchReflex);
+    assert!(rh.iter().all(|&t| within(t, 0.4, 0.5)), "{rh:?}");
+    assert_eq!(rh.len(), 100);
+    let (p, upper) = reflex_params("patrush-trot");
+    let mut off = preset("patrush-trot").unwrap();
+    off.set_enabled("stretch_reflex", false).unwrap();
+    let off = run(&off.reflex.unwrap(), &upper, &script);
+    let k = 350;
+    assert_eq!(on[k].legs[3].hip_pitch, off[k].legs[3].hip_pitch);
+    let k = 450;
+    assert!(
+        (on[k].legs[3].hip_pitch - off[k].legs[3].hip_pitch + p.stretch_reflex.hip_torque).abs()
+            < 1e-12
+    );
+}
+
+#[test]
 fn flexor_reflex_lifts_a_swinging_leg_and_extends_the_supporting_ones() {
     // LF swings throughout until 0.7 s; toe hits at 0.2, 0.35 (refractory) and 0.55; a toe contact in stance
     // (after 0.7 s) does nothing.

@@ -157,12 +157,22 @@ impl ReflexLayer {
             let i = leg.index();
             let ls = &s.legs[i];
             let stumble_stimulus = if ls.toe_contact && swing[i] { 1.0 } else { 0.0 };
-            let contact = if ls.foot_contact { 1.0 } else { 0.0 };
             let contra = leg.contralateral().index();
             let st = &mut self.legs[i];
             let act = &mut active[i];
             if p.stretch_reflex.enabled {
-                act.stretch = st.stretch.update(&p.stretch_reflex.timing, time, contact);
+                // Seed 000 §3.2: the reflex supports the body at the start of a supporting phase, the load taken
+                // over from a swing. A foot that touches the ground while its oscillator still swings (a scuff, or
+                // an early landing) is not that yet; if it stays down, the reflex fires when the stance begins.
+                let landing = if ls.foot_contact && !swing[i] {
+                    1.0
+                } else {
+                    0.0
+                };
+                if swing[i] {
+                    st.stretch.release();
+                }
+                act.stretch = st.stretch.update(&p.stretch_reflex.timing, time, landing);
             }
             if p.flexor_reflex.enabled {
                 act.flexor = st
@@ -366,7 +376,9 @@ impl ReflexLayer {
                 legs[i].hip_pitch -= p.stretch_reflex.hip_torque;
                 events.legs[i].insert(Reflex::StretchReflex);
                 let d = leg.diagonal().index();
-                if p.stretch_reflex.transmission != 0.0 {
+                // Transmitted to the synchronized diagonal leg (Fig. 6a), to support with it: not to a diagonal
+                // leg that is swinging, whose swing an extensor torque would only brake.
+                if p.stretch_reflex.transmission != 0.0 && !swing[d] {
                     legs[d].hip_pitch -=
                         p.stretch_reflex.transmission * p.stretch_reflex.hip_torque;
                     events.legs[d].insert(Reflex::StretchReflex);

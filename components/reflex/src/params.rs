@@ -93,7 +93,7 @@ pub struct OscillatorTorqueParams {
 }
 
 /// Stretch reflex with transmission to the diagonal leg (seed 000 §3.2): a constant extensor hip torque at
-/// touchdown.
+/// touchdown in the oscillator's stance, on the leg and on its diagonal if that is in stance too.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StretchReflex {
