@@ -126,6 +126,24 @@ PATRUSH = dict(
     armature=dict(hip_pitch=1.08e-6 * 28**2, knee=1.08e-6 * 28**2),
 )
 
+# Seed 000 §4.1: for running, "two springs were attached between the lower limb and the long foot", a hard
+# extensible one that absorbs the landing and gives the energy back, and a soft one that keeps the ankle's angle in
+# the air; the knees are held at 90 deg in both phases (§2.3). Modelled as a passive prismatic joint along the shank
+# just above the (still passive, soft) ankle. The paper gives no stiffness, but its landing period, half the
+# spring-mass eigenperiod, is 0.17 s (§4.2): four legs in a pronk then carry k = m (pi / 0.17)^2 = 1640 N/m
+# vertically, 410 N/m each; the shank stands 0.68 rad off the vertical in the running stance (knee 90 deg, toe under
+# the hip), so along the shank k = 410 / cos^2(0.68) = 680 N/m.
+PATRUSH_RUNNING = dict(
+    PATRUSH,
+    name="patrush_running",
+    title="Patrush with the leg springs for running (Kimura, Sakurama, Akiyama 1999, seed 000 §4.1)",
+    foot=dict(length=0.04, mass=0.08, radius=0.01),  # 0.02 kg of the foot goes to the spring's slider
+    stance_knee=math.pi / 2,  # seed 000 §2.3: knees at 90 deg in both phases when running
+    limits=dict(PATRUSH["limits"], extension=(-0.05, 0.0, 100.0, 5.0)),  # m: compresses by up to 5 cm; N
+    damping=dict(PATRUSH["damping"], extension=2.0),  # N s/m: damping ratio 0.03, the spring "reuses" the energy
+    leg_spring=dict(stiffness=680.0, rest=0.0, slider_mass=0.02),  # N/m along the shank, m, kg
+)
+
 OWAKI = dict(
     name="owaki",
     kind="owaki",
@@ -151,7 +169,7 @@ OWAKI = dict(
     springs=dict(spine_roll=(2.0, 0.0), spine_yaw=(1.0, 0.0)),
 )
 
-ROBOTS = (TEKKEN2, TEKKEN, PATRUSH, OWAKI)
+ROBOTS = (TEKKEN2, TEKKEN, PATRUSH, PATRUSH_RUNNING, OWAKI)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -278,7 +296,14 @@ def build_legged(p):
         l2 = sh["length"]
         u.link(f"{leg}_shank", sh["mass"], (0, 0, -l2 / 2), cylinder_z_inertia(sh["mass"], sh["radius"], l2),
                ((0, 0, -l2 / 2), cyl_geom(sh["radius"], l2)))
-        u.joint(f"{leg}_ankle", "revolute", f"{leg}_shank", f"{leg}_foot", (0, 0, -l2), PITCH_AXIS, lim["ankle"],
+        ankle_parent, ankle_origin = f"{leg}_shank", (0, 0, -l2)
+        if "leg_spring" in p:
+            ms = p["leg_spring"]["slider_mass"]
+            u.joint(f"{leg}_extension", "prismatic", f"{leg}_shank", f"{leg}_slider", (0, 0, -l2), "0 0 -1",
+                    lim["extension"], damp["extension"])
+            u.link(f"{leg}_slider", ms, (0, 0, 0), cylinder_z_inertia(ms, sh["radius"], 0.01))
+            ankle_parent, ankle_origin = f"{leg}_slider", (0, 0, 0)
+        u.joint(f"{leg}_ankle", "revolute", ankle_parent, f"{leg}_foot", ankle_origin, PITCH_AXIS, lim["ankle"],
                 damp["ankle"])
         l3 = ft["length"]
         u.link(f"{leg}_foot", ft["mass"], (0, 0, -l3 / 2), cylinder_z_inertia(ft["mass"], ft["radius"], l3),
@@ -298,9 +323,14 @@ def build_legged(p):
         pose[f"{leg}_hip_pitch"] = theta
         pose[f"{leg}_knee"] = phi
         pose[f"{leg}_ankle"] = 0.0
+        if "leg_spring" in p:
+            pose[f"{leg}_extension"] = 0.0
 
     joints = [dict(name=f"{leg}_ankle", stiffness=p["ankle_spring"]["stiffness"], rest=p["ankle_spring"]["rest"],
                    actuated=False) for leg in LEGS]
+    if "leg_spring" in p:
+        joints += [dict(name=f"{leg}_extension", stiffness=p["leg_spring"]["stiffness"],
+                        rest=p["leg_spring"]["rest"], actuated=False) for leg in LEGS]
     joints += [dict(name=f"{leg}_{joint}", armature=value)
                for leg in LEGS for joint, value in p.get("armature", {}).items()]
     contacts = []

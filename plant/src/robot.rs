@@ -1,7 +1,7 @@
 //! Robot descriptions: a URDF (the rigid bodies and joints, readable by Pinocchio and MuJoCo) plus a small TOML
 //! file of simulation extras (base kind, passive springs, contact spheres, IMU placement, standing pose).
 //!
-//! The four robots of the papers are embedded in the binary; a user's own description is loaded from a path.
+//! The four robots of the papers (and Patrush's running variant with leg springs) are embedded in the binary; a user's own description is loaded from a path.
 
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -14,7 +14,7 @@ use crate::spatial::Transform;
 use spinal_msgs::{Leg, LegJoint};
 
 /// The built-in robots: name, URDF text, extras text.
-const BUILT_IN: [(&str, &str, &str); 4] = [
+const BUILT_IN: [(&str, &str, &str); 5] = [
     (
         "tekken2",
         include_str!("../robots/tekken2/tekken2.urdf"),
@@ -29,6 +29,11 @@ const BUILT_IN: [(&str, &str, &str); 4] = [
         "patrush",
         include_str!("../robots/patrush/patrush.urdf"),
         include_str!("../robots/patrush/patrush.toml"),
+    ),
+    (
+        "patrush_running",
+        include_str!("../robots/patrush_running/patrush_running.urdf"),
+        include_str!("../robots/patrush_running/patrush_running.toml"),
     ),
     (
         "owaki",

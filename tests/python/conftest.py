@@ -14,11 +14,11 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOTS_DIR = REPO / "plant" / "robots"
-ROBOTS = ("tekken2", "tekken", "patrush", "owaki")
+ROBOTS = ("tekken2", "tekken", "patrush", "patrush_running", "owaki")
 LEGS = ("lf", "lh", "rf", "rh")
 
 # Total masses from the papers (kg): seed 001 Fig. 3, seed 003 §2, seed 000 §3.1, seed 004 §2.
-PAPER_MASS = {"tekken2": 4.3, "tekken": 3.1, "patrush": 4.8, "owaki": 1.6}
+PAPER_MASS = {"tekken2": 4.3, "tekken": 3.1, "patrush": 4.8, "patrush_running": 4.8, "owaki": 1.6}
 
 
 def expected_joint_order(robot):
@@ -31,6 +31,8 @@ def expected_joint_order(robot):
         return [f"{leg}_{j}" for leg in LEGS for j in ("hip_yaw", "hip_pitch", "knee", "ankle")]
     if robot == "patrush":
         return [f"{leg}_{j}" for leg in LEGS for j in ("hip_pitch", "knee", "ankle")]
+    if robot == "patrush_running":
+        return [f"{leg}_{j}" for leg in LEGS for j in ("hip_pitch", "knee", "extension", "ankle")]
     if robot == "owaki":
         leg = lambda p: [f"{p}_hip_pitch", f"{p}_extension"]  # noqa: E731
         return leg("lf") + leg("rf") + ["spine_roll", "spine_yaw"] + leg("lh") + leg("rh")

@@ -79,6 +79,9 @@ def test_urdf_structure(robot):
         elif robot == "patrush":
             chain = [("hip_pitch", "thigh", "body"), ("knee", "shank", f"{leg}_thigh"),
                      ("ankle", "foot", f"{leg}_shank")]
+        elif robot == "patrush_running":
+            chain = [("hip_pitch", "thigh", "body"), ("knee", "shank", f"{leg}_thigh"),
+                     ("extension", "slider", f"{leg}_shank"), ("ankle", "foot", f"{leg}_slider")]
         else:
             trunk = "body_front" if leg.endswith("f") else "body_hind"
             chain = [("hip_pitch", "thigh", trunk), ("extension", "shank", f"{leg}_thigh")]
@@ -111,7 +114,7 @@ def test_extras_format(robot, file):
     extras = load_extras(robot, file)
     assert set(extras) <= TOP_KEYS, f"unknown keys {set(extras) - TOP_KEYS}"
     assert extras["urdf"] == f"{robot}.urdf"
-    assert extras["base"] == ("planar" if robot == "patrush" else "floating")
+    assert extras["base"] == ("planar" if robot.startswith("patrush") else "floating")
     assert isinstance(extras["standing_height"], float) and extras["standing_height"] > 0
     model = ff_model(robot)
     names = list(model.names[2:])
@@ -137,6 +140,9 @@ def test_extras_format(robot, file):
         assert {r["name"] for r in rotors} == {f"{leg}_{j}" for leg in LEGS for j in ("hip_yaw", "hip_pitch", "knee")}
     passive = {s["name"] for s in springs}
     expected_passive = ({"spine_roll", "spine_yaw"} if robot == "owaki" else {f"{leg}_ankle" for leg in LEGS})
+    if robot == "patrush_running":
+        # Seed 000 §4.1: the leg springs of the running Patrush.
+        expected_passive |= {f"{leg}_extension" for leg in LEGS}
     assert passive == expected_passive
     seen = set()
     roles = {"foot": 0, "knee": 0, "body": 0}
