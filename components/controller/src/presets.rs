@@ -240,28 +240,29 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
     }
 }
 
-/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs` on E1's
-/// flat ground, the worst of the runs with and without the stretch reflex (components/README.md, "Closed loop on
-/// the plant"). The search left four digits; the optimum is narrow (the stance knee at exactly 3° falls at 7.6 s).
+/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs --gait
+/// trot`, the worst of four runs of 8 s: E1's flat ground with and without the stretch reflex (seed 002's mechanisms
+/// off), flat ground with them on, and E9's bump and slope (components/README.md, "Closed loop on the plant"), so
+/// that one gain set serves E1–E3 and E6–E9.
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 1.1115, // tuned
+        gain: 1.0926, // tuned
         theta0: 0.0,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 3.2431,           // tuned
-        knee_swing_target: 0.8854,  // tuned; paper 60°
-        knee_stance_target: 0.0545, // tuned; paper 3° (0.0524)
-        knee_swing_gain: 10.427,    // tuned
-        knee_stance_gain: 14.7077,  // tuned
-        knee_d_gain: 0.3289,        // tuned
+        hip_gain: 2.9454,          // tuned
+        knee_swing_target: 0.782,  // tuned; paper 60°
+        knee_stance_target: 0.116, // tuned; paper 3° (0.0524)
+        knee_swing_gain: 9.5409,   // tuned
+        knee_stance_gain: 16.5304, // tuned
+        knee_d_gain: 0.3289,       // tuned
     });
     reflex.stretch_reflex.enabled = true;
-    reflex.stretch_reflex.hip_torque = 0.7676; // tuned
+    reflex.stretch_reflex.hip_torque = 0.5785; // tuned
     reflex.flexor_reflex.enabled = true;
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
@@ -280,8 +281,8 @@ fn patrush_trot() -> ControllerParams {
         vestibular: vestibular(true),
         cpg: Some(cpg(
             OscillatorParams {
-                tau: 0.0268,       // tuned
-                tau_prime: 0.1979, // tuned
+                tau: 0.0228,      // tuned
+                tau_prime: 0.143, // tuned
                 ..patrush_oscillator(0.044)
             },
             Weights::patrush(Gait::Trot),
@@ -293,7 +294,8 @@ fn patrush_trot() -> ControllerParams {
     }
 }
 
-/// Pronk and bound (seed 000 §4): no reflexes, knees held at 90° in both phases, the oscillator period 0.30 s.
+/// Pronk and bound (seed 000 §4): no reflexes, knees held at 90° in both phases, the oscillator period 0.30 s; for
+/// the robot with the leg springs, `patrush_running` (E4, E5).
 fn patrush_running(name: &str, gait: Gait) -> ControllerParams {
     let mut responses = responses_off(0.0);
     responses.tonic_stretch = TonicStretch {
