@@ -95,6 +95,31 @@ fn preset_leg_geometry_matches_the_robot_description() {
     }
 }
 
+/// The controller's torque limits are the motors' of the robot description: a controller that believes it has
+/// more torque than the plant gives plans with torque it never gets (Tekken's hip was 4.0 N m here, 3.0 there).
+#[test]
+fn preset_torque_limits_match_the_robot_description() {
+    for (preset, robot) in [("tekken-walk", "tekken"), ("tekken-bound", "tekken")] {
+        let limits = spinal_controller::preset(preset)
+            .unwrap()
+            .reflex
+            .expect("a Matsuoka preset has a reflex layer")
+            .torque_limits;
+        let robot = Robot::builtin(robot).unwrap();
+        let joints: Vec<_> = robot.model.joints().collect();
+        for leg in Leg::ALL {
+            for (slot, limit) in [
+                (LegJoint::HipYaw, limits.hip_yaw),
+                (LegJoint::HipPitch, limits.hip_pitch),
+                (LegJoint::Knee, limits.knee),
+            ] {
+                let effort = joints[robot.leg_joint(leg, slot).unwrap()].effort;
+                assert_eq!(limit, effort, "{preset} {leg:?} {slot:?}");
+            }
+        }
+    }
+}
+
 /// The one hip-angle mapping of the controller (θ_paper = θ_encoder + hip_offset) puts the papers' standing angle
 /// θ0 on the robot's standing pose.
 #[test]

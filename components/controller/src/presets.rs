@@ -379,10 +379,13 @@ const TEKKEN2_BODY: BodySchema = BodySchema {
     ],
     center_of_mass: [-0.0043, 0.0, -0.0501],
 };
+/// Tekken's motors (plant/robots/tekken, docs/provenance.md): the hip pitch and knee share one 20 W DC motor
+/// behind gears of 15.6 and 18.8 (seed 003 §2), so the knee's limit is the larger, ×1.2. These were hip 4.0, knee
+/// 3.0 N m, Tekken2's hip figure with the ratio the wrong way round; the plant clamped the hips to 3.0 anyway.
 const TEKKEN_LIMITS: TorqueLimits = TorqueLimits {
     hip_yaw: 1.0,
-    hip_pitch: 4.0,
-    knee: 3.0,
+    hip_pitch: 3.0,
+    knee: 3.6,
 };
 
 fn tekken_reflexes(
