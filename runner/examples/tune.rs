@@ -3,11 +3,15 @@
 //! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
-//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE] [--seconds S] [--samples N]
-//!  [--seed N] [--threads N] [--generations G] [--elite K] [--gait trot|pace|bound|pronk] [--gait-weight W]
-//!  [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED]]]... [--seconds S]
+//!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
+//!  [--speed-weight W] [--from T] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
+//!
+//! `--scenario FILE@GAIT@SPEED` gives that scenario its own footfall target (`trot`, `pace`, `bound`, `pronk`,
+//! `walk_ls`, `walk_ds`, `walk` for either walk) and a target speed, m/s, scored in place of the distance (`--speed-weight` points per m/s
+//! off); either may be `-`. `--from T` measures the pattern and the speed from T s on (past the start).
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
@@ -21,6 +25,9 @@ struct Outcome {
     fell: Option<f64>,
     distance: f64,
     drift: f64,
+    /// LH, RF, RH after LF over the measured window (cycles), and the window's speed.
+    phases: Option<[f64; 3]>,
+    speed: f64,
     values: Vec<f64>,
 }
 
@@ -48,14 +55,41 @@ fn set_key(value: &mut serde_json::Value, key: &str, v: serde_json::Value) {
     }
 }
 
+/// What a sample is scored on besides survival: a footfall pattern (LH, RF, RH after LF, cycles) and a speed,
+/// both measured from `from` on.
+#[derive(Clone, Copy)]
+struct Target {
+    gait: Option<&'static [[f64; 3]]>,
+    speed: Option<f64>,
+    from: f64,
+    gait_weight: f64,
+    speed_weight: f64,
+}
+
+/// The footfall patterns a gait name accepts (a sample is scored against the nearest).
+fn patterns(name: &str) -> Vec<[f64; 3]> {
+    // The four-beat walks: left and right half a cycle apart, the hind foot a quarter cycle before (lateral
+    // sequence) or after (diagonal sequence) its fore foot.
+    let (ls, ds) = ([0.75, 0.5, 0.25], [0.25, 0.5, 0.75]);
+    match name {
+        "trot" => vec![[0.5, 0.5, 0.0]],
+        "pace" => vec![[0.0, 0.5, 0.5]],
+        "bound" => vec![[0.5, 0.0, 0.5]],
+        "pronk" => vec![[0.0, 0.0, 0.0]],
+        "walk_ls" => vec![ls],
+        "walk_ds" => vec![ds],
+        "walk" => vec![ls, ds],
+        other => panic!("gait {other}: one of trot, pace, bound, pronk, walk_ls, walk_ds, walk"),
+    }
+}
+
 fn evaluate(
     scenario: &Scenario,
     seconds: f64,
     sets: &[(String, serde_json::Value)],
     vary: &[(String, f64, f64)],
     values: Vec<f64>,
-    gait: Option<[f64; 3]>,
-    gait_weight: f64,
+    target: Target,
 ) -> Outcome {
     let mut lp = scenario.build().expect("scenario");
     let mut params = serde_json::to_value(lp.controller.params()).expect("params to JSON");
@@ -77,13 +111,18 @@ fn evaluate(
     let steps = (seconds / lp.period).round() as usize;
     let mut metrics = spinal_runner::metrics::MetricsAccumulator::new(&lp.plant, lp.period);
     let mut fell = None;
+    let mut window_start = None;
     for _ in 0..steps {
         match lp.step() {
             Ok(p) if fallen(&p.truth) => {
                 fell = Some(p.truth.time);
                 break;
             }
-            Ok(p) => metrics.add(&p),
+            Ok(p) if p.truth.time >= target.from => {
+                window_start.get_or_insert((p.truth.time, p.truth.position[0]));
+                metrics.add(&p)
+            }
+            Ok(_) => {}
             Err(_) => {
                 fell = Some(lp.plant.time());
                 break;
@@ -94,24 +133,40 @@ fn evaluate(
     let distance = end[0] - start[0];
     let drift = end[1] - start[1];
     // A survivor also pays for its distance from the wanted footfall pattern (LH, RF, RH after LF, cycles).
-    let pattern_error = match (gait, metrics.finish().phases) {
-        (Some(want), Some(have)) => want
+    let phases = metrics.finish().phases;
+    let speed = window_start.map_or(0.0, |(t0, x0)| {
+        (end[0] - x0) / (lp.plant.time() - t0).max(1e-9)
+    });
+    let pattern_error = match (target.gait, phases) {
+        (Some(wanted), Some(have)) => wanted
             .iter()
-            .zip(&have)
-            .map(|(w, h)| spinal_runner::metrics::cyclic_distance(*w, *h))
-            .fold(0.0, f64::max),
+            .map(|want| {
+                want.iter()
+                    .zip(&have)
+                    .map(|(w, h)| spinal_runner::metrics::cyclic_distance(*w, *h))
+                    .fold(0.0, f64::max)
+            })
+            .fold(f64::INFINITY, f64::min),
         (Some(_), None) => 0.5,
         (None, _) => 0.0,
     };
+    let travel = match (target.speed, window_start) {
+        (Some(want), Some(_)) => -target.speed_weight * (speed - want).abs(),
+        (Some(_), None) => -target.speed_weight,
+        (None, _) => distance,
+    };
+    // Survival first: a fall scores below every survivor however far the survivor is from its targets.
     let score = match fell {
-        Some(t) => t,
-        None => seconds + distance - 0.5 * drift.abs() - gait_weight * pattern_error,
+        Some(t) => t - 1e3,
+        None => seconds + travel - 0.5 * drift.abs() - target.gait_weight * pattern_error,
     };
     Outcome {
         score,
         fell,
         distance,
         drift,
+        phases,
+        speed,
         values,
     }
 }
@@ -122,6 +177,8 @@ fn failed(values: Vec<f64>) -> Outcome {
         fell: Some(0.0),
         distance: 0.0,
         drift: 0.0,
+        phases: None,
+        speed: 0.0,
         values,
     }
 }
@@ -141,12 +198,23 @@ fn main() {
             .collect()
     };
     // `--scenario` may repeat: a sample's outcome is its worst over the scenarios (robustness, not luck).
-    let mut scenarios: Vec<Scenario> = all("--scenario")
+    let scenario_args = all("--scenario");
+    let mut scenarios: Vec<(Scenario, Option<&str>, Option<f64>)> = scenario_args
         .iter()
-        .map(|path| Scenario::load(std::path::Path::new(path)).expect("scenario"))
+        .map(|arg| {
+            let mut parts = arg.split('@');
+            let path = parts.next().expect("a path");
+            let scenario = Scenario::load(std::path::Path::new(path)).expect("scenario");
+            let gait = parts.next().filter(|g| *g != "-");
+            let speed = parts
+                .next()
+                .filter(|v| *v != "-")
+                .map(|v| v.parse().expect("@SPEED in m/s"));
+            (scenario, gait, speed)
+        })
         .collect();
     if scenarios.is_empty() {
-        scenarios.push(Scenario::default_scenario());
+        scenarios.push((Scenario::default_scenario(), None, None));
     }
     let seconds: f64 = get("--seconds").map_or(6.0, |s| s.parse().unwrap());
     let samples: usize = get("--samples").map_or(200, |s| s.parse().unwrap());
@@ -167,16 +235,25 @@ fn main() {
             (k.to_string(), lo.parse().unwrap(), hi.parse().unwrap())
         })
         .collect();
-    // `--gait trot|pace|bound|pronk`: score the footfall pattern too.
-    let gait: Option<[f64; 3]> = get("--gait").map(|g| match g.as_str() {
-        "trot" => [0.5, 0.5, 0.0],
-        "pace" => [0.0, 0.5, 0.5],
-        "bound" => [0.5, 0.0, 0.5],
-        "pronk" => [0.0, 0.0, 0.0],
-        other => panic!("--gait {other}: one of trot, pace, bound, pronk"),
-    });
+    // `--gait trot|pace|bound|pronk|walk_ls|walk_ds`: score the footfall pattern too (a scenario's own `@GAIT`
+    // overrides it).
+    let gait = get("--gait");
     // Score points lost per cycle of distance from the wanted pattern (its largest leg error).
     let gait_weight: f64 = get("--gait-weight").map_or(10.0, |s| s.parse().unwrap());
+    let speed_weight: f64 = get("--speed-weight").map_or(10.0, |s| s.parse().unwrap());
+    let from: f64 = get("--from").map_or(0.0, |s| s.parse().unwrap());
+    let targets: Vec<Target> = scenarios
+        .iter()
+        .map(|(_, g, speed)| Target {
+            gait: g
+                .or(gait.as_deref())
+                .map(|name| &*Vec::leak(patterns(name))),
+            speed: *speed,
+            from,
+            gait_weight,
+            speed_weight,
+        })
+        .collect();
     let generations: usize = get("--generations").map_or(1, |s| s.parse().unwrap());
     let elite: usize = get("--elite")
         .map_or(samples / 8, |s| s.parse().unwrap())
@@ -238,16 +315,9 @@ fn main() {
                         };
                         let o = scenarios
                             .iter()
-                            .map(|sc| {
-                                evaluate(
-                                    sc,
-                                    seconds,
-                                    &sets,
-                                    &vary,
-                                    values.clone(),
-                                    gait,
-                                    gait_weight,
-                                )
+                            .zip(&targets)
+                            .map(|((sc, _, _), target)| {
+                                evaluate(sc, seconds, &sets, &vary, values.clone(), *target)
                             })
                             .min_by(|a, b| a.score.total_cmp(&b.score))
                             .expect("one scenario at least");
@@ -284,11 +354,16 @@ fn main() {
             })
             .collect();
         println!(
-            "score {:.3} fell {} distance {:+.3} drift {:+.3}\n  {}",
+            "score {:.3} fell {} distance {:+.3} drift {:+.3} speed {:.3} phases {}\n  {}",
             o.score,
             o.fell.map_or("never".into(), |t| format!("{t:.2} s")),
             o.distance,
             o.drift,
+            o.speed,
+            o.phases.map_or("-".into(), |p| format!(
+                "{:.2} {:.2} {:.2}",
+                p[0], p[1], p[2]
+            )),
             sets.join(" ")
         );
     }
