@@ -430,38 +430,38 @@ fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
     let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 3.7828; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 3.5905; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        gain: 12.6538, // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (as Tekken2's)
+        gain: 8.473, // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright; at 3.3 it falls at 1.5 s
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
     let fore = GirdleSpringDamper {
-        hip_a_factor: 0.9119,  // tuned; paper 1.2
-        hip_a_gain: 9.2661,    // tuned; paper 7.0
-        hip_b_target: -0.1715, // tuned; paper −0.17
+        hip_a_factor: 0.8565, // tuned; paper 1.2
+        hip_a_gain: 9.8297,   // tuned; paper 7.0
+        hip_b_target: -0.17,  // paper (it was tuned to −0.1715)
         hip_b_gain: SpeedGain {
             constant: 0.4,
             per_speed: 0.5,
         },
         hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
         hip_c_gain: SpeedGain {
-            constant: 2.0874, // tuned; paper 0.83
+            constant: 2.4558, // tuned; paper 0.83
             per_speed: 0.38,
         },
-        knee_ab_gain: 6.0,     // tuned; paper 1.0
-        knee_c_target: 0.4905, // tuned; paper 0.61
-        knee_c_gain: 17.3972,  // tuned; paper 2.6
+        knee_ab_gain: 3.5894,  // tuned; paper 1.0
+        knee_c_target: 0.4813, // tuned; paper 0.61
+        knee_c_gain: 15.0,     // tuned; paper 2.6 (the search's lower bound)
         yaw_target: 0.0,
-        yaw_gain: 3.5027, // tuned; paper 1.0
+        yaw_gain: 1.2844, // tuned; paper 1.0
     };
     let hind = GirdleSpringDamper {
-        knee_c_target: 0.4641, // tuned; paper 0.61
-        knee_c_gain: 27.512,   // tuned; paper 2.6
+        knee_c_target: 0.4605, // tuned; paper 0.61
+        knee_c_gain: 27.4841,  // tuned; paper 2.6
         ..fore
     };
     let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::ThetaStance);
@@ -469,8 +469,8 @@ fn tekken_walk() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
-    sd.d_gain = 0.147; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.5659; // tuned; paper 1.0
+    sd.d_gain = 0.2002; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.5061; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -481,7 +481,7 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.2987, // tuned; paper 0.6
+                tau_prime: 0.492, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
             Weights::tekken_walking(),
