@@ -90,8 +90,8 @@ TEKKEN = dict(
     ),
     damping=dict(hip_yaw=0.02, hip_pitch=0.01, knee=0.01, ankle=0.004),
     ankle_spring=dict(stiffness=1.5, rest=0.0),
-    # Seed 003 names no motors: Tekken2 is Tekken "approx. 25 % larger" with the same configuration (seed 001 §2), so
-    # its motors and gears are assumed.
+    # Seed 003 §2 gives Tekken's motors (20 W hip pitch and knee, 5 W hip yaw) and gears (15.6 hip, 18.8 knee) but
+    # no rotor inertia; these are still Tekken2's (gears 20 and 28), open in docs/provenance.md.
     armature=dict(hip_yaw=1.0e-7 * 18**2, hip_pitch=1.08e-6 * 20**2, knee=1.08e-6 * 28**2),
 )
 
