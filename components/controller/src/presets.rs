@@ -139,6 +139,7 @@ fn reflexes_off(geometry: LegGeometry, torque_limits: TorqueLimits) -> ReflexPar
             enabled: false,
             timing: timing(0.5, 0.15, 0.1, true),
             knee_lift: 0.7,
+            from_swing_target: false,
         },
         muscle_stiffness: MuscleStiffness {
             enabled: false,
@@ -631,6 +632,8 @@ fn tekken2_walk() -> ControllerParams {
         fore_knee_gain: 0.0,
     };
     reflex.stumble_flexor_reflex.enabled = true;
+    // tuned: eq. 6 adds its 0.7 rad to the swing knee target where this gait's knee still lags it (E13).
+    reflex.stumble_flexor_reflex.from_swing_target = true;
     reflex.sideways_stepping.enabled = true;
     reflex.sideways_stepping.gain = 1.0389; // tuned; paper 0.9
     reflex.corrective_stepping.enabled = true;

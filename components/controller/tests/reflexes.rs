@@ -215,15 +215,23 @@ fn flexor_reflex_lifts_a_swinging_leg_and_extends_the_supporting_ones() {
 }
 
 #[test]
-fn stumble_flexor_reflex_flexes_the_knee_in_the_flexor_phase_only() {
+fn stumble_flexor_reflex_flexes_the_knee_in_the_flexor_phase_until_the_leg_escapes() {
+    // LF stumbles at 0.1 s (5 ms), at 0.2 s (refractory), at 0.4 s (60 ms), at 0.7 s (held past the active
+    // time) and at 0.95 s (stance). Its knee lags its swing target from 0.6 s on.
     let script = |_k: usize, t: f64| {
         let mut s = Sensors::default();
         stand(&mut s);
-        s.legs[0].toe_contact = [0.1, 0.2, 0.5, 0.9]
-            .iter()
-            .any(|&t0| within(t, t0, t0 + 0.005));
-        s.legs[0].knee.angle = 1.4;
-        let y_lf = if t < 0.8 { 0.2 } else { -0.2 };
+        s.legs[0].toe_contact = [
+            (0.1, 0.105),
+            (0.2, 0.205),
+            (0.4, 0.46),
+            (0.7, 0.88),
+            (0.95, 0.96),
+        ]
+        .iter()
+        .any(|&(a, b)| within(t, a, b));
+        s.legs[0].knee.angle = if t < 0.6 { 1.4 } else { 0.95 };
+        let y_lf = if t < 0.88 { 0.2 } else { -0.2 };
         (s, Attitude::default(), [y_lf, -0.2, -0.2, 0.2])
     };
     let on = compare(
@@ -233,23 +241,37 @@ fn stumble_flexor_reflex_flexes_the_knee_in_the_flexor_phase_only() {
         &[LegJoint::Knee],
         &script,
     );
-    // Active 0.15 s, non-responsive 0.25 s: 0.1 fires, 0.2 is refractory, 0.5 fires, 0.9 is in stance.
+    // Non-responsive 0.25 s: 0.1 fires, 0.2 is refractory, 0.4 and 0.7 fire, 0.95 is in stance.
+    let ms: Vec<i64> = onsets(&on, Leg::LF, Reflex::StumbleFlexorReflex)
+        .iter()
+        .map(|t| (t * 1000.0).round() as i64)
+        .collect();
+    assert_eq!(ms, vec![100, 400, 700]);
+    // Released when the toe leaves the face, at the latest after the active time of 0.15 s.
+    let active = flagged(&on, Leg::LF, Reflex::StumbleFlexorReflex);
+    let lasting = |a: f64, b: f64| active.iter().filter(|&&t| within(t, a, b)).count();
     assert_eq!(
-        onsets(&on, Leg::LF, Reflex::StumbleFlexorReflex),
-        vec![0.1, 0.5]
+        (lasting(0.1, 0.2), lasting(0.4, 0.5), lasting(0.7, 1.0)),
+        (5, 60, 150)
     );
-    assert_eq!(
-        flagged(&on, Leg::LF, Reflex::StumbleFlexorReflex).len(),
-        300
-    );
-    // φ̂ = φ_stmbl + 0.7 with G6 = 7: the knee torque is the PD toward 2.1 rad.
+    // φ̂ = φ_stmbl + 0.7: the knee torque is the PD toward 2.1 rad.
     let (p, _) = reflex_params("tekken2-trot");
-    let g6 = p.spring_damper.unwrap().fore.knee_ab_gain;
+    let sd = p.spring_damper.unwrap();
+    let g6 = sd.fore.knee_ab_gain;
     let expected = (g6 * 0.7).min(p.torque_limits.knee);
     assert!(
-        (on[550].legs[0].knee - expected).abs() < 1e-9,
+        (on[450].legs[0].knee - expected).abs() < 1e-9,
         "{}",
-        on[550].legs[0].knee
+        on[450].legs[0].knee
+    );
+    // A knee still below its swing target at the stumble: 0.7 rad beyond the target, not beyond the knee.
+    let swing_knee = p.geometry.knee_for_height(-0.5, sd.swing_height);
+    assert!(swing_knee > 0.95 + 0.05, "{swing_knee}");
+    let expected = (g6 * (swing_knee + 0.7 - 0.95)).min(p.torque_limits.knee);
+    assert!(
+        (on[750].legs[0].knee - expected).abs() < 1e-9,
+        "{} vs {expected}",
+        on[750].legs[0].knee
     );
 }
 

@@ -170,11 +170,22 @@ impl ReflexLayer {
                     .update(&p.flexor_reflex.timing, time, stumble_stimulus);
             }
             if p.stumble_flexor_reflex.enabled {
-                act.stumble =
-                    st.stumble
-                        .update(&p.stumble_flexor_reflex.timing, time, stumble_stimulus);
+                let sf = &p.stumble_flexor_reflex;
+                act.stumble = st.stumble.update(&sf.timing, time, stumble_stimulus);
                 if st.stumble.fired_at(time) {
                     st.stumble_knee = ls.knee.angle;
+                    if sf.from_swing_target
+                        && let Some(sd) = &p.spring_damper
+                    {
+                        let swing_knee = p
+                            .geometry
+                            .knee_for_height(ls.hip_pitch.angle, sd.swing_height);
+                        st.stumble_knee = st.stumble_knee.max(swing_knee);
+                    }
+                } else if act.stumble && stumble_stimulus <= 0.0 {
+                    // Seed 001: once the leg escapes the stumble, the swing target φ̂_s is used again.
+                    st.stumble.release();
+                    act.stumble = false;
                 }
             }
             if p.sideways_stepping.enabled {

@@ -124,13 +124,19 @@ pub struct CrossedExtension {
     pub weight: f64,
 }
 
-/// Flexor reflex on stumbling (seed 001 eq. 6): φ̂ = φ_stmbl + knee_lift in the CPG's flexor phase.
+/// Flexor reflex on stumbling (seed 001 §3.4.1, eq. 6): φ̂ = φ_stmbl + knee_lift in the CPG's flexor phase, until
+/// the leg escapes the stumble (the timing's active time is then only its longest).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StumbleFlexorReflex {
     pub enabled: bool,
     pub timing: ReflexTiming,
     pub knee_lift: f64,
+    /// φ_stmbl is at least the swing knee the inverse kinematics asks for at the stumble. On Tekken2 the knee
+    /// tracks that target, so the measured angle is the swing posture eq. 6 adds to; where the knee lags it (a
+    /// stumble just after lift-off), the literal φ_stmbl + 0.7 would be below the normal swing and lower the toe.
+    #[serde(default)]
+    pub from_swing_target: bool,
 }
 
 /// Muscle stiffness model (seed 002 §4.2, Fig. 5): the stance knee stiffness falls from full at the knee angle
