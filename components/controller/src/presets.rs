@@ -140,6 +140,7 @@ fn reflexes_off(geometry: LegGeometry, torque_limits: TorqueLimits) -> ReflexPar
             timing: timing(0.5, 0.15, 0.1, true),
             knee_lift: 0.7,
             from_swing_target: false,
+            release_on_escape: false,
         },
         muscle_stiffness: MuscleStiffness {
             enabled: false,
@@ -632,8 +633,6 @@ fn tekken2_walk() -> ControllerParams {
         fore_knee_gain: 0.0,
     };
     reflex.stumble_flexor_reflex.enabled = true;
-    // tuned: eq. 6 adds its 0.7 rad to the swing knee target where this gait's knee still lags it (E13).
-    reflex.stumble_flexor_reflex.from_swing_target = true;
     reflex.sideways_stepping.enabled = true;
     reflex.sideways_stepping.gain = 1.0389; // tuned; paper 0.9
     reflex.corrective_stepping.enabled = true;
@@ -683,6 +682,11 @@ fn tekken2_trot() -> ControllerParams {
     let reflex = p.reflex.as_mut().expect("tekken2-walk has reflexes");
     reflex.vestibulospinal_reflex.hip_gain = 0.7094; // tuned
     reflex.sideways_stepping.gain = 1.3709; // tuned
+    // Seed 001 eq. 6 as the paper runs it, released when the toe escapes; and (tuned) its 0.7 rad added to the swing
+    // knee target where this gait's knee still lags it just after lift-off (E13). tekken2-walk keeps the literal
+    // φ_stmbl for a fixed active time: released on escape it falls at 4.5 s of the default course (0.2 ms plant step).
+    reflex.stumble_flexor_reflex.release_on_escape = true;
+    reflex.stumble_flexor_reflex.from_swing_target = true;
     let sd = reflex
         .spring_damper
         .as_mut()

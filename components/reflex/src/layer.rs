@@ -182,7 +182,7 @@ impl ReflexLayer {
                             .knee_for_height(ls.hip_pitch.angle, sd.swing_height);
                         st.stumble_knee = st.stumble_knee.max(swing_knee);
                     }
-                } else if act.stumble && stumble_stimulus <= 0.0 {
+                } else if sf.release_on_escape && act.stumble && stumble_stimulus <= 0.0 {
                     // Seed 001: once the leg escapes the stumble, the swing target φ̂_s is used again.
                     st.stumble.release();
                     act.stumble = false;

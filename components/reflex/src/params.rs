@@ -124,8 +124,7 @@ pub struct CrossedExtension {
     pub weight: f64,
 }
 
-/// Flexor reflex on stumbling (seed 001 §3.4.1, eq. 6): φ̂ = φ_stmbl + knee_lift in the CPG's flexor phase, until
-/// the leg escapes the stumble (the timing's active time is then only its longest).
+/// Flexor reflex on stumbling (seed 001 §3.4.1, eq. 6): φ̂ = φ_stmbl + knee_lift in the CPG's flexor phase.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StumbleFlexorReflex {
@@ -137,6 +136,10 @@ pub struct StumbleFlexorReflex {
     /// stumble just after lift-off), the literal φ_stmbl + 0.7 would be below the normal swing and lower the toe.
     #[serde(default)]
     pub from_swing_target: bool,
+    /// Ends the reflex when the leg escapes the stumble (the toe switch opens), as seed 001 returns to φ̂_s then;
+    /// the timing's active time is only its longest. Off, it lasts the active time (seed 000 Fig. 5).
+    #[serde(default)]
+    pub release_on_escape: bool,
 }
 
 /// Muscle stiffness model (seed 002 §4.2, Fig. 5): the stance knee stiffness falls from full at the knee angle
