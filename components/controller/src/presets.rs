@@ -139,6 +139,8 @@ fn reflexes_off(geometry: LegGeometry, torque_limits: TorqueLimits) -> ReflexPar
             enabled: false,
             timing: timing(0.5, 0.15, 0.1, true),
             knee_lift: 0.7,
+            from_swing_target: false,
+            release_on_escape: false,
         },
         muscle_stiffness: MuscleStiffness {
             enabled: false,
@@ -685,6 +687,11 @@ fn tekken2_trot() -> ControllerParams {
     let reflex = p.reflex.as_mut().expect("tekken2-walk has reflexes");
     reflex.vestibulospinal_reflex.hip_gain = 0.7094; // tuned
     reflex.sideways_stepping.gain = 1.3709; // tuned
+    // Seed 001 eq. 6 as the paper runs it, released when the toe escapes; and (tuned) its 0.7 rad added to the swing
+    // knee target where this gait's knee still lags it just after lift-off (E13). tekken2-walk keeps the literal
+    // φ_stmbl for a fixed active time: released on escape it falls at 4.5 s of the default course (0.2 ms plant step).
+    reflex.stumble_flexor_reflex.release_on_escape = true;
+    reflex.stumble_flexor_reflex.from_swing_target = true;
     let sd = reflex
         .spring_damper
         .as_mut()
