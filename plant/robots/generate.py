@@ -136,18 +136,19 @@ OWAKI = dict(
     hip_x_hind=-0.12,  # hind hip pitch axes, from the spine joint (which is the hind segment's origin)
     hip_y=0.08,  # a 0.16 m track (the paper gives none): at 0.12 m the robot rolled over its lateral support pairs
     hip_z=-0.02,  # at the underside of the segment
-    thigh=dict(length=0.08, mass=0.10, size=(0.03, 0.03, 0.08)),  # the two servos and their bracket
-    shank=dict(length=0.07, mass=0.03, radius=0.006),  # the sliding lower leg with the FSR foot pad
+    # The two servos (App. A.2): servo 1 on the trunk swings the hip bracket about the pitch axis, servo 2 on the
+    # bracket swings the leg about the roll axis through the same point. The bracket carries both servos' mass.
+    hip=dict(mass=0.10, size=(0.03, 0.04, 0.04), com=-0.02),
+    leg=dict(length=0.15, mass=0.03, radius=0.006),  # rigid rod from the hip axes to the FSR foot pad's centre
     toe_radius=0.01,
-    knee_contact_radius=0.012,
     corner_radius=0.01,
     limits=dict(
         hip_pitch=(-0.8, 0.8, 1.4, 7.0),
-        extension=(-0.10, 0.04, 40.0, 1.0),  # m; effort in N
+        hip_roll=(-0.8, 0.8, 1.4, 7.0),
         spine_roll=(-0.5, 0.5, 5.0, 20.0),
         spine_yaw=(-0.5, 0.5, 5.0, 20.0),
     ),
-    damping=dict(hip_pitch=0.01, extension=0.5, spine_roll=0.02, spine_yaw=0.02),
+    damping=dict(hip_pitch=0.01, hip_roll=0.01, spine_roll=0.02, spine_yaw=0.02),
     springs=dict(spine_roll=(2.0, 0.0), spine_yaw=(1.0, 0.0)),
 )
 
@@ -331,7 +332,10 @@ def body_corners(prefix, link, centre, size, radius):
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# Owaki: two trunk segments, roll then yaw spring joint, hip pitch + prismatic extension per leg
+# Owaki: two trunk segments, roll then yaw spring joint, hip pitch then hip roll per leg on a rigid leg
+
+
+ROLL_AXIS = "1 0 0"  # positive angle moves the toe left on either side (components/msgs/src/lib.rs)
 
 
 def build_owaki(p):
@@ -348,39 +352,37 @@ def build_owaki(p):
     u.link("spine", sp["mass"], (0, 0, 0), box_inertia(sp["mass"], *sp["size"]), ((0, 0, 0), box_geom(sp["size"])))
     u.joint("spine_yaw", "revolute", "spine", "body_hind", (0, 0, 0), "0 0 1", lim["spine_yaw"], damp["spine_yaw"])
     u.link("body_hind", ms, (-sx / 2, 0, 0), box_inertia(ms, sx, sy, sz), ((-sx / 2, 0, 0), box_geom(seg["size"])))
-    th, sh = p["thigh"], p["shank"]
-    l1, l2 = th["length"], sh["length"]
+    hp, lg = p["hip"], p["leg"]
+    length = lg["length"]
     for leg in LEGS:
         fore = FORE[leg] > 0
         parent = "body_front" if fore else "body_hind"
         x = p["hip_x_front"] if fore else p["hip_x_hind"]
-        u.joint(f"{leg}_hip_pitch", "revolute", parent, f"{leg}_thigh", (x, SIDE[leg] * p["hip_y"], p["hip_z"]),
+        u.joint(f"{leg}_hip_pitch", "revolute", parent, f"{leg}_hip", (x, SIDE[leg] * p["hip_y"], p["hip_z"]),
                 PITCH_AXIS, lim["hip_pitch"], damp["hip_pitch"])
-        u.link(f"{leg}_thigh", th["mass"], (0, 0, -l1 / 2), box_inertia(th["mass"], *th["size"]),
-               ((0, 0, -l1 / 2), box_geom(th["size"])))
-        u.joint(f"{leg}_extension", "prismatic", f"{leg}_thigh", f"{leg}_shank", (0, 0, -l1), "0 0 -1",
-                lim["extension"], damp["extension"])
-        u.link(f"{leg}_shank", sh["mass"], (0, 0, -l2 / 2), cylinder_z_inertia(sh["mass"], sh["radius"], l2),
-               ((0, 0, -l2 / 2), cyl_geom(sh["radius"], l2)))
-    standing_height = -p["hip_z"] + l1 + l2 + p["toe_radius"]
+        u.link(f"{leg}_hip", hp["mass"], (0, 0, hp["com"]), box_inertia(hp["mass"], *hp["size"]),
+               ((0, 0, hp["com"]), box_geom(hp["size"])))
+        # Both axes through one point: the foot target of App. B then inverts in closed form (components/phase).
+        u.joint(f"{leg}_hip_roll", "revolute", f"{leg}_hip", f"{leg}_leg", (0, 0, 0), ROLL_AXIS, lim["hip_roll"],
+                damp["hip_roll"])
+        u.link(f"{leg}_leg", lg["mass"], (0, 0, -length / 2), cylinder_z_inertia(lg["mass"], lg["radius"], length),
+               ((0, 0, -length / 2), cyl_geom(lg["radius"], length)))
+    standing_height = -p["hip_z"] + length + p["toe_radius"]
     pose = {}
     for leg in LEGS:
         pose[f"{leg}_hip_pitch"] = 0.0
-        pose[f"{leg}_extension"] = 0.0
+        pose[f"{leg}_hip_roll"] = 0.0
     joints = [dict(name=n, stiffness=k, rest=r, actuated=False) for n, (k, r) in p["springs"].items()]
     contacts = []
     for leg in LEGS:
-        contacts.append(dict(name=f"{leg}_toe", link=f"{leg}_shank", position=(0, 0, -l2), radius=p["toe_radius"],
+        contacts.append(dict(name=f"{leg}_toe", link=f"{leg}_leg", position=(0, 0, -length), radius=p["toe_radius"],
                              role="foot"))
-    for leg in LEGS:
-        # No knee: the lower end of the servo bracket is what touches the ground first when the leg folds.
-        contacts.append(dict(name=f"{leg}_knee", link=f"{leg}_thigh", position=(0, 0, -l1),
-                             radius=p["knee_contact_radius"], role="knee"))
+    # No knee contacts: the rigid leg cannot fold, and a fall puts the trunk corners down.
     contacts += body_corners("front", "body_front", (0, 0, 0), seg["size"], p["corner_radius"])
     contacts += body_corners("hind", "body_hind", (-sx / 2, 0, 0), seg["size"], p["corner_radius"])
     extras = dict(name=p["name"], urdf=f"{p['name']}.urdf", base="floating", standing_height=standing_height,
                   pose=pose, joints=joints, contacts=contacts, imu="body_front")
-    info = dict(mass=u.mass, standing_height=standing_height, leg_standing=l1 + l2 + p["toe_radius"])
+    info = dict(mass=u.mass, standing_height=standing_height, leg_standing=length + p["toe_radius"])
     return u.text(), extras, info
 
 

@@ -128,7 +128,7 @@ pub struct Robot {
     /// Joint positions of the standing pose, in model joint order.
     pub standing_pose: Vec<f64>,
     /// Model joint index of each leg joint slot, per leg (`None` where the robot lacks that joint).
-    pub leg_joints: [[Option<usize>; 5]; 4],
+    pub leg_joints: [[Option<usize>; LegJoint::ALL.len()]; 4],
     /// The URDF text and where it lives (a path for files, `builtin:<name>` for the embedded ones).
     pub urdf: String,
     pub urdf_source: String,
@@ -283,14 +283,14 @@ impl Robot {
             }
             standing_pose[j] = *value;
         }
-        let mut leg_joints = [[None; 5]; 4];
+        let mut leg_joints = [[None; LegJoint::ALL.len()]; 4];
         for leg in Leg::ALL {
             for (k, slot) in LegJoint::ALL.into_iter().enumerate() {
                 leg_joints[leg.index()][k] =
                     model.joint_index(&format!("{}_{}", leg.prefix(), slot.suffix()));
                 if let Some(j) = leg_joints[leg.index()][k] {
                     let kind = model.joint(j).kind;
-                    let expected = if slot == LegJoint::Extension {
+                    let expected = if slot.is_linear() {
                         JointKind::Prismatic
                     } else {
                         JointKind::Revolute
@@ -325,11 +325,7 @@ impl Robot {
 
     /// The model joint index of a leg's joint slot.
     pub fn leg_joint(&self, leg: Leg, joint: LegJoint) -> Option<usize> {
-        let k = LegJoint::ALL
-            .iter()
-            .position(|j| *j == joint)
-            .expect("slot");
-        self.leg_joints[leg.index()][k]
+        self.leg_joints[leg.index()][joint.index()]
     }
 }
 

@@ -79,7 +79,7 @@ fn main() {
     let mut done = 0usize;
     let steps = (seconds / lp.period).round() as usize;
     println!(
-        "t      z      pitch  roll  | per leg (LF LH RF RH): st y   hip   knee  τhip  τknee  c"
+        "t      z      pitch  roll  | per leg (LF LH RF RH): st y   hip   knee  τhip  τknee  c (Owaki: y = φ, knee = hip roll)"
     );
     let st = |s: SpringDamperState| match s {
         SpringDamperState::A => 'A',
@@ -140,17 +140,24 @@ fn main() {
             "{:.3} {:.3} {:+.3} {:+.3} |",
             p.truth.time, p.truth.position[2], pitch, roll
         );
+        // Owaki's legs have no knee and no y: its columns show the phase φ, the hip roll and its torque instead.
+        let owaki = lp.controller.params().phase.is_some();
         for leg in Leg::ALL {
             let s = p.sensors.leg(leg);
             let c = p.commands.leg(leg);
+            let (y, knee, tau_knee) = if owaki {
+                (cpg.phase[leg.index()], s.hip_roll.angle, c.hip_roll)
+            } else {
+                (cpg.legs[leg.index()].y, s.knee.angle, c.knee)
+            };
             line += &format!(
                 " {} {:+.2} {:+.2} {:+.2} {:+.2} {:+.2} {}|",
                 st(c.state),
-                cpg.legs[leg.index()].y,
+                y,
                 s.hip_pitch.angle,
-                s.knee.angle,
+                knee,
                 c.hip_pitch,
-                c.knee,
+                tau_knee,
                 if s.foot_contact { '*' } else { ' ' },
             );
         }

@@ -603,15 +603,10 @@ impl MetricsAccumulator {
         self.previous_feet = Some((p.truth.feet, contact));
         for (leg, s) in p.sensors.legs.iter().enumerate() {
             let c = &p.commands.legs[leg];
-            let power = [
-                (c.hip_yaw, s.hip_yaw.rate),
-                (c.hip_pitch, s.hip_pitch.rate),
-                (c.knee, s.knee.rate),
-                (c.extension, s.extension.rate),
-            ]
-            .iter()
-            .map(|(tau, rate)| (tau * rate).abs())
-            .sum::<f64>();
+            let power = LegJoint::ALL
+                .iter()
+                .map(|j| (c.torque(*j) * s.joint(*j).rate).abs())
+                .sum::<f64>();
             self.work += power * self.period;
         }
     }

@@ -32,7 +32,7 @@ def expected_joint_order(robot):
     if robot == "patrush":
         return [f"{leg}_{j}" for leg in LEGS for j in ("hip_pitch", "knee", "ankle")]
     if robot == "owaki":
-        leg = lambda p: [f"{p}_hip_pitch", f"{p}_extension"]  # noqa: E731
+        leg = lambda p: [f"{p}_hip_pitch", f"{p}_hip_roll"]  # noqa: E731
         return leg("lf") + leg("rf") + ["spine_roll", "spine_yaw"] + leg("lh") + leg("rh")
     raise KeyError(robot)
 

@@ -23,7 +23,7 @@ JOINT_KEYS = {"name", "stiffness", "rest", "actuated"}
 ROTOR_KEYS = {"name", "armature"}
 CONTACT_KEYS = {"name", "link", "position", "radius", "role"}
 AXES = {"hip_yaw": "0 0 1", "hip_pitch": "0 -1 0", "knee": "0 -1 0", "ankle": "0 -1 0", "extension": "0 0 -1",
-        "spine_roll": "1 0 0", "spine_yaw": "0 0 1"}
+        "hip_roll": "1 0 0", "spine_roll": "1 0 0", "spine_yaw": "0 0 1"}
 
 
 def ff_model(robot):
@@ -81,7 +81,7 @@ def test_urdf_structure(robot):
                      ("ankle", "foot", f"{leg}_shank")]
         else:
             trunk = "body_front" if leg.endswith("f") else "body_hind"
-            chain = [("hip_pitch", "thigh", trunk), ("extension", "shank", f"{leg}_thigh")]
+            chain = [("hip_pitch", "hip", trunk), ("hip_roll", "leg", f"{leg}_hip")]
         for joint, link, parent in chain:
             assert parent_of[f"{leg}_{link}"] == (f"{leg}_{joint}", parent)
     if robot == "owaki":

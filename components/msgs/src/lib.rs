@@ -8,6 +8,8 @@
 //!   papers' stance target θ_stance = −0.7 rad is a leg pulled back, and a positive knee angle points the knee
 //!   backward (all Tekken legs bend this way).
 //! - Hip yaw ψ is positive counter-clockwise seen from above (rotation about +z): the toe moves left.
+//! - Hip roll (Owaki's lateral servo) is positive about the body's +x axis: the toe moves **left**, on either side
+//!   (so it abducts a left leg and adducts a right one, as body roll positive puts the right side down).
 //! - Leg extension (Owaki's prismatic leg) is positive when the leg lengthens, in m.
 //! - Body pitch is positive **nose up**, body roll positive **right side down** (the sense in which seed 003 eq. 6
 //!   makes the right legs' extensors stronger).
@@ -18,7 +20,8 @@
 use serde::{Deserialize, Serialize};
 
 /// Version of the message layout. Bump when a field changes meaning or position.
-pub const SCHEMA_VERSION: u32 = 1;
+/// 2: the hip roll joint slot (`hip_roll` in every leg's sensors and commands).
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// A leg, in the papers' order 1..4.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -94,16 +97,29 @@ pub enum LegJoint {
     Knee,
     Ankle,
     Extension,
+    /// Appended after the older slots so that their indices (FMU value references, trace paths) stay put.
+    HipRoll,
 }
 
 impl LegJoint {
-    pub const ALL: [LegJoint; 5] = [
+    pub const ALL: [LegJoint; 6] = [
         LegJoint::HipYaw,
         LegJoint::HipPitch,
         LegJoint::Knee,
         LegJoint::Ankle,
         LegJoint::Extension,
+        LegJoint::HipRoll,
     ];
+
+    /// A slot's position in [`LegJoint::ALL`] (and in per-leg joint arrays).
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The prismatic slot: its reading is in m and m/s, its command a force in N.
+    pub const fn is_linear(self) -> bool {
+        matches!(self, LegJoint::Extension)
+    }
 
     /// The suffix used in the robot descriptions: joint `<leg prefix>_<suffix>`, e.g. `rh_hip_pitch`.
     pub const fn suffix(self) -> &'static str {
@@ -113,6 +129,7 @@ impl LegJoint {
             LegJoint::Knee => "knee",
             LegJoint::Ankle => "ankle",
             LegJoint::Extension => "extension",
+            LegJoint::HipRoll => "hip_roll",
         }
     }
 }
@@ -132,6 +149,7 @@ pub struct LegSensors {
     pub knee: JointReading,
     pub ankle: JointReading,
     pub extension: JointReading,
+    pub hip_roll: JointReading,
     /// Foot contact switch: the sole presses on the ground.
     pub foot_contact: bool,
     /// Toe switch on the front of the foot: it touches an obstacle (a stumble).
@@ -148,6 +166,7 @@ impl LegSensors {
             LegJoint::Knee => &self.knee,
             LegJoint::Ankle => &self.ankle,
             LegJoint::Extension => &self.extension,
+            LegJoint::HipRoll => &self.hip_roll,
         }
     }
 
@@ -158,6 +177,7 @@ impl LegSensors {
             LegJoint::Knee => &mut self.knee,
             LegJoint::Ankle => &mut self.ankle,
             LegJoint::Extension => &mut self.extension,
+            LegJoint::HipRoll => &mut self.hip_roll,
         }
     }
 }
@@ -244,6 +264,7 @@ pub struct LegCommand {
     pub knee: f64,
     pub ankle: f64,
     pub extension: f64,
+    pub hip_roll: f64,
     pub state: SpringDamperState,
 }
 
@@ -255,6 +276,7 @@ impl LegCommand {
             LegJoint::Knee => self.knee,
             LegJoint::Ankle => self.ankle,
             LegJoint::Extension => self.extension,
+            LegJoint::HipRoll => self.hip_roll,
         }
     }
 
@@ -265,6 +287,7 @@ impl LegCommand {
             LegJoint::Knee => &mut self.knee,
             LegJoint::Ankle => &mut self.ankle,
             LegJoint::Extension => &mut self.extension,
+            LegJoint::HipRoll => &mut self.hip_roll,
         }
     }
 }
@@ -372,6 +395,23 @@ mod tests {
             assert_eq!(leg.diagonal(), leg.contralateral().ipsilateral());
             assert_eq!(Leg::ALL[leg.index()], leg);
         }
+    }
+
+    #[test]
+    fn joint_slots_are_indexed_in_their_listed_order_and_address_distinct_fields() {
+        let mut s = LegSensors::default();
+        let mut c = LegCommand::default();
+        for (k, joint) in LegJoint::ALL.into_iter().enumerate() {
+            assert_eq!(joint.index(), k);
+            s.joint_mut(joint).angle = k as f64 + 1.0;
+            *c.torque_mut(joint) = k as f64 + 1.0;
+        }
+        for (k, joint) in LegJoint::ALL.into_iter().enumerate() {
+            assert_eq!(s.joint(joint).angle, k as f64 + 1.0, "{joint:?}");
+            assert_eq!(c.torque(joint), k as f64 + 1.0, "{joint:?}");
+        }
+        assert_eq!(s.hip_roll.angle, 6.0);
+        assert!(LegJoint::Extension.is_linear() && !LegJoint::HipRoll.is_linear());
     }
 
     #[test]

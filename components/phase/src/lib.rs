@@ -2,22 +2,20 @@
 //!
 //! dφ_i/dt = ω − σ N_i cos φ_i, no coupling between legs;
 //! foot target (appendix B): sagittal X_i = −B cos φ_i, lateral Y_i = A sin φ_i in swing (sin φ_i ≥ 0) and
-//! A' sin φ_i in stance, Y positive away from the body; inverse kinematics to the leg's hip pitch and prismatic
-//! extension, PD to torque and force.
+//! A' sin φ_i in stance, Y positive away from the body; inverse kinematics of the rigid leg to its hip pitch and
+//! hip roll angles, a PD servo on each.
 //!
-//! The paper's leg is rigid (0.16 m, no knee) and its second servo moves the foot *laterally*: the swing lifts the
-//! foot by abducting the leg 0.09 m outward, the stance draws it 0.03 m in under the body. Our model has no hip
-//! roll; its two foot-placing DoF are hip pitch and a leg length (docs/provenance.md). We keep the vertical effect
-//! of the lateral target exactly: a rigid leg of length L whose foot is Y to the side reaches sqrt(L² − Y²) in the
-//! sagittal plane, so that is the extension's target (the swing lifts the foot by 0.028 m at Y = A, the stance
-//! shortens the leg by 0.003 m at Y = −A'). The lateral shift of the feet itself is lost.
+//! The paper's leg is rigid (0.16 m, no knee); servo 1 swings it along the body axis, servo 2 across it (App. A.2).
+//! So the swing abducts the leg, lifting the foot by L − sqrt(L² − A²) = 0.028 m and carrying it 0.09 m outward,
+//! and the stance draws the foot 0.03 m in under the body: a leg that presses its foot inward pushes the trunk
+//! toward its own side, which is how a leg's stance shifts load between the others (the physical interlimb
+//! communication the paper is about).
 //!
 //! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither gives a
 //! plausible step rate for a 0.16 m leg. What shapes the gait is the ratio ω/σ, the load at which a leg late in
 //! stance stalls: 7.7 N in the paper's units (about half the 1.6 kg robot's weight). We choose the time scale so that
-//! the unloaded period is 1 s, ω = 2π rad/s, and tune σ to 1.219 rad/(s N) (ω/σ = 5.2 N, a third of the weight; the
-//! paper's ratio would give 0.817; see `PhaseParams::owaki`). The upper-level speed command multiplies ω (1 =
-//! nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
+//! the unloaded period is 1 s, ω = 2π rad/s, and set σ for the stall load (see `PhaseParams::owaki`). The
+//! upper-level speed command multiplies ω (1 = nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
 //!
 //! The paper's X axis points backward (the foot must advance while swinging, φ from 0 to π), so the forward
 //! target is −B cos φ.
@@ -44,12 +42,14 @@ pub struct PhaseParams {
     /// Nominal hip-to-foot length, m.
     pub leg_length: f64,
     pub initial_phase: [f64; 4],
+    /// Hip pitch servo (servo 1), N m/rad and N m s/rad.
     pub hip_gain: f64,
     pub hip_d_gain: f64,
-    pub extension_gain: f64,
-    pub extension_d_gain: f64,
+    /// Hip roll servo (servo 2), N m/rad and N m s/rad.
+    pub roll_gain: f64,
+    pub roll_d_gain: f64,
+    /// Both servos' torque limit, N m.
     pub hip_torque_limit: f64,
-    pub extension_force_limit: f64,
     /// Longest integration sub-step, s.
     pub max_substep: f64,
 }
@@ -74,12 +74,11 @@ impl PhaseParams {
             // The servos hold their targets: at the earlier 2 N m/rad and 800 N/m the stance legs gave way under
             // the body (hip 0.3 rad off its target) and the robot fell within 1 s. These four came from
             // runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
-            hip_gain: 4.545,         // tuned
-            hip_d_gain: 0.2553,      // tuned
-            extension_gain: 3149.0,  // tuned
-            extension_d_gain: 26.48, // tuned
-            hip_torque_limit: 1.5,
-            extension_force_limit: 20.0,
+            hip_gain: 4.545,     // tuned
+            hip_d_gain: 0.2553,  // tuned
+            roll_gain: 4.545,    // tuned
+            roll_d_gain: 0.2553, // tuned
+            hip_torque_limit: 1.4,
             max_substep: 0.001,
         }
     }
@@ -112,10 +111,9 @@ impl PhaseParams {
         }
         key.non_negative("hip_gain", self.hip_gain)?;
         key.non_negative("hip_d_gain", self.hip_d_gain)?;
-        key.non_negative("extension_gain", self.extension_gain)?;
-        key.non_negative("extension_d_gain", self.extension_d_gain)?;
+        key.non_negative("roll_gain", self.roll_gain)?;
+        key.non_negative("roll_d_gain", self.roll_d_gain)?;
         key.positive("hip_torque_limit", self.hip_torque_limit)?;
-        key.positive("extension_force_limit", self.extension_force_limit)?;
         key.positive("max_substep", self.max_substep)
     }
 
@@ -130,13 +128,18 @@ impl PhaseParams {
         (-self.stride_amplitude * phi.cos(), lateral)
     }
 
-    /// Hip pitch (toe forward +) and leg extension that put the foot of a rigid leg of `leg_length` at a target:
-    /// the leg's sagittal projection is sqrt(L² − Y²) long and reaches `forward` ahead of the hip.
-    pub fn inverse_kinematics(&self, forward: f64, lateral: f64) -> (f64, f64) {
+    /// Hip pitch (toe forward +) and hip roll (toe left +) that put the foot of the rigid leg of `leg_length` at
+    /// `forward` ahead of the hip and `outward` away from the body, on the `leg`'s side. The roll axis rides on the
+    /// pitch joint and both pass through the hip, so the foot sits at
+    /// (L cos α sin θ, L sin α, −L cos α cos θ): α from the lateral reach, then θ in the leg's tilted plane, whose
+    /// sagittal projection is L cos α = sqrt(L² − Y²) long.
+    pub fn inverse_kinematics(&self, leg: Leg, forward: f64, outward: f64) -> (f64, f64) {
         let l = self.leg_length;
-        let sagittal = (l * l - lateral * lateral).max(0.0).sqrt();
-        let theta = (forward / sagittal).clamp(-1.0, 1.0).asin();
-        (theta, sagittal - l)
+        let left = if leg.is_right() { -outward } else { outward };
+        let roll = (left / l).clamp(-1.0, 1.0).asin();
+        let sagittal = l * roll.cos();
+        let pitch = (forward / sagittal).clamp(-1.0, 1.0).asin();
+        (pitch, roll)
     }
 }
 
@@ -195,15 +198,14 @@ impl PhaseOscillators {
     /// PD commands toward the current foot targets.
     pub fn commands(&self, p: &PhaseParams, s: &Sensors) -> Commands {
         let legs = std::array::from_fn(|i| {
-            let (fwd, up) = p.foot_target(self.phase[i]);
-            let (theta, ext) = p.inverse_kinematics(fwd, up);
+            let (fwd, out) = p.foot_target(self.phase[i]);
+            let (pitch, roll) = p.inverse_kinematics(Leg::ALL[i], fwd, out);
             let l = &s.legs[i];
-            let hip = p.hip_gain * (theta - l.hip_pitch.angle) - p.hip_d_gain * l.hip_pitch.rate;
-            let force = p.extension_gain * (ext - l.extension.angle)
-                - p.extension_d_gain * l.extension.rate;
+            let hip = p.hip_gain * (pitch - l.hip_pitch.angle) - p.hip_d_gain * l.hip_pitch.rate;
+            let abduct = p.roll_gain * (roll - l.hip_roll.angle) - p.roll_d_gain * l.hip_roll.rate;
             LegCommand {
                 hip_pitch: hip.clamp(-p.hip_torque_limit, p.hip_torque_limit),
-                extension: force.clamp(-p.extension_force_limit, p.extension_force_limit),
+                hip_roll: abduct.clamp(-p.hip_torque_limit, p.hip_torque_limit),
                 state: if self.phase[i].sin() >= 0.0 {
                     SpringDamperState::A
                 } else {
@@ -289,20 +291,48 @@ mod tests {
         assert!((ys - 0.09).abs() < 1e-12 && y0.abs() < 1e-12);
         assert!((yst + 0.03).abs() < 1e-12 && xst.abs() < 1e-12);
         assert!(xs.abs() < 1e-12);
-        // A rigid 0.16 m leg abducted 0.09 m lifts its foot by 0.16 − sqrt(0.16² − 0.09²) = 0.0277 m…
-        let (theta, ext) = p.inverse_kinematics(xs, ys);
-        assert!(theta.abs() < 1e-12);
-        assert!((ext + 0.02771).abs() < 1e-5, "{ext}");
-        // …drawn 0.03 m in, by 0.0028 m: the stance leg stays nearly at full length.
-        let (_, ext) = p.inverse_kinematics(xst, yst);
-        assert!((ext + 0.00284).abs() < 1e-5, "{ext}");
-        // Fore–aft the leg keeps its length and pitches: the foot 0.04 m ahead is asin(0.04 / 0.16) forward.
-        let (theta, ext) = p.inverse_kinematics(0.04, 0.0);
-        assert!((theta - 0.25f64.asin()).abs() < 1e-12 && ext.abs() < 1e-12);
-        let (theta, _) = p.inverse_kinematics(-0.04, 0.09);
+        // Mid-swing the leg abducts by asin(0.09 / 0.16): toe left for a left leg, right for a right one…
+        let (pitch, roll) = p.inverse_kinematics(Leg::LF, xs, ys);
+        assert!(pitch.abs() < 1e-12);
+        assert!((roll - (0.09f64 / 0.16).asin()).abs() < 1e-12, "{roll}");
+        let (_, roll_right) = p.inverse_kinematics(Leg::RH, xs, ys);
+        assert_eq!(roll_right, -roll);
+        // …and mid-stance it adducts, the foot under the body.
+        let (_, roll) = p.inverse_kinematics(Leg::LH, xst, yst);
+        assert!((roll + (0.03f64 / 0.16).asin()).abs() < 1e-12, "{roll}");
+        // Fore–aft the leg pitches: the foot 0.04 m ahead is asin(0.04 / 0.16) forward.
+        let (pitch, roll) = p.inverse_kinematics(Leg::RF, 0.04, 0.0);
+        assert!((pitch - 0.25f64.asin()).abs() < 1e-12 && roll == 0.0);
+        let (pitch, _) = p.inverse_kinematics(Leg::LF, -0.04, 0.09);
         assert!(
-            theta < -0.25f64.asin(),
+            pitch < -0.25f64.asin(),
             "an abducted leg pitches further for the same X"
         );
+    }
+
+    /// The angles put the foot where App. B asks, by the forward kinematics of the URDF's chain (hip pitch about
+    /// −y, then hip roll about +x through the same point, rigid leg along −z).
+    #[test]
+    fn inverse_kinematics_inverts_the_legs_forward_kinematics() {
+        let p = PhaseParams::owaki();
+        let l = p.leg_length;
+        for leg in Leg::ALL {
+            for k in 0..64 {
+                let phi = k as f64 * TAU / 64.0;
+                let (x, out) = p.foot_target(phi);
+                let (pitch, roll) = p.inverse_kinematics(leg, x, out);
+                // Rx(roll) (0, 0, −L) = (0, L sin roll, −L cos roll); then about −y by pitch.
+                let (y, z0) = (l * roll.sin(), -l * roll.cos());
+                let fx = -z0 * pitch.sin();
+                let fz = z0 * pitch.cos();
+                let side = if leg.is_right() { -1.0 } else { 1.0 };
+                assert!((fx - x).abs() < 1e-12, "{leg:?} φ={phi}: x {fx} vs {x}");
+                assert!(
+                    (side * y - out).abs() < 1e-12,
+                    "{leg:?} φ={phi}: y {y} vs {out}"
+                );
+                assert!(fz < -0.12, "the foot stays below the hip: {fz}");
+            }
+        }
     }
 }

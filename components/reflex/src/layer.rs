@@ -393,9 +393,10 @@ impl ReflexLayer {
             cmd.hip_yaw = cmd.hip_yaw.clamp(-lim.hip_yaw, lim.hip_yaw);
             cmd.hip_pitch = cmd.hip_pitch.clamp(-lim.hip_pitch, lim.hip_pitch);
             cmd.knee = cmd.knee.clamp(-lim.knee, lim.knee);
-            // The ankle is passive and there is no prismatic joint on these robots.
+            // The ankle is passive, and these robots have no prismatic leg and no hip roll.
             cmd.ankle = 0.0;
             cmd.extension = 0.0;
+            cmd.hip_roll = 0.0;
         }
         Commands { time, legs, events }
     }

@@ -280,8 +280,9 @@ them as inputs and its <code>fmi2DoStep(t<sub>k</sub>, h)</code> holds them over
 Longer communication steps are split internally (controller: into control periods; plant: into internal steps).</p>
 <h2>Naming</h2>
 <p>Structured names: leg prefix <code>lf</code>, <code>lh</code>, <code>rf</code>, <code>rh</code> (legs 1..4 of the papers), then the joint
-(<code>hip_yaw</code>, <code>hip_pitch</code>, <code>knee</code>, <code>ankle</code>, <code>extension</code>) and the quantity
-(<code>angle</code>, <code>rate</code>, <code>torque</code>). SI units; angles positive when the toe moves forward; body pitch nose-up positive,
+(<code>hip_yaw</code>, <code>hip_pitch</code>, <code>knee</code>, <code>ankle</code>, <code>extension</code>, <code>hip_roll</code>) and the quantity
+(<code>angle</code>, <code>rate</code>, <code>torque</code>). SI units; pitch angles positive when the toe moves forward, hip yaw and hip roll
+when it moves left; body pitch nose-up positive,
 roll right-side-down positive. Controller parameters are <code>params.&lt;TOML key&gt;</code> (arrays 1-based) and
 <code>mechanisms.&lt;switch&gt;</code>; parameters that are not set follow the chosen preset.</p>
 <h2>Variables</h2>

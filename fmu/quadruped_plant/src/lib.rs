@@ -213,7 +213,7 @@ struct Setup {
 #[derive(Serialize, Deserialize)]
 struct Saved {
     setup: Setup,
-    torques: [[f64; 5]; 4],
+    torques: [[f64; LegJoint::ALL.len()]; 4],
     plant: Option<PlantSnapshot>,
     sensors: Sensors,
     truth: Truth,
@@ -223,7 +223,7 @@ pub struct QuadrupedPlant {
     slots: Vec<Slot>,
     resources: Option<PathBuf>,
     setup: Setup,
-    torques: [[f64; 5]; 4],
+    torques: [[f64; LegJoint::ALL.len()]; 4],
     plant: Option<Plant>,
     /// The plant was built with the current setup.
     built_for: Option<Setup>,
@@ -302,16 +302,12 @@ impl QuadrupedPlant {
             ..Commands::default()
         };
         for leg in Leg::ALL {
-            for (k, joint) in LegJoint::ALL.iter().enumerate() {
-                *c.legs[leg.index()].torque_mut(*joint) = self.torques[leg.index()][k];
+            for joint in LegJoint::ALL {
+                *c.legs[leg.index()].torque_mut(joint) = self.torques[leg.index()][joint.index()];
             }
         }
         c
     }
-}
-
-fn joint_index(j: LegJoint) -> usize {
-    LegJoint::ALL.iter().position(|x| *x == j).expect("listed")
 }
 
 impl FmuModel for QuadrupedPlant {
@@ -341,7 +337,7 @@ impl FmuModel for QuadrupedPlant {
                 scenario: "default".into(),
                 internal_step: None,
             },
-            torques: [[0.0; 5]; 4],
+            torques: [[0.0; LegJoint::ALL.len()]; 4],
             plant: None,
             built_for: None,
             sensors: Sensors::default(),
@@ -362,7 +358,7 @@ impl FmuModel for QuadrupedPlant {
                 Some(h) => h,
                 None => self.scenario()?.plant.internal_step,
             }),
-            Slot::Torque(leg, joint) => Value::Real(self.torques[leg.index()][joint_index(joint)]),
+            Slot::Torque(leg, joint) => Value::Real(self.torques[leg.index()][joint.index()]),
             Slot::Sensor(s) => read_sensor(&self.sensors, s),
             Slot::Truth(t) => {
                 let g = &self.truth;
@@ -401,7 +397,7 @@ impl FmuModel for QuadrupedPlant {
             }
             (Slot::InternalStep, v) => self.setup.internal_step = Some(v.as_real()),
             (Slot::Torque(leg, joint), v) => {
-                self.torques[leg.index()][joint_index(joint)] = v.as_real()
+                self.torques[leg.index()][joint.index()] = v.as_real()
             }
             _ => return Err("not settable".into()),
         }

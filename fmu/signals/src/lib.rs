@@ -23,10 +23,6 @@ pub enum SensorSlot {
     Inclinometer(usize),
 }
 
-fn linear(joint: LegJoint) -> bool {
-    joint == LegJoint::Extension
-}
-
 /// A variable as an input (exact start value) or an output (calculated by the model).
 fn var(
     name: String,
@@ -62,7 +58,7 @@ pub fn sensor_variables(causality: Causality) -> Vec<(Variable, SensorSlot)> {
         let p = leg.prefix();
         for joint in LegJoint::ALL {
             let j = joint.suffix();
-            let (u, ur) = if linear(joint) {
+            let (u, ur) = if joint.is_linear() {
                 ("m", "m/s")
             } else {
                 ("rad", "rad/s")
@@ -70,7 +66,7 @@ pub fn sensor_variables(causality: Causality) -> Vec<(Variable, SensorSlot)> {
             out.push((
                 var(
                     format!("{p}.{j}.angle"),
-                    format!("{p} {j} position (toe forward +; extension: lengthening +)"),
+                    format!("{p} {j} position (pitch joints: toe forward +; hip yaw and hip roll: toe left +; extension: lengthening +)"),
                     causality,
                     VarType::real(u),
                     Value::Real(0.0),
@@ -185,7 +181,7 @@ pub fn torque_variables(causality: Causality) -> Vec<(Variable, (Leg, LegJoint))
         let p = leg.prefix();
         for joint in LegJoint::ALL {
             let j = joint.suffix();
-            let unit = if linear(joint) { "N" } else { "N.m" };
+            let unit = if joint.is_linear() { "N" } else { "N.m" };
             let mut v = var(
                 format!("{p}.{j}.torque"),
                 format!(

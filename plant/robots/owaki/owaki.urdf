@@ -53,154 +53,154 @@
   </link>
   <joint name="lf_hip_pitch" type="revolute">
     <parent link="body_front"/>
-    <child link="lf_thigh"/>
+    <child link="lf_hip"/>
     <origin xyz="0.05 0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="lf_thigh">
+  <link name="lf_hip">
     <inertial>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="6.08333333333e-05" ixy="0" ixz="0" iyy="6.08333333333e-05" iyz="0" izz="1.5e-05"/>
+      <inertia ixx="2.66666666667e-05" ixy="0" ixz="0" iyy="2.08333333333e-05" iyz="0" izz="2.08333333333e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><box size="0.03 0.03 0.08"/></geometry>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
+      <geometry><box size="0.03 0.04 0.04"/></geometry>
     </visual>
   </link>
-  <joint name="lf_extension" type="prismatic">
-    <parent link="lf_thigh"/>
-    <child link="lf_shank"/>
-    <origin xyz="0 0 -0.08" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.1" upper="0.04" effort="40.0" velocity="1.0"/>
-    <dynamics damping="0.5" friction="0"/>
+  <joint name="lf_hip_roll" type="revolute">
+    <parent link="lf_hip"/>
+    <child link="lf_leg"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
+    <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="lf_shank">
+  <link name="lf_leg">
     <inertial>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
       <mass value="0.03"/>
-      <inertia ixx="1.252e-05" ixy="0" ixz="0" iyy="1.252e-05" iyz="0" izz="5.4e-07"/>
+      <inertia ixx="5.652e-05" ixy="0" ixz="0" iyy="5.652e-05" iyz="0" izz="5.4e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.006" length="0.07"/></geometry>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.006" length="0.15"/></geometry>
     </visual>
   </link>
   <joint name="lh_hip_pitch" type="revolute">
     <parent link="body_hind"/>
-    <child link="lh_thigh"/>
+    <child link="lh_hip"/>
     <origin xyz="-0.12 0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="lh_thigh">
+  <link name="lh_hip">
     <inertial>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="6.08333333333e-05" ixy="0" ixz="0" iyy="6.08333333333e-05" iyz="0" izz="1.5e-05"/>
+      <inertia ixx="2.66666666667e-05" ixy="0" ixz="0" iyy="2.08333333333e-05" iyz="0" izz="2.08333333333e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><box size="0.03 0.03 0.08"/></geometry>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
+      <geometry><box size="0.03 0.04 0.04"/></geometry>
     </visual>
   </link>
-  <joint name="lh_extension" type="prismatic">
-    <parent link="lh_thigh"/>
-    <child link="lh_shank"/>
-    <origin xyz="0 0 -0.08" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.1" upper="0.04" effort="40.0" velocity="1.0"/>
-    <dynamics damping="0.5" friction="0"/>
+  <joint name="lh_hip_roll" type="revolute">
+    <parent link="lh_hip"/>
+    <child link="lh_leg"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
+    <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="lh_shank">
+  <link name="lh_leg">
     <inertial>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
       <mass value="0.03"/>
-      <inertia ixx="1.252e-05" ixy="0" ixz="0" iyy="1.252e-05" iyz="0" izz="5.4e-07"/>
+      <inertia ixx="5.652e-05" ixy="0" ixz="0" iyy="5.652e-05" iyz="0" izz="5.4e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.006" length="0.07"/></geometry>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.006" length="0.15"/></geometry>
     </visual>
   </link>
   <joint name="rf_hip_pitch" type="revolute">
     <parent link="body_front"/>
-    <child link="rf_thigh"/>
+    <child link="rf_hip"/>
     <origin xyz="0.05 -0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="rf_thigh">
+  <link name="rf_hip">
     <inertial>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="6.08333333333e-05" ixy="0" ixz="0" iyy="6.08333333333e-05" iyz="0" izz="1.5e-05"/>
+      <inertia ixx="2.66666666667e-05" ixy="0" ixz="0" iyy="2.08333333333e-05" iyz="0" izz="2.08333333333e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><box size="0.03 0.03 0.08"/></geometry>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
+      <geometry><box size="0.03 0.04 0.04"/></geometry>
     </visual>
   </link>
-  <joint name="rf_extension" type="prismatic">
-    <parent link="rf_thigh"/>
-    <child link="rf_shank"/>
-    <origin xyz="0 0 -0.08" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.1" upper="0.04" effort="40.0" velocity="1.0"/>
-    <dynamics damping="0.5" friction="0"/>
+  <joint name="rf_hip_roll" type="revolute">
+    <parent link="rf_hip"/>
+    <child link="rf_leg"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
+    <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="rf_shank">
+  <link name="rf_leg">
     <inertial>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
       <mass value="0.03"/>
-      <inertia ixx="1.252e-05" ixy="0" ixz="0" iyy="1.252e-05" iyz="0" izz="5.4e-07"/>
+      <inertia ixx="5.652e-05" ixy="0" ixz="0" iyy="5.652e-05" iyz="0" izz="5.4e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.006" length="0.07"/></geometry>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.006" length="0.15"/></geometry>
     </visual>
   </link>
   <joint name="rh_hip_pitch" type="revolute">
     <parent link="body_hind"/>
-    <child link="rh_thigh"/>
+    <child link="rh_hip"/>
     <origin xyz="-0.12 -0.08 -0.02" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="rh_thigh">
+  <link name="rh_hip">
     <inertial>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="6.08333333333e-05" ixy="0" ixz="0" iyy="6.08333333333e-05" iyz="0" izz="1.5e-05"/>
+      <inertia ixx="2.66666666667e-05" ixy="0" ixz="0" iyy="2.08333333333e-05" iyz="0" izz="2.08333333333e-05"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.04" rpy="0 0 0"/>
-      <geometry><box size="0.03 0.03 0.08"/></geometry>
+      <origin xyz="0 0 -0.02" rpy="0 0 0"/>
+      <geometry><box size="0.03 0.04 0.04"/></geometry>
     </visual>
   </link>
-  <joint name="rh_extension" type="prismatic">
-    <parent link="rh_thigh"/>
-    <child link="rh_shank"/>
-    <origin xyz="0 0 -0.08" rpy="0 0 0"/>
-    <axis xyz="0 0 -1"/>
-    <limit lower="-0.1" upper="0.04" effort="40.0" velocity="1.0"/>
-    <dynamics damping="0.5" friction="0"/>
+  <joint name="rh_hip_roll" type="revolute">
+    <parent link="rh_hip"/>
+    <child link="rh_leg"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="-0.8" upper="0.8" effort="1.4" velocity="7.0"/>
+    <dynamics damping="0.01" friction="0"/>
   </joint>
-  <link name="rh_shank">
+  <link name="rh_leg">
     <inertial>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
       <mass value="0.03"/>
-      <inertia ixx="1.252e-05" ixy="0" ixz="0" iyy="1.252e-05" iyz="0" izz="5.4e-07"/>
+      <inertia ixx="5.652e-05" ixy="0" ixz="0" iyy="5.652e-05" iyz="0" izz="5.4e-07"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 -0.035" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.006" length="0.07"/></geometry>
+      <origin xyz="0 0 -0.075" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.006" length="0.15"/></geometry>
     </visual>
   </link>
 </robot>

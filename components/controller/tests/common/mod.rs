@@ -26,7 +26,7 @@ pub fn sensors(k: usize, last: &Commands) -> Sensors {
         } else {
             0.0
         };
-        l.extension.angle = 0.01 * phase.sin();
+        l.hip_roll.angle = 0.01 * phase.sin();
     }
     s.gyro = [0.2 * (3.0 * t).sin(), -0.1 * (5.0 * t).cos(), 0.0];
     s.inclinometer.pitch = 0.3 * (0.7 * t).sin();
