@@ -149,7 +149,9 @@ OWAKI = dict(
         spine_yaw=(-0.5, 0.5, 5.0, 20.0),
     ),
     damping=dict(hip_pitch=0.01, hip_roll=0.01, spine_roll=0.02, spine_yaw=0.02),
-    springs=dict(spine_roll=(2.0, 0.0), spine_yaw=(1.0, 0.0)),
+    # Stiff enough that the trunk rolls as one body on three legs: at 2.0 / 1.0 N m/rad each segment stood on its
+    # own pair of legs, tipped toward a swing leg, and kept its foot loaded (docs/provenance.md).
+    springs=dict(spine_roll=(10.0, 0.0), spine_yaw=(5.0, 0.0)),
 )
 
 ROBOTS = (TEKKEN2, TEKKEN, PATRUSH, OWAKI)

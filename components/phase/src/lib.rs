@@ -61,23 +61,23 @@ impl PhaseParams {
         Self {
             omega,
             // The paper's ratio ω/σ = 7.7 N stalls a leg only under about half the weight; on this plant the legs
-            // then rarely stall, and the robot shuffles in place. σ = 1.219 (ω/σ = 5.2 N, a third of the weight)
-            // came from the search that tuned the gains below (components/README.md). The paper's N is an FSR
-            // reading, not a calibrated force, so the ratio is the least certain number of its table.
-            sigma: 1.219, // tuned (paper ratio: ω·0.0052/0.04 = 0.817)
+            // then rarely stall, and the robot shuffles in place. σ = 1.25 (ω/σ = 5.0 N, a third of the weight)
+            // came from the search that tuned the servo gains below (components/README.md). The paper's N is an
+            // FSR reading, not a calibrated force, so the ratio is the least certain number of its table.
+            sigma: 1.25, // tuned (paper ratio: ω·0.0052/0.04 = 0.817)
             load_feedback: true,
             swing_amplitude: 0.09,
             stance_amplitude: 0.03,
             stride_amplitude: 0.04,
             leg_length: 0.16,
             initial_phase: [0.0; 4],
-            // The servos hold their targets: at the earlier 2 N m/rad and 800 N/m the stance legs gave way under
-            // the body (hip 0.3 rad off its target) and the robot fell within 1 s. These four came from
-            // runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
-            hip_gain: 4.545,     // tuned
-            hip_d_gain: 0.2553,  // tuned
-            roll_gain: 4.545,    // tuned
-            roll_d_gain: 0.2553, // tuned
+            // KRS-HV position servos, stiff: a leg must carry its foot out and in against the load on it. At the
+            // 4.5 N m/rad of the prismatic-leg model the rolled legs lagged their targets by 0.1 rad; these four
+            // came from runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
+            hip_gain: 13.0,    // tuned
+            hip_d_gain: 0.38,  // tuned
+            roll_gain: 25.8,   // tuned
+            roll_d_gain: 0.21, // tuned
             hip_torque_limit: 1.4,
             max_substep: 0.001,
         }
@@ -244,7 +244,7 @@ mod tests {
             "half a period in 0.5 s: {}",
             o.phase[0]
         );
-        // A load above ω/σ = 5.2 N holds a leg at the stable point φ = 2π − acos(ω/σN) late in stance…
+        // A load above ω/σ = 5.0 N holds a leg at the stable point φ = 2π − acos(ω/σN) late in stance…
         let mut o = PhaseOscillators {
             time: 0.0,
             phase: [1.5 * PI; 4],
