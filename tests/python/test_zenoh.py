@@ -111,12 +111,13 @@ def test_python_client_subscribes_to_sensors_and_decodes_them(tmp_path):
         assert encoding.startswith("application/json")
         msg = json.loads(payload)
         assert msg["schema"] == "spinal.Sensors"
-        assert msg["version"] == 1
+        assert msg["version"] == 2  # spinal_msgs::SCHEMA_VERSION: 2 added the hip roll slot
         assert msg["robot"] == robot
         assert msg["seq"] == k
         data = msg["data"]
         assert data["time"] == pytest.approx(k * period, abs=1e-12)
         assert len(data["legs"]) == 4
+        assert all({"hip_yaw", "hip_pitch", "knee", "ankle", "extension", "hip_roll"} <= set(leg) for leg in data["legs"])
         assert len(data["gyro"]) == 3
         assert set(data["inclinometer"]) >= {"pitch", "roll"}
 
