@@ -149,7 +149,8 @@ def test_extras_format(robot, file):
         assert contact["radius"] > 0
         roles[contact["role"]] += 1
     trunks = 2 if robot == "owaki" else 1
-    assert roles == {"foot": 4, "knee": 4, "body": 4 * trunks}
+    knees = 0 if robot == "owaki" else 4  # Owaki's rigid legs have no knee to touch the ground with
+    assert roles == {"foot": 4, "knee": knees, "body": 4 * trunks}
     assert set(extras["imu"]) == {"link"} and extras["imu"]["link"] in link_names
 
 
