@@ -396,9 +396,7 @@ impl FmuModel for QuadrupedPlant {
                 }
             }
             (Slot::InternalStep, v) => self.setup.internal_step = Some(v.as_real()),
-            (Slot::Torque(leg, joint), v) => {
-                self.torques[leg.index()][joint.index()] = v.as_real()
-            }
+            (Slot::Torque(leg, joint), v) => self.torques[leg.index()][joint.index()] = v.as_real(),
             _ => return Err("not settable".into()),
         }
         Ok(())
