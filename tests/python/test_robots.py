@@ -23,7 +23,7 @@ JOINT_KEYS = {"name", "stiffness", "rest", "actuated"}
 ROTOR_KEYS = {"name", "armature"}
 CONTACT_KEYS = {"name", "link", "position", "radius", "role"}
 AXES = {"hip_yaw": "0 0 1", "hip_pitch": "0 -1 0", "knee": "0 -1 0", "ankle": "0 -1 0", "extension": "0 0 -1",
-        "spine_roll": "1 0 0", "spine_yaw": "0 0 1"}
+        "hip_roll": "1 0 0", "spine_roll": "1 0 0", "spine_yaw": "0 0 1"}
 
 
 def ff_model(robot):
@@ -84,7 +84,7 @@ def test_urdf_structure(robot):
                      ("extension", "slider", f"{leg}_shank"), ("ankle", "foot", f"{leg}_slider")]
         else:
             trunk = "body_front" if leg.endswith("f") else "body_hind"
-            chain = [("hip_pitch", "thigh", trunk), ("extension", "shank", f"{leg}_thigh")]
+            chain = [("hip_pitch", "hip", trunk), ("hip_roll", "leg", f"{leg}_hip")]
         for joint, link, parent in chain:
             assert parent_of[f"{leg}_{link}"] == (f"{leg}_{joint}", parent)
     if robot == "owaki":
@@ -155,7 +155,8 @@ def test_extras_format(robot, file):
         assert contact["radius"] > 0
         roles[contact["role"]] += 1
     trunks = 2 if robot == "owaki" else 1
-    assert roles == {"foot": 4, "knee": 4, "body": 4 * trunks}
+    knees = 0 if robot == "owaki" else 4  # Owaki's rigid legs have no knee to touch the ground with
+    assert roles == {"foot": 4, "knee": knees, "body": 4 * trunks}
     assert set(extras["imu"]) == {"link"} and extras["imu"]["link"] in link_names
 
 
