@@ -54,9 +54,9 @@ TEKKEN2 = dict(
     corner_radius=0.01,
     stance_knee=0.61,  # seed 003 Table 1: knee desired angle in state C
     limits=dict(
-        hip_yaw=(-0.5, 0.5, 1.5, 10.0),  # lower, upper, effort, velocity
+        hip_yaw=(-0.5, 0.5, 1.0, 10.0),  # lower, upper, effort, velocity
         hip_pitch=(-1.4, 1.0, 4.0, 15.0),
-        knee=(-0.1, 2.2, 5.0, 12.0),
+        knee=(-0.1, 2.2, 5.6, 12.0),  # the hip's 23 W motor behind gear 28 instead of 20 (seed 001 §2): x 1.4
         ankle=(-0.5, 0.5, 1.0, 30.0),  # passive: mechanical range, nominal effort
     ),
     damping=dict(hip_yaw=0.02, hip_pitch=0.01, knee=0.01, ankle=0.005),

@@ -99,7 +99,12 @@ fn preset_leg_geometry_matches_the_robot_description() {
 /// more torque than the plant gives plans with torque it never gets (Tekken's hip was 4.0 N m here, 3.0 there).
 #[test]
 fn preset_torque_limits_match_the_robot_description() {
-    for (preset, robot) in [("tekken-walk", "tekken"), ("tekken-bound", "tekken")] {
+    for (preset, robot) in [
+        ("tekken-walk", "tekken"),
+        ("tekken-bound", "tekken"),
+        ("tekken2-walk", "tekken2"),
+        ("tekken2-trot", "tekken2"),
+    ] {
         let limits = spinal_controller::preset(preset)
             .unwrap()
             .reflex

@@ -371,6 +371,14 @@ const TEKKEN2_LEG: LegGeometry = LegGeometry {
     shank: 0.141,
     hip_offset: -1.06 - TEKKEN2_STANDING_HIP,
 };
+/// Tekken2's motors (seed 001 §2; plant/robots/tekken2, docs/provenance.md): the hip pitch and the knee have the
+/// same 23 W DC motor behind gears of 20 and 28, so the knee's limit is the hip's × 1.4; the hip yaw's 8 W motor
+/// behind gear 18 is the weakest. The knee was 4.0 N m here against the plant's 5.0, a limit below the hip's.
+const TEKKEN2_LIMITS: TorqueLimits = TorqueLimits {
+    hip_yaw: 1.0,
+    hip_pitch: 4.0,
+    knee: 5.6,
+};
 /// Where Tekken2's legs join its trunk and its centre of mass (plant/robots/tekken2/tekken2.urdf: the hip pitch
 /// axes; the mass-weighted centre of trunk and legs at the standing pose), for its own WSM. The hips are 135 mm
 /// apart, seed 001's body width.
@@ -603,30 +611,23 @@ fn tekken2_walk() -> ControllerParams {
             constant: 7.6792, // tuned; paper G5 = 1.5–3.0 as the speed command, see `upper.speed`
             per_speed: 1.0,
         },
-        knee_ab_gain: 6.5473,  // tuned; paper 7.0 (G6)
+        knee_ab_gain: 6.2299,  // tuned; paper 7.0 (G6)
         knee_c_target: 0.4697, // tuned; paper 0.61
-        knee_c_gain: 26.2621,  // tuned; paper 2.6 (G7)
+        knee_c_gain: 17.6985,  // tuned; paper 2.6 (G7)
         yaw_target: 0.0,
         yaw_gain: 4.1782, // tuned; paper 2.0 (G8)
     };
     let hind = GirdleSpringDamper {
         hip_c_target: -1.2288, // tuned
         knee_c_target: 0.3905, // tuned
-        knee_c_gain: 44.8353,  // tuned
+        knee_c_gain: 52.4992,  // tuned
         ..fore
     };
-    let mut reflex = reflexes_off(
-        TEKKEN2_LEG,
-        TorqueLimits {
-            hip_yaw: 1.0,
-            hip_pitch: 4.0,
-            knee: 4.0,
-        },
-    );
+    let mut reflex = reflexes_off(TEKKEN2_LEG, TEKKEN2_LIMITS);
     reflex.spring_damper = Some(SpringDamperParams {
         fore,
         hind,
-        d_gain: 0.2784,       // tuned; paper (Tekken) 0.03
+        d_gain: 0.278,        // tuned; paper (Tekken) 0.03
         swing_height: 0.1556, // tuned; paper 0.155 m
         speed_command: SpeedCommand::StanceGain,
         a_reach_tolerance: 0.0,
@@ -696,11 +697,11 @@ fn tekken2_trot() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken2-walk has a spring-damper");
-    sd.d_gain = 0.2831; // tuned
+    sd.d_gain = 0.28; // tuned
     sd.swing_height = 0.1562; // tuned
     for (girdle, knee_c_target, knee_c_gain, hip_c_target) in [
-        (&mut sd.fore, 0.466, 15.1612, -1.064),
-        (&mut sd.hind, 0.3761, 32.6989, -1.2006),
+        (&mut sd.fore, 0.466, 11.3328, -1.064),
+        (&mut sd.hind, 0.3761, 29.926, -1.2006),
     ] {
         girdle.knee_c_target = knee_c_target; // tuned
         girdle.knee_c_gain = knee_c_gain; // tuned
@@ -709,7 +710,7 @@ fn tekken2_trot() -> ControllerParams {
         girdle.hip_a_factor = 0.8983; // tuned
         girdle.hip_a_gain = 11.7349; // tuned
         girdle.hip_b_target = -0.0484; // tuned
-        girdle.knee_ab_gain = 5.0225; // tuned
+        girdle.knee_ab_gain = 5.9788; // tuned
         girdle.yaw_gain = 4.4329; // tuned
     }
     p

@@ -18,7 +18,7 @@
     <child link="lf_hip"/>
     <origin xyz="0.12 0.0675 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.5" upper="0.5" effort="1.5" velocity="10.0"/>
+    <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
   </joint>
   <link name="lf_hip">
@@ -56,7 +56,7 @@
     <child link="lf_shank"/>
     <origin xyz="0 0 -0.111" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.1" upper="2.2" effort="5.0" velocity="12.0"/>
+    <limit lower="-0.1" upper="2.2" effort="5.6" velocity="12.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
   <link name="lf_shank">
@@ -94,7 +94,7 @@
     <child link="lh_hip"/>
     <origin xyz="-0.12 0.0675 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.5" upper="0.5" effort="1.5" velocity="10.0"/>
+    <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
   </joint>
   <link name="lh_hip">
@@ -132,7 +132,7 @@
     <child link="lh_shank"/>
     <origin xyz="0 0 -0.111" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.1" upper="2.2" effort="5.0" velocity="12.0"/>
+    <limit lower="-0.1" upper="2.2" effort="5.6" velocity="12.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
   <link name="lh_shank">
@@ -170,7 +170,7 @@
     <child link="rf_hip"/>
     <origin xyz="0.12 -0.0675 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.5" upper="0.5" effort="1.5" velocity="10.0"/>
+    <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
   </joint>
   <link name="rf_hip">
@@ -208,7 +208,7 @@
     <child link="rf_shank"/>
     <origin xyz="0 0 -0.111" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.1" upper="2.2" effort="5.0" velocity="12.0"/>
+    <limit lower="-0.1" upper="2.2" effort="5.6" velocity="12.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
   <link name="rf_shank">
@@ -246,7 +246,7 @@
     <child link="rh_hip"/>
     <origin xyz="-0.12 -0.0675 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.5" upper="0.5" effort="1.5" velocity="10.0"/>
+    <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
   </joint>
   <link name="rh_hip">
@@ -284,7 +284,7 @@
     <child link="rh_shank"/>
     <origin xyz="0 0 -0.111" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.1" upper="2.2" effort="5.0" velocity="12.0"/>
+    <limit lower="-0.1" upper="2.2" effort="5.6" velocity="12.0"/>
     <dynamics damping="0.01" friction="0"/>
   </joint>
   <link name="rh_shank">
