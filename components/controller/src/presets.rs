@@ -373,7 +373,7 @@ const TEKKEN2_LEG: LegGeometry = LegGeometry {
 };
 /// Tekken2's motors (seed 001 §2; plant/robots/tekken2, docs/provenance.md): the hip pitch and the knee have the
 /// same 23 W DC motor behind gears of 20 and 28, so the knee's limit is the hip's × 1.4; the hip yaw's 8 W motor
-/// behind gear 18 is the weakest. The knee was 4.0 N m here against the plant's 5.0, a limit below the hip's.
+/// behind gear 18 is the weakest. The knee was 4.0 N m here (no more than the hip) against the plant's 5.0.
 const TEKKEN2_LIMITS: TorqueLimits = TorqueLimits {
     hip_yaw: 1.0,
     hip_pitch: 4.0,
