@@ -207,3 +207,46 @@ fn tekken2_walk_crosses_the_default_course_at_two_plant_steps() {
         );
     }
 }
+
+/// Owaki's leg servos are PDs at the control period on a light leg: their damping must not overshoot within a
+/// step, or an unloaded swing leg's servo chatters between its torque limits (issue 7: D·h/I was 1.3).
+#[test]
+fn owaki_swing_leg_servos_do_not_chatter() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/experiments/E19.toml"
+    );
+    let mut s = Scenario::load(std::path::Path::new(path)).unwrap();
+    s.duration = 3.0;
+    let limit = s
+        .controller_params()
+        .unwrap()
+        .phase
+        .unwrap()
+        .hip_torque_limit;
+    let mut previous: Option<[(f64, f64, bool); 4]> = None;
+    let (mut swing_steps, mut flips) = (0, 0);
+    run(&s, |p, _| {
+        let now = std::array::from_fn(|i| {
+            let c = &p.commands.legs[i];
+            (c.hip_pitch, c.hip_roll, p.sensors.legs[i].foot_contact)
+        });
+        if let Some(before) = previous {
+            for (b, n) in before.iter().zip(&now) {
+                if b.2 || n.2 {
+                    continue;
+                }
+                swing_steps += 1;
+                let flip = |x: f64, y: f64| x * y < 0.0 && x.abs().min(y.abs()) > 0.5 * limit;
+                flips += usize::from(flip(b.0, n.0) || flip(b.1, n.1));
+            }
+        }
+        previous = Some(now);
+    })
+    .unwrap();
+    assert!(swing_steps > 500, "the legs swing: {swing_steps} steps");
+    assert!(
+        flips * 100 < swing_steps,
+        "{flips} of {swing_steps} swing steps flip a servo torque past half its limit"
+    );
+}

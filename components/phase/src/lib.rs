@@ -72,12 +72,16 @@ impl PhaseParams {
             leg_length: 0.16,
             initial_phase: [0.0; 4],
             // KRS-HV position servos, stiff: a leg must carry its foot out and in against the load on it. At the
-            // 4.5 N m/rad of the prismatic-leg model the rolled legs lagged their targets by 0.1 rad; these four
-            // came from runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
-            hip_gain: 13.0,    // tuned
-            hip_d_gain: 0.38,  // tuned
-            roll_gain: 25.8,   // tuned
-            roll_d_gain: 0.21, // tuned
+            // 4.5 N m/rad of the prismatic-leg model the rolled legs lagged their targets by 0.1 rad; the two
+            // stiffnesses came from runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
+            hip_gain: 13.0,  // tuned
+            roll_gain: 25.8, // tuned
+            // Critical damping of the swinging leg, D = 2 sqrt(K I), with the URDF's inertias about the hip axes
+            // (pitch: bracket and leg, 2.9e-4 kg m²; roll: leg, 2.25e-4 kg m²). The PD runs at the 1 ms control
+            // period, so D·h/I must stay well below 1: the searched 0.38 / 0.21 (1.3 / 0.93) made an unloaded
+            // swing leg's pitch servo chatter between ±1.4 N m every step (issue 7).
+            hip_d_gain: 0.12,
+            roll_d_gain: 0.15,
             hip_torque_limit: 1.4,
             max_substep: 0.001,
         }
