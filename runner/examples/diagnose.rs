@@ -77,6 +77,15 @@ fn main() {
     let start = lp.plant.ground_truth().position;
     let mut contact = [0usize; 4];
     let mut done = 0usize;
+    // Per leg: periods with the hip command at its torque limit, and the hip's encoder range (posture checks).
+    let hip_limit = lp
+        .controller
+        .params()
+        .reflex
+        .as_ref()
+        .map_or(f64::INFINITY, |r| r.torque_limits.hip_pitch);
+    let mut saturated = [0usize; 4];
+    let mut hip_range = [(f64::INFINITY, f64::NEG_INFINITY); 4];
     let steps = (seconds / lp.period).round() as usize;
     println!(
         "t      z      pitch  roll  | per leg (LF LH RF RH): st y   hip   knee  τhip  τknee  c (Owaki: y = φ, knee = hip roll)"
@@ -104,6 +113,9 @@ fn main() {
         done += 1;
         for (i, l) in p.sensors.legs.iter().enumerate() {
             contact[i] += l.foot_contact as usize;
+            saturated[i] += (p.commands.legs[i].hip_pitch.abs() >= hip_limit - 1e-9) as usize;
+            hip_range[i].0 = hip_range[i].0.min(l.hip_pitch.angle);
+            hip_range[i].1 = hip_range[i].1.max(l.hip_pitch.angle);
             if steps_log && l.foot_contact != last_contact[i] {
                 // Touchdown (TD) or lift-off (LO): encoder hip and knee, toe ahead of the hip axis (trunk frame,
                 // m), trunk height and forward speed.
@@ -194,5 +206,10 @@ fn main() {
         end[1] - start[1],
         fell.map_or("never".to_string(), |f| format!("{f:.3} s")),
         contact.map(|c| (c as f64 / done.max(1) as f64 * 100.0).round() / 100.0)
+    );
+    println!(
+        "posture: hip torque at its limit {:?} of the time, hip range {:?} rad",
+        saturated.map(|c| (c as f64 / done.max(1) as f64 * 100.0).round() / 100.0),
+        hip_range.map(|(lo, hi)| ((lo * 100.0).round() / 100.0, (hi * 100.0).round() / 100.0))
     );
 }
