@@ -5,7 +5,8 @@
 //!  [--params CONTROLLER.toml] [--set KEY=VALUE]... [--dump-params] [--quiet] [--forces] [--steps] [--kick VX]`
 //!
 //! `--params` replaces the preset's controller by one loaded from a TOML table (start from `--dump-params`);
-//! `--quiet` prints only the closing summary (fall time, distance, duty factors).
+//! `--quiet` prints only the closing summary (fall time, distance, duty factors) and posture line (per leg, the
+//! share of the time the hip torque is at its limit and the hip's range).
 
 use spinal_msgs::{Leg, SpringDamperState};
 use spinal_runner::metrics::pitch_roll;
