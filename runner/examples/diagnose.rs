@@ -78,7 +78,7 @@ fn main() {
     let start = lp.plant.ground_truth().position;
     let mut contact = [0usize; 4];
     let mut done = 0usize;
-    // Per leg: periods with the hip command at its torque limit, and the hip's encoder range (posture checks).
+    // Per leg: control periods with the hip command at its torque limit, and the hip's encoder range (posture checks).
     let hip_limit = lp
         .controller
         .params()
