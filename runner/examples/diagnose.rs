@@ -87,6 +87,9 @@ fn main() {
         .map_or(f64::INFINITY, |r| r.torque_limits.hip_pitch);
     let mut saturated = [0usize; 4];
     let mut hip_range = [(f64::INFINITY, f64::NEG_INFINITY); 4];
+    // The standing pose puts every toe straight under its hip axis (plant/robots/generate.py), so the toes' first
+    // positions in the trunk frame are the hip axes' fore-aft offsets, for any robot.
+    let mut hip_ahead: [Option<f64>; 4] = [None; 4];
     let steps = (seconds / lp.period).round() as usize;
     println!(
         "t      z      pitch  roll  | per leg (LF LH RF RH): st y   hip   knee  τhip  τknee  c (Owaki: y = φ, knee = hip roll)"
@@ -112,6 +115,9 @@ fn main() {
             }
         }
         done += 1;
+        if k == 0 {
+            hip_ahead = std::array::from_fn(|i| toe_ahead_of_trunk(&p.truth, i));
+        }
         for (i, l) in p.sensors.legs.iter().enumerate() {
             contact[i] += l.foot_contact as usize;
             saturated[i] += (p.commands.legs[i].hip_pitch.abs() >= hip_limit - 1e-9) as usize;
@@ -121,14 +127,10 @@ fn main() {
                 // Touchdown (TD) or lift-off (LO): encoder hip and knee, toe ahead of the hip axis (trunk frame,
                 // m), trunk height and forward speed.
                 let leg = Leg::ALL[i];
-                let name = format!("{}_toe", ["lf", "lh", "rf", "rh"][i]);
-                let toe = p.truth.contacts.iter().find(|c| c.name == name);
                 let (pitch, _) = pitch_roll(p.truth.orientation);
-                let ahead = toe.map_or(f64::NAN, |c| {
-                    let dx = c.point[0] - p.truth.position[0];
-                    let dz = c.point[2] - p.truth.position[2];
-                    dx * pitch.cos() + dz * pitch.sin() - if leg.is_fore() { 0.12 } else { -0.12 }
-                });
+                let ahead = toe_ahead_of_trunk(&p.truth, i)
+                    .zip(hip_ahead[i])
+                    .map_or(f64::NAN, |(toe, hip)| toe - hip);
                 println!(
                     "{:.3} {:?} {} hip {:+.2} knee {:+.2} toe-ahead {:+.3} z {:.3} vx {:+.2} pitch {:+.2}",
                     p.truth.time,
@@ -213,4 +215,14 @@ fn main() {
         saturated.map(|c| (c as f64 / done.max(1) as f64 * 100.0).round() / 100.0),
         hip_range.map(|(lo, hi)| ((lo * 100.0).round() / 100.0, (hi * 100.0).round() / 100.0))
     );
+}
+
+/// How far leg `i`'s toe is ahead of the trunk origin along the trunk's axis, m.
+fn toe_ahead_of_trunk(truth: &spinal_plant::GroundTruth, i: usize) -> Option<f64> {
+    let name = format!("{}_toe", ["lf", "lh", "rf", "rh"][i]);
+    let toe = truth.contacts.iter().find(|c| c.name == name)?;
+    let (pitch, _) = pitch_roll(truth.orientation);
+    let dx = toe.point[0] - truth.position[0];
+    let dz = toe.point[2] - truth.position[2];
+    Some(dx * pitch.cos() + dz * pitch.sin())
 }
