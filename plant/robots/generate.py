@@ -90,9 +90,10 @@ TEKKEN = dict(
     ),
     damping=dict(hip_yaw=0.02, hip_pitch=0.01, knee=0.01, ankle=0.004),
     ankle_spring=dict(stiffness=1.5, rest=0.0),
-    # Seed 003 §2 gives Tekken's motors (20 W hip pitch and knee, 5 W hip yaw) and gears (15.6 hip, 18.8 knee) but
-    # no rotor inertia; these are still Tekken2's (gears 20 and 28), open in docs/provenance.md.
-    armature=dict(hip_yaw=1.0e-7 * 18**2, hip_pitch=1.08e-6 * 20**2, knee=1.08e-6 * 28**2),
+    # Reflected rotor inertia J_rotor * N^2 (kg m^2): seed 003 §2 gives Tekken's motors (20 W hip pitch and knee,
+    # 5 W hip yaw) and the hip pitch and knee gears (15.6, 18.8); the rotor is Tekken2's 20-25 W catalogue figure.
+    # The hip yaw gear is not given: Tekken2's 5-8 W motor class and gear 18 stand in for it.
+    armature=dict(hip_yaw=1.0e-7 * 18**2, hip_pitch=1.08e-6 * 15.6**2, knee=1.08e-6 * 18.8**2),
 )
 
 PATRUSH = dict(

@@ -434,19 +434,19 @@ fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
     let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 3.5905; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 4.4; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        gain: 8.473, // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright; at 3.3 it falls at 1.5 s
+        gain: 9.4015, // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright; at 3.3 it falls at 5 s
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
     let fore = GirdleSpringDamper {
-        hip_a_factor: 0.8565, // tuned; paper 1.2
-        hip_a_gain: 9.8297,   // tuned; paper 7.0
+        hip_a_factor: 0.8327, // tuned; paper 1.2
+        hip_a_gain: 9.1457,   // tuned; paper 7.0
         hip_b_target: -0.17,  // paper (it was tuned to −0.1715)
         hip_b_gain: SpeedGain {
             constant: 0.4,
@@ -454,18 +454,18 @@ fn tekken_walk() -> ControllerParams {
         },
         hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
         hip_c_gain: SpeedGain {
-            constant: 2.4558, // tuned; paper 0.83
+            constant: 2.4219, // tuned; paper 0.83
             per_speed: 0.38,
         },
-        knee_ab_gain: 3.5894,  // tuned; paper 1.0
-        knee_c_target: 0.4813, // tuned; paper 0.61
-        knee_c_gain: 15.0,     // tuned; paper 2.6 (the search's lower bound)
+        knee_ab_gain: 3.1224,  // tuned; paper 1.0
+        knee_c_target: 0.4602, // tuned; paper 0.61
+        knee_c_gain: 18.3102,  // tuned; paper 2.6
         yaw_target: 0.0,
         yaw_gain: 1.2844, // tuned; paper 1.0
     };
     let hind = GirdleSpringDamper {
-        knee_c_target: 0.4605, // tuned; paper 0.61
-        knee_c_gain: 27.4841,  // tuned; paper 2.6
+        knee_c_target: 0.4838, // tuned; paper 0.61
+        knee_c_gain: 28.4641,  // tuned; paper 2.6
         ..fore
     };
     let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::ThetaStance);
@@ -473,8 +473,8 @@ fn tekken_walk() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
-    sd.d_gain = 0.2002; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.5061; // tuned; paper 1.0
+    sd.d_gain = 0.2296; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.6745; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -485,7 +485,7 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.492, // tuned; paper 0.6
+                tau_prime: 0.4598, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
             Weights::tekken_walking(),
@@ -497,10 +497,15 @@ fn tekken_walk() -> ControllerParams {
     }
 }
 
+/// Tekken's bound (seed 003 §6): Table 3's network and Table 1(b)'s spring-damper. At the paper's numbers it rears
+/// over at 0.47 s (the stance knees fold at 1.8 / 3.0 N m/rad, the saturated hind hips pitch the trunk nose-up);
+/// the numbers marked "tuned" were searched with `runner/examples/tune.rs` on E12 (components/README.md, "Closed
+/// loop on the plant").
 fn tekken_bound() -> ControllerParams {
     // Seed 003 Table 3 and Table 1(b).
-    let mut responses = responses_off(-0.26);
+    let mut responses = responses_off(-0.6185); // tuned; paper −0.26
     responses.tonic_stretch.enabled = true;
+    responses.tonic_stretch.gain = 2.3934; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
@@ -508,7 +513,7 @@ fn tekken_bound() -> ControllerParams {
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: true,
-        gain: 3.0,
+        gain: 2.7011, // tuned; paper 3.0
     };
     let fore = GirdleSpringDamper {
         hip_a_factor: 1.2,
@@ -518,24 +523,31 @@ fn tekken_bound() -> ControllerParams {
             constant: 0.5,
             per_speed: 1.0,
         },
-        hip_c_target: -0.66,
-        hip_c_gain: SpeedGain::fixed(1.0),
-        knee_ab_gain: 10.0,
-        knee_c_target: 0.7,
-        knee_c_gain: 1.8,
+        hip_c_target: -0.7342,                // tuned; paper −0.66
+        hip_c_gain: SpeedGain::fixed(2.9991), // tuned; paper 1.0
+        knee_ab_gain: 8.0,                    // tuned; paper 10.0
+        knee_c_target: 0.75,                  // tuned; paper 0.7
+        knee_c_gain: 9.8445,                  // tuned; paper 1.8: at it the stance knees fold
         yaw_target: 0.0,
         yaw_gain: 5.0,
     };
     let hind = GirdleSpringDamper {
-        hip_c_target: -0.94,
+        hip_c_target: -0.8871, // tuned; paper −0.94
         hip_c_gain: SpeedGain {
-            constant: 18.0,
+            constant: 13.4879, // tuned; paper 18.0
             per_speed: 2.3,
         },
-        knee_c_target: 0.65,
-        knee_c_gain: 3.0,
+        knee_c_target: 0.5559, // tuned; paper 0.65
+        knee_c_gain: 8.055,    // tuned; paper 3.0
         ..fore
     };
+    let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::None);
+    reflex
+        .spring_damper
+        .as_mut()
+        .expect("tekken_reflexes has a spring-damper")
+        .d_gain = 0.303; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.4944; // tuned; paper 1.0
     let start = NeuronState {
         u_e: 0.3,
         u_f: 0.0,
@@ -557,12 +569,15 @@ fn tekken_bound() -> ControllerParams {
         },
         vestibular: vestibular(false),
         cpg: Some(cpg(
-            tekken_oscillator(0.02),
+            OscillatorParams {
+                tau_prime: 0.1554,           // tuned; paper 0.6
+                ..tekken_oscillator(0.0318)  // tuned; paper 0.02
+            },
             Weights::tekken_bound(),
             [start, hind_start, start, hind_start],
             responses,
         )),
-        reflex: Some(tekken_reflexes(fore, hind, SpeedCommand::None)),
+        reflex: Some(reflex),
         phase: None,
     }
 }
