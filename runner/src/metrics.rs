@@ -23,11 +23,17 @@ pub struct Stance {
 }
 
 /// A foot that leaves the ground for less than this has bounced, not stepped: a light foot landing on stiff
-/// ground opens its switch for a few milliseconds while the impact rings out.
+/// ground, or rolling over its toe, opens its switch for a while. On the default course Tekken2's fore feet open
+/// for 9–40 ms inside their stances, while the shortest real swing of any gait here lasts over 0.1 s (a 0.27 s
+/// bound stride or a 0.25 s Patrush trot cycle at duty ≤ 0.6); 50 ms lies in that gap.
+pub const MIN_SWING: f64 = 0.05;
+
+/// All four feet off the ground for less than this is not a flight phase but the same bounce seen on every foot
+/// at once; a real flight (a pronk's 0.24 s, a bound's ≈ 0.06 s) is longer.
 pub const MIN_FLIGHT: f64 = 0.02;
 
 /// Complete stances (touchdown and lift-off both seen) of one foot, from (time, contact) samples; openings
-/// shorter than [`MIN_FLIGHT`] are bounces inside one stance.
+/// shorter than [`MIN_SWING`] are bounces inside one stance.
 pub fn stances(samples: &[(f64, bool)]) -> Vec<Stance> {
     let mut out: Vec<Stance> = Vec::new();
     let mut down: Option<f64> = None;
@@ -37,7 +43,7 @@ pub fn stances(samples: &[(f64, bool)]) -> Vec<Stance> {
             (false, true) => {
                 down = match out.last() {
                     // A bounce: the previous stance goes on.
-                    Some(last) if t - last.liftoff < MIN_FLIGHT => out.pop().map(|s| s.touchdown),
+                    Some(last) if t - last.liftoff < MIN_SWING => out.pop().map(|s| s.touchdown),
                     _ => Some(t),
                 }
             }
@@ -751,11 +757,13 @@ mod tests {
     }
 
     #[test]
-    fn bounces_shorter_than_the_minimum_flight_stay_inside_one_stance() {
-        // Stance 0.100–0.300 s with a 3 ms bounce at 0.110 s, then a real 50 ms flight and a second stance.
+    fn bounces_shorter_than_the_minimum_swing_stay_inside_one_stance() {
+        // Stance 0.100–0.300 s with a 3 ms and a 35 ms bounce, then a real 80 ms swing and a second stance.
         let contact = |t: f64| {
-            (0.100..0.300).contains(&t) && !(0.110..0.113).contains(&t)
-                || (0.350..0.500).contains(&t)
+            (0.100..0.300).contains(&t)
+                && !(0.110..0.113).contains(&t)
+                && !(0.200..0.235).contains(&t)
+                || (0.380..0.500).contains(&t)
         };
         let samples: Vec<(f64, bool)> = (0..600)
             .map(|k| (k as f64 * 1e-3, contact(k as f64 * 1e-3)))
@@ -763,7 +771,7 @@ mod tests {
         let s = stances(&samples);
         assert_eq!(s.len(), 2, "{s:?}");
         assert!((s[0].touchdown - 0.100).abs() < 1.5e-3 && (s[0].liftoff - 0.300).abs() < 1.5e-3);
-        assert!((s[1].touchdown - 0.350).abs() < 1.5e-3);
+        assert!((s[1].touchdown - 0.380).abs() < 1.5e-3);
     }
 
     #[test]
