@@ -1,6 +1,9 @@
 //! Which feet carry the body, from `--from` (default 1 s) to the end of a scenario: the share of time on 0–4 feet,
 //! the two-foot supports by pair, and per leg the stance load (mean, std, peak, step-to-step rms) and how much of
-//! the CPG's swing the foot spends on the ground. Written for issue 7's Owaki walk (seed 004: the load feedback is
+//! the CPG's swing the foot spends on the ground. Also the two loads the load feedback has to tell apart: on three
+//! feet, the load on the lifted foot's diagonal partner (the leg the feedback must hold down), and on four feet,
+//! the least loaded foot's (the leg it must let go); each as N and as a share of the feet's total. And at each
+//! oscillator's swing onset, which other foot is off the ground then (a walk lifts a leg on four feet). Written for issue 7's Owaki walk (seed 004: the load feedback is
 //! meant to keep the robot out of two-legged support).
 //!
 //! `cargo run --release -p spinal-runner --example support -- SCENARIO [--from T]`
@@ -32,6 +35,12 @@ fn main() {
     let mut legs: [LegStats; 4] = Default::default();
     let mut feet_down = [0usize; 5];
     let mut pairs = std::collections::BTreeMap::<String, usize>::new();
+    // (sum of N, sum of the share of the total load, steps)
+    let mut partner = (0.0, 0.0, 0usize);
+    let mut least = (0.0, 0.0, 0usize);
+    let mut was_stance = [true; 4];
+    // swing onsets with all other feet down, or with the diagonal / contralateral / ipsilateral foot up
+    let mut onsets = [0usize; 4];
     run(&scenario, |p, _| {
         if p.sensors.time < from {
             return;
@@ -41,10 +50,32 @@ fn main() {
             .filter(|l| p.sensors.leg(*l).foot_contact)
             .collect();
         feet_down[down.len()] += 1;
+        let load = |l: Leg| p.sensors.leg(l).foot_load;
+        let total: f64 = down.iter().map(|l| load(*l)).sum();
+        if down.len() == 3 && total > 0.0 {
+            let lifted = Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap();
+            // Leg::ALL is LF, LH, RF, RH: the diagonal partner of index i is 3 − i.
+            let n = load(Leg::ALL[3 - lifted.index()]);
+            partner = (partner.0 + n, partner.1 + n / total, partner.2 + 1);
+        }
+        if down.len() == 4 && total > 0.0 {
+            let n = down.iter().map(|l| load(*l)).fold(f64::INFINITY, f64::min);
+            least = (least.0 + n, least.1 + n / total, least.2 + 1);
+        }
         if down.len() == 2 {
             *pairs
                 .entry(format!("{:?}+{:?}", down[0], down[1]))
                 .or_default() += 1;
+        }
+        for i in 0..4 {
+            let stance = cpg_stance(&p.cpg.legs[i], p.cpg.phase[i]);
+            if was_stance[i] && !stance {
+                // Leg::ALL is LF, LH, RF, RH: 3 − i diagonal, i ^ 2 contralateral, i ^ 1 ipsilateral.
+                let up = |j: usize| !p.sensors.legs[j].foot_contact;
+                let kind = [3 - i, i ^ 2, i ^ 1].iter().position(|&j| up(j));
+                onsets[kind.map_or(0, |k| k + 1)] += 1;
+            }
+            was_stance[i] = stance;
         }
         for (i, s) in legs.iter_mut().enumerate() {
             let l = &p.sensors.legs[i];
@@ -70,6 +101,17 @@ fn main() {
         feet_down.map(|n| pct(n, total).round())
     );
     println!("two-foot supports by pair, steps: {pairs:?}");
+    let mean =
+        |(n, share, k): (f64, f64, usize)| (n / k.max(1) as f64, 100.0 * share / k.max(1) as f64);
+    let ((pn, ps), (ln, ls)) = (mean(partner), mean(least));
+    println!(
+        "on three feet, the lifted foot's diagonal partner carries {pn:.2} N ({ps:.0} % of the load); \
+         on four feet, the least loaded foot {ln:.2} N ({ls:.0} %)"
+    );
+    println!(
+        "swing onsets: {} with the other feet down, {} with the diagonal foot up, {} the contralateral, {} the ipsilateral",
+        onsets[0], onsets[1], onsets[2], onsets[3]
+    );
     for (leg, s) in Leg::ALL.iter().zip(&legs) {
         let n = s.stance_steps.max(1) as f64;
         let mean = s.load_sum / n;
