@@ -3,8 +3,8 @@
 //! the CPG's swing the foot spends on the ground. Also the two loads the load feedback has to tell apart: on three
 //! feet, the load on the lifted foot's diagonal partner (the leg the feedback must hold down), and on four feet,
 //! the least loaded foot's (the leg it must let go); each as N and as a share of the feet's total. And at each
-//! oscillator's swing onset, which other foot is off the ground then (a walk lifts a leg on four feet). Written for issue 7's Owaki walk (seed 004: the load feedback is
-//! meant to keep the robot out of two-legged support).
+//! oscillator's swing onset, which other foot is off the ground then (a walk lifts a leg from four feet). Written
+//! for issue 7's Owaki walk (seed 004: the load feedback is meant to keep the robot out of two-legged support).
 //!
 //! `cargo run --release -p spinal-runner --example support -- SCENARIO [--from T]`
 
@@ -42,6 +42,9 @@ fn main() {
     // swing onsets with all other feet down, or with the diagonal / contralateral / ipsilateral foot up
     let mut onsets = [0usize; 4];
     run(&scenario, |p, _| {
+        let stance: [bool; 4] = std::array::from_fn(|i| cpg_stance(&p.cpg.legs[i], p.cpg.phase[i]));
+        let onset = std::array::from_fn::<bool, 4, _>(|i| was_stance[i] && !stance[i]);
+        was_stance = stance;
         if p.sensors.time < from {
             return;
         }
@@ -67,15 +70,12 @@ fn main() {
                 .entry(format!("{:?}+{:?}", down[0], down[1]))
                 .or_default() += 1;
         }
-        for i in 0..4 {
-            let stance = cpg_stance(&p.cpg.legs[i], p.cpg.phase[i]);
-            if was_stance[i] && !stance {
-                // Leg::ALL is LF, LH, RF, RH: 3 − i diagonal, i ^ 2 contralateral, i ^ 1 ipsilateral.
-                let up = |j: usize| !p.sensors.legs[j].foot_contact;
-                let kind = [3 - i, i ^ 2, i ^ 1].iter().position(|&j| up(j));
-                onsets[kind.map_or(0, |k| k + 1)] += 1;
-            }
-            was_stance[i] = stance;
+        for i in (0..4).filter(|&i| onset[i]) {
+            // Leg::ALL is LF, LH, RF, RH: 3 − i diagonal, i ^ 2 contralateral, i ^ 1 ipsilateral; the first of
+            // them whose foot is up names the onset.
+            let up = |j: usize| !p.sensors.legs[j].foot_contact;
+            let kind = [3 - i, i ^ 2, i ^ 1].iter().position(|&j| up(j));
+            onsets[kind.map_or(0, |k| k + 1)] += 1;
         }
         for (i, s) in legs.iter_mut().enumerate() {
             let l = &p.sensors.legs[i];
