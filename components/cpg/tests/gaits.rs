@@ -204,3 +204,32 @@ fn tekken_table_networks_on_the_tekken_oscillator() {
         "diagonal posture: {y:?}"
     );
 }
+
+/// Why Table 2's walking network is silent: each hind extensor takes |w_fe| + |w_contra| + |w_fore→hind| =
+/// 2 + 2 + 0.57 of inhibition against 1 + β = 4. With a weaker contralateral weight (−1.4 still oscillates at τ'
+/// 0.46, not at 0.6; −1.6 not at either) the same network oscillates by itself, and as a trot: LF against RF,
+/// LF's inhibition puts LH against it, hence LH with RF (LH 0.02–0.04 cycle late, from the one-way fore → hind
+/// weight). Its period is long (1.2 s at −1.0, 1.7 s at −1.4) against the plant's 0.28 s stride.
+#[test]
+fn tekken_walking_network_with_weaker_contralateral_inhibition_trots_open_loop() {
+    for contra in [-1.0, -1.4] {
+        let osc = OscillatorParams {
+            tau: 0.04,
+            tau_prime: 0.46,
+            beta: 3.0,
+            w_fe: -2.0,
+            max_substep: 0.0005,
+        };
+        let w = Weights::girdle(contra, -0.57, 0.0, 0.0);
+        let mut net = MatsuokaNetwork::new(random_state(&mut ChaCha8Rng::seed_from_u64(6)));
+        let c = crossings(&mut net, &osc, &w, 20.0, 30.0);
+        let (ph, _) = phases(&c);
+        let trot = expected(Gait::Trot);
+        for k in 0..3 {
+            assert!(
+                phase_distance(ph[k], trot[k]) < 0.05,
+                "contralateral {contra}: trot, got {ph:?}"
+            );
+        }
+    }
+}
