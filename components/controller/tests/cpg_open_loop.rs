@@ -1,0 +1,74 @@
+//! tekken2-trot's network on its own (Feed = 0, tonic drive u0): seed 001 §5 (footnote 12) walks Tekken2 with the
+//! responses off, "the CPG acts simply as a clock", so the trot's network has to oscillate by itself, as a trot.
+
+use spinal_controller::{CpgParams, preset};
+use spinal_cpg::analysis::{mean_period, phase_distance, relative_phase, upward_crossings};
+use spinal_cpg::{LegDrive, MatsuokaNetwork, Weights};
+
+/// Runs the network open-loop from the preset's initial state for 10 s and returns the period and the phases of
+/// LH, RF, RH after LF (cycles) over the last 5 s, or `None` if it settles into a fixed posture.
+fn open_loop(cpg: &CpgParams, weights: &Weights, u0: f64) -> Option<(f64, [f64; 3])> {
+    let osc = cpg.oscillator;
+    let drive = [LegDrive::tonic(u0); 4];
+    let mut net = MatsuokaNetwork::new(cpg.initial);
+    let mut samples = vec![Vec::new(); 4];
+    while net.time < 10.0 {
+        net.advance(&osc, osc.time_constants(), weights, &drive, 0.001);
+        if net.time >= 5.0 {
+            for (i, s) in samples.iter_mut().enumerate() {
+                s.push((net.time, net.legs[i].y()));
+            }
+        }
+    }
+    let c: Vec<Vec<f64>> = samples.iter().map(|s| upward_crossings(s)).collect();
+    let period = mean_period(&c[0], 5)?;
+    let mut ph = [0.0; 3];
+    for k in 0..3 {
+        ph[k] = relative_phase(&c[0], &c[k + 1], period)?;
+    }
+    Some((period, ph))
+}
+
+fn is_trot(ph: [f64; 3]) -> bool {
+    ph.iter()
+        .zip([0.5, 0.5, 0.0])
+        .all(|(p, want)| phase_distance(*p, want) < 0.05)
+}
+
+#[test]
+#[ignore = "fails: tekken2-trot's tuned network holds a fixed diagonal posture open-loop (components/README.md, \
+            'Why tekken2-trot needs the roll response on flat ground')"]
+fn tekken2_trot_network_oscillates_as_a_trot_without_sensory_input() {
+    let p = preset("tekken2-trot").unwrap();
+    let cpg = p.cpg.expect("tekken2-trot has a CPG");
+    let (period, ph) = open_loop(&cpg, &cpg.weights, p.upper.u0)
+        .expect("the network oscillates open-loop (no fixed posture)");
+    assert!(
+        is_trot(ph),
+        "not a trot: LH, RF, RH after LF {ph:?} (period {period:.3} s)"
+    );
+}
+
+#[test]
+fn the_trot_structure_oscillates_open_loop_only_far_below_the_two_neuron_bound() {
+    // Matsuoka's 1 + β bounds one pair's mutual inhibition; in the four-leg trot the inter-leg weights silence the
+    // network long before that: at 0.3 × tekken2-trot's weights (fore extensor inhibited by 2 + 0.8, excited by
+    // 0.16, against 1 + β = 4) it still trots, at 0.35 × it holds the diagonal posture.
+    let p = preset("tekken2-trot").unwrap();
+    let cpg = p.cpg.expect("tekken2-trot has a CPG");
+    let scaled = |k: f64| Weights(cpg.weights.0.map(|row| row.map(|w| k * w)));
+    for k in [0.1, 0.2, 0.3] {
+        let (period, ph) = open_loop(&cpg, &scaled(k), p.upper.u0)
+            .unwrap_or_else(|| panic!("× {k}: silent open-loop"));
+        assert!(
+            is_trot(ph),
+            "× {k}: not a trot {ph:?} (period {period:.3} s)"
+        );
+    }
+    for k in [0.35, 0.5, 1.0] {
+        assert!(
+            open_loop(&cpg, &scaled(k), p.upper.u0).is_none(),
+            "× {k} oscillates open-loop"
+        );
+    }
+}
