@@ -23,8 +23,8 @@ fn open_loop(cpg: &CpgParams, weights: &Weights, u0: f64) -> Option<(f64, [f64; 
     let c: Vec<Vec<f64>> = samples.iter().map(|s| upward_crossings(s)).collect();
     let period = mean_period(&c[0], 5)?;
     let mut ph = [0.0; 3];
-    for k in 0..3 {
-        ph[k] = relative_phase(&c[0], &c[k + 1], period)?;
+    for (p, other) in ph.iter_mut().zip(&c[1..]) {
+        *p = relative_phase(&c[0], other, period)?;
     }
     Some((period, ph))
 }
@@ -54,9 +54,13 @@ fn the_trot_structure_oscillates_open_loop_only_far_below_the_two_neuron_bound()
     // Matsuoka's 1 + β bounds one pair's mutual inhibition; in the four-leg trot the inter-leg weights silence the
     // network long before that: at 0.3 × tekken2-trot's weights (fore extensor inhibited by 2 + 0.8, excited by
     // 0.16, against 1 + β = 4) it still trots, at 0.35 × it holds the diagonal posture.
+    // Pinned to tekken2-trot's tuned network and oscillator of the finding, so that a new preset leaves it be.
     let p = preset("tekken2-trot").unwrap();
-    let cpg = p.cpg.expect("tekken2-trot has a CPG");
-    let scaled = |k: f64| Weights(cpg.weights.0.map(|row| row.map(|w| k * w)));
+    let mut cpg = p.cpg.expect("tekken2-trot has a CPG");
+    cpg.oscillator.tau = 0.04;
+    cpg.oscillator.tau_prime = 0.3415;
+    let trot = Weights::girdle(-2.0, -0.57, -0.6726, 0.5491);
+    let scaled = |k: f64| Weights(trot.0.map(|row| row.map(|w| k * w)));
     for k in [0.1, 0.2, 0.3] {
         let (period, ph) = open_loop(&cpg, &scaled(k), p.upper.u0)
             .unwrap_or_else(|| panic!("× {k}: silent open-loop"));
