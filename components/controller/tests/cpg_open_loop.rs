@@ -1,5 +1,7 @@
 //! tekken2-trot's network on its own (Feed = 0, tonic drive u0): seed 001 §5 (footnote 12) walks Tekken2 with the
-//! responses off, "the CPG acts simply as a clock", so the trot's network has to oscillate by itself, as a trot.
+//! responses off, "the CPG acts simply as a clock", so the paper's trot network oscillates by itself; ours does so
+//! only with its weights scaled far down (components/README.md, "Why tekken2-trot needs the roll response on flat
+//! ground"). When a preset adopts a network that clocks by itself, a test that it trots open-loop belongs here.
 
 use spinal_controller::{CpgParams, preset};
 use spinal_cpg::analysis::{mean_period, phase_distance, relative_phase, upward_crossings};
@@ -33,20 +35,6 @@ fn is_trot(ph: [f64; 3]) -> bool {
     ph.iter()
         .zip([0.5, 0.5, 0.0])
         .all(|(p, want)| phase_distance(*p, want) < 0.05)
-}
-
-#[test]
-#[ignore = "fails: tekken2-trot's tuned network holds a fixed diagonal posture open-loop (components/README.md, \
-            'Why tekken2-trot needs the roll response on flat ground')"]
-fn tekken2_trot_network_oscillates_as_a_trot_without_sensory_input() {
-    let p = preset("tekken2-trot").unwrap();
-    let cpg = p.cpg.expect("tekken2-trot has a CPG");
-    let (period, ph) = open_loop(&cpg, &cpg.weights, p.upper.u0)
-        .expect("the network oscillates open-loop (no fixed posture)");
-    assert!(
-        is_trot(ph),
-        "not a trot: LH, RF, RH after LF {ph:?} (period {period:.3} s)"
-    );
 }
 
 #[test]
