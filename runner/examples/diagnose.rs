@@ -184,7 +184,7 @@ fn main() {
                 "      vx {:+.2} wy {:+.2} |",
                 p.truth.linear_velocity[0], p.truth.angular_velocity[1]
             );
-            for leg in ["lf", "lh", "rf", "rh"] {
+            for leg in Leg::ALL.map(Leg::prefix) {
                 let name = format!("{leg}_toe");
                 if let Some(c) = p.truth.contacts.iter().find(|c| c.name == name) {
                     f += &format!(
@@ -219,7 +219,7 @@ fn main() {
 
 /// How far leg `i`'s toe is ahead of the trunk origin along the trunk's axis, m.
 fn toe_ahead_of_trunk(truth: &spinal_plant::GroundTruth, i: usize) -> Option<f64> {
-    let name = format!("{}_toe", ["lf", "lh", "rf", "rh"][i]);
+    let name = format!("{}_toe", Leg::ALL[i].prefix());
     let toe = truth.contacts.iter().find(|c| c.name == name)?;
     let (pitch, _) = pitch_roll(truth.orientation);
     let dx = toe.point[0] - truth.position[0];

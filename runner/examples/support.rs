@@ -57,8 +57,7 @@ fn main() {
         let total: f64 = down.iter().map(|l| load(*l)).sum();
         if down.len() == 3 && total > 0.0 {
             let lifted = Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap();
-            // Leg::ALL is LF, LH, RF, RH: the diagonal partner of index i is 3 − i.
-            let n = load(Leg::ALL[3 - lifted.index()]);
+            let n = load(lifted.diagonal());
             partner = (partner.0 + n, partner.1 + n / total, partner.2 + 1);
         }
         if down.len() == 4 && total > 0.0 {
@@ -70,11 +69,12 @@ fn main() {
                 .entry(format!("{:?}+{:?}", down[0], down[1]))
                 .or_default() += 1;
         }
-        for i in (0..4).filter(|&i| onset[i]) {
-            // Leg::ALL is LF, LH, RF, RH: 3 − i diagonal, i ^ 2 contralateral, i ^ 1 ipsilateral; the first of
-            // them whose foot is up names the onset.
-            let up = |j: usize| !p.sensors.legs[j].foot_contact;
-            let kind = [3 - i, i ^ 2, i ^ 1].iter().position(|&j| up(j));
+        for leg in Leg::ALL.into_iter().filter(|l| onset[l.index()]) {
+            // The first of the diagonal, contralateral and ipsilateral legs whose foot is up names the onset.
+            let up = |l: Leg| !p.sensors.leg(l).foot_contact;
+            let kind = [leg.diagonal(), leg.contralateral(), leg.ipsilateral()]
+                .into_iter()
+                .position(up);
             onsets[kind.map_or(0, |k| k + 1)] += 1;
         }
         for (i, s) in legs.iter_mut().enumerate() {
