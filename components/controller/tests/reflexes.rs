@@ -53,6 +53,17 @@ fn compare(
     joints: &[LegJoint],
     script: &Script,
 ) -> Vec<Commands> {
+    compare_on_off(preset_name, switch, reflex, joints, script).0
+}
+
+/// [`compare`], returning both runs: (on, off).
+fn compare_on_off(
+    preset_name: &str,
+    switch: &str,
+    reflex: Reflex,
+    joints: &[LegJoint],
+    script: &Script,
+) -> (Vec<Commands>, Vec<Commands>) {
     let (on_params, upper) = reflex_params(preset_name);
     let mut off_params = preset(preset_name).unwrap();
     off_params.set_enabled(switch, false).unwrap();
@@ -89,7 +100,7 @@ fn compare(
         on.iter().zip(&off).any(|(a, b)| a.legs != b.legs),
         "{switch} had no effect at all"
     );
-    on
+    (on, off)
 }
 
 fn transmitted(reflex: Reflex, diff: u32) -> bool {
@@ -139,7 +150,7 @@ fn stretch_reflex_fires_at_touchdown_for_its_active_time_and_reaches_the_diagona
         s.legs[0].foot_contact = within(t, 0.1, 0.35) || within(t, 0.4, 0.45) || t >= 0.6 - 1e-9;
         (s, Attitude::default(), [-0.1, 0.1, 0.1, -0.1])
     };
-    let on = compare(
+    let (on, off) = compare_on_off(
         "patrush-trot",
         "stretch_reflex",
         Reflex::StretchReflex,
@@ -157,19 +168,10 @@ fn stretch_reflex_fires_at_touchdown_for_its_active_time_and_reaches_the_diagona
     // Transmitted to RH, with its torque.
     assert_eq!(flagged(&on, Leg::RH, Reflex::StretchReflex), lf);
     assert!(flagged(&on, Leg::LH, Reflex::StretchReflex).is_empty());
-    let (p, upper) = reflex_params("patrush-trot");
-    let mut off = preset("patrush-trot").unwrap();
-    off.set_enabled("stretch_reflex", false).unwrap();
-    let off = run(&off.reflex.unwrap(), &upper, &script);
+    let hip_torque = reflex_params("patrush-trot").0.stretch_reflex.hip_torque;
     let k = 150;
-    assert!(
-        (on[k].legs[0].hip_pitch - off[k].legs[0].hip_pitch + p.stretch_reflex.hip_torque).abs()
-            < 1e-12
-    );
-    assert!(
-        (on[k].legs[3].hip_pitch - off[k].legs[3].hip_pitch + p.stretch_reflex.hip_torque).abs()
-            < 1e-12
-    );
+    assert!((on[k].legs[0].hip_pitch - off[k].legs[0].hip_pitch + hip_torque).abs() < 1e-12);
+    assert!((on[k].legs[3].hip_pitch - off[k].legs[3].hip_pitch + hip_torque).abs() < 1e-12);
 }
 
 #[test]
@@ -184,7 +186,7 @@ fn stretch_reflex_waits_for_the_stance_and_reaches_only_a_supporting_diagonal_le
         let y_rh = if t < 0.4 - 1e-9 { 0.1 } else { -0.1 };
         (s, Attitude::default(), [y_lf, -0.1, -0.1, y_rh])
     };
-    let on = compare(
+    let (on, off) = compare_on_off(
         "patrush-trot",
         "stretch_reflex",
         Reflex::StretchReflex,
@@ -199,17 +201,11 @@ fn stretch_reflex_waits_for_the_stance_and_reaches_only_a_supporting_diagonal_le
     let rh = flagged(&on, Leg::RH, Reflex::StretchReflex);
     assert!(rh.iter().all(|&t| within(t, 0.4, 0.5)), "{rh:?}");
     assert_eq!(rh.len(), 100);
-    let (p, upper) = reflex_params("patrush-trot");
-    let mut off = preset("patrush-trot").unwrap();
-    off.set_enabled("stretch_reflex", false).unwrap();
-    let off = run(&off.reflex.unwrap(), &upper, &script);
+    let hip_torque = reflex_params("patrush-trot").0.stretch_reflex.hip_torque;
     let k = 350;
     assert_eq!(on[k].legs[3].hip_pitch, off[k].legs[3].hip_pitch);
     let k = 450;
-    assert!(
-        (on[k].legs[3].hip_pitch - off[k].legs[3].hip_pitch + p.stretch_reflex.hip_torque).abs()
-            < 1e-12
-    );
+    assert!((on[k].legs[3].hip_pitch - off[k].legs[3].hip_pitch + hip_torque).abs() < 1e-12);
 }
 
 #[test]
@@ -423,7 +419,7 @@ fn crossed_flexor_raises_the_next_swing_of_a_leg_still_in_stance_and_ends_with_i
         let y_lf = if within(t, 0.35, 0.5) { 0.2 } else { -0.2 };
         (s, Attitude::default(), [y_lf, -0.2, -0.2, 0.2])
     };
-    let on = compare(
+    let (on, off) = compare_on_off(
         "tekken2-trot",
         "crossed_flexor",
         Reflex::CrossedFlexor,
@@ -438,12 +434,6 @@ fn crossed_flexor_raises_the_next_swing_of_a_leg_still_in_stance_and_ends_with_i
         "held through the swing, released as it ends at 0.5 s"
     );
     // The raised swing is what it is for: LF's knee is driven differently in its swing than without the reflex.
-    let (off_params, upper) = {
-        let mut p = preset("tekken2-trot").unwrap();
-        p.set_enabled("crossed_flexor", false).unwrap();
-        (p.reflex.unwrap(), p.upper.into())
-    };
-    let off = run(&off_params, &upper, &script);
     assert_ne!(on[400].legs[0].knee, off[400].legs[0].knee);
 }
 
