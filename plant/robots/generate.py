@@ -72,7 +72,10 @@ TEKKEN = dict(
     kind="tekken",
     title="Tekken (Fukuoka, Kimura 2009, seed 003)",
     body=dict(size=(0.28, 0.12, 0.06), mass=1.66),
-    hip_xy=(0.11, 0.06),
+    # Hip yaw axes at y = +-(0.06 + 0.035 / 2): the hip-pitch motor bracket of a Tekken-type leg hangs outside the
+    # trunk, so the leg's plane (the yaw axis through the bracket's centre) lies half a bracket width outside the
+    # 0.12 m trunk's side (docs/provenance.md). Until issue 7 the axes sat on the trunk's side, +-0.06.
+    hip_xy=(0.11, 0.06 + 0.035 / 2),
     hip_z=-0.03,
     hip=dict(drop=0.018, mass=0.12, size=(0.035, 0.035, 0.025)),
     thigh=dict(length=0.099, mass=0.15, radius=0.013, com=0.35),
