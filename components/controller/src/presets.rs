@@ -442,19 +442,21 @@ fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
     let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 4.4; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 5.0; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        gain: 9.4015, // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright; at 3.3 it falls at 5 s
+        // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright. Searched at 3.0–4.2 the
+        // survivors walk at 0.1–0.19 m/s before the change (components/README.md).
+        gain: 4.1773,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
     let fore = GirdleSpringDamper {
-        hip_a_factor: 0.8327, // tuned; paper 1.2
-        hip_a_gain: 9.1457,   // tuned; paper 7.0
+        hip_a_factor: 0.8162, // tuned; paper 1.2
+        hip_a_gain: 9.0338,   // tuned; paper 7.0
         hip_b_target: -0.17,  // paper (it was tuned to −0.1715)
         hip_b_gain: SpeedGain {
             constant: 0.4,
@@ -462,18 +464,18 @@ fn tekken_walk() -> ControllerParams {
         },
         hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
         hip_c_gain: SpeedGain {
-            constant: 2.4219, // tuned; paper 0.83
+            constant: 2.1329, // tuned; paper 0.83
             per_speed: 0.38,
         },
-        knee_ab_gain: 3.1224,  // tuned; paper 1.0
-        knee_c_target: 0.4602, // tuned; paper 0.61
-        knee_c_gain: 18.3102,  // tuned; paper 2.6
+        knee_ab_gain: 2.7228, // tuned; paper 1.0
+        knee_c_target: 0.4,   // tuned; paper 0.61
+        knee_c_gain: 15.7619, // tuned; paper 2.6
         yaw_target: 0.0,
         yaw_gain: 1.2844, // tuned; paper 1.0
     };
     let hind = GirdleSpringDamper {
-        knee_c_target: 0.4838, // tuned; paper 0.61
-        knee_c_gain: 28.4641,  // tuned; paper 2.6
+        knee_c_target: 0.4725, // tuned; paper 0.61
+        knee_c_gain: 31.2991,  // tuned; paper 2.6
         ..fore
     };
     let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::ThetaStance);
@@ -481,8 +483,8 @@ fn tekken_walk() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
-    sd.d_gain = 0.2296; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.6745; // tuned; paper 1.0
+    sd.d_gain = 0.2409; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.8533; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -493,7 +495,7 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.4598, // tuned; paper 0.6
+                tau_prime: 0.4187, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
             Weights::tekken_walking(),
