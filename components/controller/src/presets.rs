@@ -446,8 +446,8 @@ fn tekken_walk() -> ControllerParams {
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright. Searched at 3.0–4.2 the
-        // survivors walk at 0.1–0.19 m/s before the change (components/README.md).
+        // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11 at
+        // 3.1 s); searched at 3.0–4.2, the survivors walk at 0.1–0.19 m/s before E10's change (components/README.md).
         gain: 4.1773,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
