@@ -225,6 +225,17 @@ const PATRUSH_LEG: LegGeometry = LegGeometry {
     // Seed 000 gives no standing hip angle (θ0 = 0 in its tonic stretch response): the encoder zero.
     hip_offset: 0.0,
 };
+/// The standing hip angle of plant/robots/patrush_running/patrush_running.toml: with the knees at 90° the thigh leans
+/// back so that the toe stands under the hip; a runner test checks it against the description.
+pub const PATRUSH_RUNNING_STANDING_HIP: f64 = -0.88847977192;
+// Seed 000 feeds the N.O. "a joint angle" and, as for walking, we read its zero as the standing pose (θ0 = 0). The
+// running robot stands with the knees at 90°, so its θ is the encoder's less that standing hip. Read from the
+// encoder zero instead (the thigh vertical), Feed pulled every hip 0.89 rad forward of standing, where the shank
+// is horizontal: the robot pronked on its knees, its toes on the ground 3–13 % of the time.
+const PATRUSH_RUNNING_LEG: LegGeometry = LegGeometry {
+    hip_offset: -PATRUSH_RUNNING_STANDING_HIP,
+    ..PATRUSH_LEG
+};
 // The plant's Patrush motors (plant/robots/patrush, docs/provenance.md: 6 N m); 4 N m was Tekken's figure.
 const PATRUSH_LIMITS: TorqueLimits = TorqueLimits {
     hip_yaw: 1.0,
@@ -305,7 +316,7 @@ fn patrush_running(name: &str, gait: Gait) -> ControllerParams {
         gain: 1.0,
         theta0: 0.0,
     };
-    let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
+    let mut reflex = reflexes_off(PATRUSH_RUNNING_LEG, PATRUSH_LIMITS);
     let knee = 90f64.to_radians();
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
         hip_gain: 1.5,
