@@ -129,12 +129,7 @@ fn preset_torque_limits_match_the_robot_description() {
 /// θ0 on the robot's standing pose.
 #[test]
 fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
-    for (preset, robot) in [
-        ("tekken2-trot", "tekken2"),
-        ("tekken-walk", "tekken"),
-        ("patrush-pronk", "patrush_running"),
-        ("patrush-bound", "patrush_running"),
-    ] {
+    for (preset, robot) in [("tekken2-trot", "tekken2"), ("tekken-walk", "tekken")] {
         let params = spinal_controller::preset(preset).unwrap();
         let geometry = params.reflex.unwrap().geometry;
         let theta0 = params.cpg.unwrap().responses.tonic_stretch.theta0;
@@ -145,6 +140,28 @@ fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
             assert!(
                 (geometry.paper_hip(standing) - theta0).abs() < 1e-9,
                 "{preset} {leg:?}: standing hip {standing} maps to {} not θ0 = {theta0}",
+                geometry.paper_hip(standing)
+            );
+        }
+    }
+}
+
+/// The running presets read Feed's hip angle from the running robot's standing pose (knees at 90°, θ = 0 there),
+/// not from the encoder zero, where the shank of a 90° knee is horizontal.
+#[test]
+fn patrush_running_presets_measure_the_hip_from_the_running_standing_pose() {
+    let robot = Robot::builtin("patrush_running").unwrap();
+    for preset in ["patrush-pronk", "patrush-bound"] {
+        let geometry = spinal_controller::preset(preset)
+            .unwrap()
+            .reflex
+            .unwrap()
+            .geometry;
+        for leg in Leg::ALL {
+            let standing = robot.standing_pose[robot.leg_joint(leg, LegJoint::HipPitch).unwrap()];
+            assert!(
+                geometry.paper_hip(standing).abs() < 1e-9,
+                "{preset} {leg:?}: standing hip {standing} maps to {}",
                 geometry.paper_hip(standing)
             );
         }

@@ -308,23 +308,36 @@ fn patrush_trot() -> ControllerParams {
 }
 
 /// Pronk and bound (seed 000 §4): no reflexes, knees held at 90° in both phases, the oscillator period 0.30 s; for
-/// the robot with the leg springs, `patrush_running` (E4, E5).
+/// the robot with the leg springs, `patrush_running` (E4, E5). Seed 000's gains are lost with its appendix: each
+/// gait's were searched on its own experiment (components/README.md, "Closed loop on the plant"), the pronk's for
+/// E4's periods and regularity, the bound's for E5's pronk, transition and bound.
 fn patrush_running(name: &str, gait: Gait) -> ControllerParams {
+    // (hip torque gain, u0, Feed gain, Feed θ0, knee PD gain in both phases, knee D gain)
+    let (hip_gain, u0, feed_gain, theta0, knee_gain, knee_d_gain) = match gait {
+        Gait::Pronk => (0.604, 0.92, 0.905, -0.09, 13.36, 0.257), // tuned
+        _ => (2.25, 0.874, 1.447, 0.308, 9.87, 0.346),            // tuned
+    };
+    let weights = match gait {
+        // Fore against hind −0.303 (tuned), still small beside the pairs' 1.0 as seed 000 §4.3 (b) has it: at
+        // Weights::patrush's −0.1 the robot stayed in the pronk, whose trunk pitch holds the girdles together.
+        Gait::Bound => Weights::girdle(1.0, -0.303, -0.303, 0.0),
+        _ => Weights::patrush(gait),
+    };
     let mut responses = responses_off(0.0);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 1.0,
-        theta0: 0.0,
+        gain: feed_gain,
+        theta0,
     };
     let mut reflex = reflexes_off(PATRUSH_RUNNING_LEG, PATRUSH_LIMITS);
     let knee = 90f64.to_radians();
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 1.5,
+        hip_gain,
         knee_swing_target: knee,
         knee_stance_target: knee,
-        knee_swing_gain: 6.0,
-        knee_stance_gain: 6.0,
-        knee_d_gain: 0.1,
+        knee_swing_gain: knee_gain,
+        knee_stance_gain: knee_gain,
+        knee_d_gain,
     });
     // Seed 000 §4.3 (a): equal initial states, the pronk; the hind legs are 1e-3 off because an exactly symmetric
     // start would stay symmetric forever in a deterministic simulation.
@@ -341,14 +354,14 @@ fn patrush_running(name: &str, gait: Gait) -> ControllerParams {
     ControllerParams {
         preset: name.into(),
         upper: UpperLevelParams {
-            u0: 1.0,
+            u0,
             speed: 0.0,
             turn: 0.0,
         },
         vestibular: vestibular(false),
         cpg: Some(cpg(
             patrush_oscillator(0.029),
-            Weights::patrush(gait),
+            weights,
             [start, hind, start, hind],
             responses,
         )),
