@@ -231,7 +231,7 @@ pub const PATRUSH_RUNNING_STANDING_HIP: f64 = -0.88847977192;
 // Seed 000 feeds the N.O. "a joint angle" and, as for walking, we read its zero as the standing pose (θ0 = 0). The
 // running robot stands with the knees at 90°, so its θ is the encoder's less that standing hip. Read from the
 // encoder zero instead (the thigh vertical), Feed pulled every hip 0.89 rad forward of standing, where the shank
-// is horizontal: the robot pronked on its knees, its toes on the ground 3–13 % of the time.
+// is horizontal: the robot pronked on its knees, its toes on the ground 2–10 % of the time.
 const PATRUSH_RUNNING_LEG: LegGeometry = LegGeometry {
     hip_offset: -PATRUSH_RUNNING_STANDING_HIP,
     ..PATRUSH_LEG
