@@ -146,6 +146,28 @@ fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
     }
 }
 
+/// The running presets read Feed's hip angle from the running robot's standing pose (knees at 90°, θ = 0 there),
+/// not from the encoder zero, where the shank of a 90° knee is horizontal.
+#[test]
+fn patrush_running_presets_measure_the_hip_from_the_running_standing_pose() {
+    let robot = Robot::builtin("patrush_running").unwrap();
+    for preset in ["patrush-pronk", "patrush-bound"] {
+        let geometry = spinal_controller::preset(preset)
+            .unwrap()
+            .reflex
+            .unwrap()
+            .geometry;
+        for leg in Leg::ALL {
+            let standing = robot.standing_pose[robot.leg_joint(leg, LegJoint::HipPitch).unwrap()];
+            assert!(
+                geometry.paper_hip(standing).abs() < 1e-9,
+                "{preset} {leg:?}: standing hip {standing} maps to {}",
+                geometry.paper_hip(standing)
+            );
+        }
+    }
+}
+
 /// Issue 6's bar: Tekken2 walks over the whole default course (two 1 cm strips, then a 4° slope) without falling.
 ///
 /// Its footfalls are not yet the trot the preset is named for. Measured from LH (whose stances are clean; the fore
