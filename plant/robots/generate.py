@@ -96,6 +96,10 @@ TEKKEN = dict(
     armature=dict(hip_yaw=1.0e-7 * 18**2, hip_pitch=1.08e-6 * 15.6**2, knee=1.08e-6 * 18.8**2),
 )
 
+# Patrush's joint motors (seed 000 names DC servo motors only): see the damping and armature below.
+PATRUSH_KT, PATRUSH_R, PATRUSH_ROTOR = 0.0234, 2.3, 1.08e-6  # N m/A, ohm, kg m^2
+PATRUSH_HIP_GEAR, PATRUSH_KNEE_GEAR = 80, 28
+
 PATRUSH = dict(
     name="patrush",
     kind="patrush",
@@ -116,15 +120,17 @@ PATRUSH = dict(
         ankle=(-0.6, 0.6, 2.0, 30.0),
     ),
     # Seed 000 §2.3: the oscillator's torque "is output to a DC servo motor", i.e. as a voltage: the motor's
-    # back-EMF then damps the joint by k_t^2 N^2 / R = 0.0234^2 * 28^2 / 2.3 = 0.19 N m s/rad (a 20 W coreless
-    # motor, gear 28 as below), on top of the gear train's friction. The ankle is passive: friction only.
-    damping=dict(hip_pitch=0.19, knee=0.19, ankle=0.01),
+    # back-EMF then damps the joint by k_t^2 N^2 / R, and its rotor adds J N^2 to the joint's inertia. Neither the
+    # motor nor the gears are given: a 20 W coreless motor (k_t 0.0234 N m/A, R 2.3 ohm, rotor 1.08e-6 kg m^2,
+    # Tekken2's 20-25 W class) behind gear 80 at the hip and 28 at the knee is assumed (docs/provenance.md). With
+    # gear 28 at the hip (0.19 N m s/rad) the oscillator torque, an open torque on the hip, swung the legs into
+    # their +-1.2 rad stops and held the hip torque at its limit 40 % of the time; with 80 (1.52 N m s/rad) a
+    # swing's torque moves the leg by tenths of a radian. The knee is a PD servo and keeps gear 28. The ankle is
+    # passive: friction only.
+    damping=dict(hip_pitch=PATRUSH_KT**2 * PATRUSH_HIP_GEAR**2 / PATRUSH_R,
+                 knee=PATRUSH_KT**2 * PATRUSH_KNEE_GEAR**2 / PATRUSH_R, ankle=0.01),
     ankle_spring=dict(stiffness=3.0, rest=0.0),
-    # Reflected rotor inertia J_rotor * N^2 (kg m^2): seed 000 names DC motors without their type or gears; a
-    # 20-25 W class motor (Tekken2's, 1.08e-6 kg m^2) with gear 28 on both joints of the heavier robot is assumed.
-    # Without rotors and back-EMF the hips had only the thigh's inertia and the oscillator torque whipped the legs
-    # through +-1.5 rad in a tenth of a second.
-    armature=dict(hip_pitch=1.08e-6 * 28**2, knee=1.08e-6 * 28**2),
+    armature=dict(hip_pitch=PATRUSH_ROTOR * PATRUSH_HIP_GEAR**2, knee=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2),
 )
 
 # Seed 000 §4.1: for running, "two springs were attached between the lower limb and the long foot", a hard
@@ -141,7 +147,11 @@ PATRUSH_RUNNING = dict(
     foot=dict(length=0.04, mass=0.08, radius=0.01),  # 0.02 kg of the foot goes to the spring's slider
     stance_knee=math.pi / 2,  # seed 000 §2.3: knees at 90 deg in both phases when running
     limits=dict(PATRUSH["limits"], extension=(-0.05, 0.0, 100.0, 5.0)),  # m: compresses by up to 5 cm; N
-    damping=dict(PATRUSH["damping"], extension=2.0),  # N s/m: damping ratio 0.03, the spring "reuses" the energy
+    # The running robot keeps the motor model it was tuned with (gear 28 on both joints, damping rounded to 0.19)
+    # until E4/E5 are searched again on the walking robot's hip gear.
+    damping=dict(hip_pitch=0.19, knee=0.19, ankle=0.01,
+                 extension=2.0),  # N s/m: damping ratio 0.03, the spring "reuses" the energy
+    armature=dict(hip_pitch=1.08e-6 * 28**2, knee=1.08e-6 * 28**2),
     leg_spring=dict(stiffness=680.0, rest=0.0, slider_mass=0.02),  # N/m along the shank, m, kg
 )
 

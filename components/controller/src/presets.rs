@@ -242,29 +242,30 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
     }
 }
 
-/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs --gait
-/// trot`, the worst of four runs of 8 s: E1's flat ground with and without the stretch reflex (seed 002's mechanisms
-/// off), flat ground with them on, and E9's bump and slope (components/README.md, "Closed loop on the plant"), so
-/// that one gain set serves E1–E3 and E6–E9.
+/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs`, the
+/// worst of four runs of 8 s on the robot with the hip gear 80 (plant/robots/generate.py): E1 with and without the
+/// stretch reflex (a trot target), E3 with the u0 raise, and E9 with every mechanism of seed 002 (components/
+/// README.md, "Closed loop on the plant"), so that one gain set serves E1–E3 and E6–E9. E3 without the raise was
+/// not searched on.
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 1.0926, // tuned
+        gain: 2.2704, // tuned
         theta0: 0.0,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 2.9454,          // tuned
-        knee_swing_target: 0.782,  // tuned; paper 60°
-        knee_stance_target: 0.116, // tuned; paper 3° (0.0524)
-        knee_swing_gain: 9.5409,   // tuned
-        knee_stance_gain: 16.5304, // tuned
+        hip_gain: 2.2587,          // tuned
+        knee_swing_target: 0.784,  // tuned; paper 60°
+        knee_stance_target: 0.05,  // tuned; paper 3° (0.0524)
+        knee_swing_gain: 14.2757,  // tuned
+        knee_stance_gain: 23.7473, // tuned
         knee_d_gain: 0.3289,       // tuned
     });
     reflex.stretch_reflex.enabled = true;
-    reflex.stretch_reflex.hip_torque = 0.5785; // tuned
+    reflex.stretch_reflex.hip_torque = 1.3429; // tuned
     reflex.flexor_reflex.enabled = true;
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
@@ -283,8 +284,8 @@ fn patrush_trot() -> ControllerParams {
         vestibular: vestibular(true),
         cpg: Some(cpg(
             OscillatorParams {
-                tau: 0.0228,      // tuned
-                tau_prime: 0.143, // tuned
+                tau: 0.0409,       // tuned
+                tau_prime: 0.2887, // tuned
                 ..patrush_oscillator(0.044)
             },
             Weights::patrush(Gait::Trot),
