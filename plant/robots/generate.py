@@ -124,8 +124,8 @@ PATRUSH = dict(
     # motor nor the gears are given: a 20 W coreless motor (k_t 0.0234 N m/A, R 2.3 ohm, rotor 1.08e-6 kg m^2,
     # Tekken2's 20-25 W class) behind gear 80 at the hip and 28 at the knee is assumed (docs/provenance.md). With
     # gear 28 at the hip (0.19 N m s/rad) the oscillator torque, an open torque on the hip, swung the legs into
-    # their +-1.2 rad stops and held the hip torque at its limit 40 % of the time; with 80 (1.52 N m s/rad) a
-    # swing's torque moves the leg by tenths of a radian. The knee is a PD servo and keeps gear 28. The ankle is
+    # their +-1.2 rad stops; with 80 (1.52 N m s/rad) a swing's torque moves the leg by tenths of a radian
+    # (components/README.md, Closed loop on the plant). The knee is a PD servo and keeps gear 28. The ankle is
     # passive: friction only.
     damping=dict(hip_pitch=PATRUSH_KT**2 * PATRUSH_HIP_GEAR**2 / PATRUSH_R,
                  knee=PATRUSH_KT**2 * PATRUSH_KNEE_GEAR**2 / PATRUSH_R, ankle=0.01),
