@@ -44,6 +44,7 @@ TEKKEN2 = dict(
     title="Tekken2 (Kimura, Fukuoka, Cohen 2007, seed 001)",
     body=dict(size=(0.30, 0.135, 0.07), mass=2.38),  # trunk with batteries, PC, drivers and the hip-yaw motors
     hip_xy=(0.12, 0.0675),  # hip yaw axes: +-x from the centre, +-y = half the 135 mm body width
+    wsm_by_trunk=True,  # seed 001 eq. 3: WSM "normalized using the body width of Tekken2 (135 mm)", the trunk's
     hip_z=-0.035,  # hip yaw joint at the underside of the trunk box
     hip=dict(drop=0.02, mass=0.16, size=(0.04, 0.04, 0.03)),  # bracket carrying the hip-pitch motor
     thigh=dict(length=0.111, mass=0.20, radius=0.015, com=0.35),  # knee motor sits near the hip
@@ -347,6 +348,8 @@ def build_legged(p):
     contacts += body_corners("body", "body", (0, 0, 0), p["body"]["size"], p["corner_radius"])
     extras = dict(name=p["name"], urdf=f"{p['name']}.urdf", base="planar" if p["kind"] == "patrush" else "floating",
                   standing_height=standing_height, pose=pose, joints=joints, contacts=contacts, imu="body")
+    if p.get("wsm_by_trunk"):
+        extras["wsm_width"] = by
     info = dict(mass=u.mass, standing_height=standing_height, hip_pitch=theta, knee=phi,
                 leg_standing=-z + p["toe_radius"])
     return u.text(), extras, info
@@ -429,6 +432,8 @@ def toml_text(e, header):
     out.append(f'urdf = "{e["urdf"]}"')
     out.append(f'base = "{e["base"]}"')
     out.append(f"standing_height = {f(e['standing_height'])}  # m, root link origin above flat ground, toes touching")
+    if "wsm_width" in e:
+        out.append(f"wsm_width = {f(e['wsm_width'])}  # m, normalizes the WSM: the trunk's width, as the paper's")
     out.append("")
     out.append("[standing_pose]")
     for k, v in e["pose"].items():

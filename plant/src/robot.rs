@@ -64,6 +64,8 @@ struct ExtrasFile {
     base: Base,
     standing_height: f64,
     #[serde(default)]
+    wsm_width: Option<f64>,
+    #[serde(default)]
     standing_pose: BTreeMap<String, f64>,
     #[serde(default, rename = "joint")]
     joints: Vec<JointExtra>,
@@ -130,6 +132,9 @@ pub struct Robot {
     pub imu: (usize, Transform),
     /// Height of the trunk origin above flat ground in the standing pose.
     pub standing_height: f64,
+    /// The width that normalizes the wide stability margin, m, where the robot's paper names one (Tekken2: "the
+    /// body width of Tekken2 (135 mm)", seed 001 eq. 3, its trunk's); `None`: the hips' lateral distance.
+    pub wsm_width: Option<f64>,
     /// Joint positions of the standing pose, in model joint order.
     pub standing_pose: Vec<f64>,
     /// Model joint index of each leg joint slot, per leg (`None` where the robot lacks that joint).
@@ -315,12 +320,18 @@ impl Robot {
                 extras.standing_height
             )));
         }
+        if let Some(w) = extras.wsm_width
+            && !(w > 0.0)
+        {
+            return Err(bad(format!("wsm_width: must be > 0, got {w}")));
+        }
         Ok(Robot {
             name: extras.name,
             model,
             contacts,
             imu,
             standing_height: extras.standing_height,
+            wsm_width: extras.wsm_width,
             standing_pose,
             leg_joints,
             urdf: urdf.to_string(),

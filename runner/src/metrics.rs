@@ -298,8 +298,17 @@ pub fn cyclic_distance(a: f64, b: f64) -> f64 {
 /// the controller's own estimate shares.
 pub use spinal_wsm::wide_stability_margin;
 
-/// Lateral distance between the left and right hips, m: the body width that normalizes the WSM.
+/// The body width that normalizes the WSM, m: the robot description's `wsm_width` where its paper names one
+/// (Tekken2's trunk, 135 mm, seed 001 eq. 3), else the lateral distance between the left and right hips.
 pub fn body_width(plant: &Plant) -> f64 {
+    plant
+        .robot()
+        .wsm_width
+        .unwrap_or_else(|| hip_distance(plant))
+}
+
+/// Lateral distance between the left and right fore hips, m.
+pub fn hip_distance(plant: &Plant) -> f64 {
     let robot = plant.robot();
     let hip_y = |leg: Leg| {
         let j = robot
@@ -831,6 +840,33 @@ mod tests {
             (wide_stability_margin([0.0, 0.15], feet, 0.2) + 0.25).abs() < 1e-12,
             "outside is negative"
         );
+    }
+
+    #[test]
+    fn the_wsm_width_is_the_papers_where_it_names_one_and_the_hips_elsewhere() {
+        use spinal_plant::{PlantConfig, robot::Robot, terrain::Terrain};
+        let plant = |name| {
+            Plant::new(
+                Robot::builtin(name).unwrap(),
+                Terrain::default(),
+                PlantConfig::default(),
+            )
+        };
+        // Tekken2: seed 001 eq. 3's "body width of Tekken2 (135 mm)", the trunk's, whatever the hips' distance.
+        let tekken2 = plant("tekken2").unwrap();
+        assert_eq!(tekken2.robot().wsm_width, Some(0.135));
+        assert_eq!(body_width(&tekken2), 0.135);
+        // The other robots' papers name no width: their hips' distance, as before.
+        for (name, hips) in [("tekken", 0.12), ("patrush", 0.20)] {
+            let p = plant(name).unwrap();
+            assert_eq!(p.robot().wsm_width, None, "{name}");
+            assert!(
+                (body_width(&p) - hips).abs() < 1e-12,
+                "{name}: {}",
+                body_width(&p)
+            );
+            assert_eq!(body_width(&p), hip_distance(&p), "{name}");
+        }
     }
 
     fn period_at(t: f64, x: f64, yaw: f64, feet: [[f64; 3]; 4], contact: [bool; 4]) -> Period {

@@ -40,6 +40,8 @@ fn the_tekken2_body_schema_is_the_robot_description() {
             schema.center_of_mass
         );
     }
+    // The WSM's width: the robot description's (the trunk's 135 mm, seed 001 eq. 3), not the hips' distance.
+    assert_eq!(schema.width, robot.wsm_width);
     assert!((schema.body_width() - metrics::body_width(&lp.plant)).abs() < 1e-12);
 }
 

@@ -380,8 +380,8 @@ const TEKKEN2_LIMITS: TorqueLimits = TorqueLimits {
     knee: 5.6,
 };
 /// Where Tekken2's legs join its trunk and its centre of mass (plant/robots/tekken2/tekken2.urdf: the hip pitch
-/// axes; the mass-weighted centre of trunk and legs at the standing pose), for its own WSM. The hips are 135 mm
-/// apart, seed 001's body width.
+/// axes; the mass-weighted centre of trunk and legs at the standing pose), for its own WSM, which is normalized by
+/// the trunk's 135 mm width, seed 001 eq. 3's "body width of Tekken2" (the robot description's `wsm_width`).
 const TEKKEN2_BODY: BodySchema = BodySchema {
     hips: [
         [0.12, 0.0675, -0.055],
@@ -390,6 +390,7 @@ const TEKKEN2_BODY: BodySchema = BodySchema {
         [-0.12, -0.0675, -0.055],
     ],
     center_of_mass: [-0.0043, 0.0, -0.0501],
+    width: Some(0.135),
 };
 /// Tekken's motors (plant/robots/tekken, docs/provenance.md): the hip pitch and knee share one 20 W DC motor
 /// behind gears of 15.6 and 18.8 (seed 003 §2), so the knee's limit is the larger, ×1.2. These were hip 4.0, knee

@@ -83,6 +83,10 @@ pub struct BodySchema {
     /// The whole robot's centre of mass in the trunk frame at the standing pose (its shift as the legs swing is
     /// left out, as the paper leaves out inertia).
     pub center_of_mass: [f64; 3],
+    /// The width that normalizes the WSM, m, where the robot's paper names one (Tekken2: "the body width of
+    /// Tekken2 (135 mm)", seed 001 eq. 3, its trunk's); without it, the fore hips' lateral distance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width: Option<f64>,
 }
 
 impl BodySchema {
@@ -108,13 +112,17 @@ impl BodySchema {
         for (axis, v) in ["x", "y", "z"].iter().zip(&self.center_of_mass) {
             k.in_range(axis, *v, -2.0, 2.0)?;
         }
+        if let Some(w) = self.width {
+            key.positive("width", w)?;
+        }
         Ok(())
     }
 
-    /// The lateral distance between the fore hips, m: the width that normalizes the WSM (seed 001: "normalized
-    /// using the body width of Tekken2 (135 mm)").
+    /// The width that normalizes the WSM, m (seed 001: "normalized using the body width of Tekken2 (135 mm)"):
+    /// `width`, else the lateral distance between the fore hips.
     pub fn body_width(&self) -> f64 {
-        (self.hips[Leg::LF.index()][1] - self.hips[Leg::RF.index()][1]).abs()
+        self.width
+            .unwrap_or((self.hips[Leg::LF.index()][1] - self.hips[Leg::RF.index()][1]).abs())
     }
 
     /// The toes in the trunk frame from the joint angles of `sensors` (hip pitch in the papers' θ, as the
@@ -207,6 +215,7 @@ mod tests {
         let schema = BodySchema {
             hips,
             center_of_mass: [0.0, 0.0, -0.05],
+            width: None,
         };
         (leg, schema)
     }
@@ -250,5 +259,29 @@ mod tests {
         );
         let to_right = 0.0675 * roll.cos() - (0.307 - 0.05) * roll.sin();
         assert!((rolled - to_right / 0.135).abs() < 1e-12, "{rolled}");
+    }
+
+    #[test]
+    fn a_named_width_normalizes_the_margin_instead_of_the_hips_distance() {
+        let (leg, mut schema) = tekken2();
+        // Hips 25 mm outside a 135 mm trunk: level, legs straight down, the centre of mass 0.0925 m from either side.
+        for (l, hip) in schema.hips.iter_mut().enumerate() {
+            hip[1] = if Leg::ALL[l].is_right() {
+                -0.0925
+            } else {
+                0.0925
+            };
+        }
+        let level = |schema: &BodySchema| {
+            schema.wide_stability_margin(&leg, &Sensors::default(), &Attitude::default())
+        };
+        assert!((schema.body_width() - 0.185).abs() < 1e-12);
+        assert!((level(&schema) - 0.5).abs() < 1e-12);
+        schema.width = Some(0.135);
+        assert_eq!(schema.body_width(), 0.135);
+        assert!((level(&schema) - 0.0925 / 0.135).abs() < 1e-12);
+        assert!(schema.validate(&Key::root("body_schema")).is_ok());
+        schema.width = Some(0.0);
+        assert!(schema.validate(&Key::root("body_schema")).is_err());
     }
 }
