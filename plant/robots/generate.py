@@ -43,7 +43,9 @@ TEKKEN2 = dict(
     kind="tekken",
     title="Tekken2 (Kimura, Fukuoka, Cohen 2007, seed 001)",
     body=dict(size=(0.30, 0.135, 0.07), mass=2.38),  # trunk with batteries, PC, drivers and the hip-yaw motors
-    hip_xy=(0.12, 0.0675),  # hip yaw axes: +-x from the centre, +-y = half the 135 mm body width
+    # Hip yaw axes: +-x from the centre; +-y through the hip brackets, which sit outside the 135 mm trunk as on
+    # Tekken-type legs (the hip-pitch motor beside the trunk): half the trunk plus half the 40 mm bracket.
+    hip_xy=(0.12, 0.0675 + 0.02),
     wsm_by_trunk=True,  # seed 001 eq. 3: WSM "normalized using the body width of Tekken2 (135 mm)", the trunk's
     hip_z=-0.035,  # hip yaw joint at the underside of the trunk box
     hip=dict(drop=0.02, mass=0.16, size=(0.04, 0.04, 0.03)),  # bracket carrying the hip-pitch motor

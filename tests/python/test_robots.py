@@ -18,7 +18,7 @@ from conftest import LEGS, PAPER_MASS, ROBOTS, ROBOTS_DIR, expected_joint_order,
 
 EXTRAS_FILES = [(r, f"{r}.toml") for r in ROBOTS]
 
-TOP_KEYS = {"name", "urdf", "base", "standing_height", "standing_pose", "joint", "contact", "imu"}
+TOP_KEYS = {"name", "urdf", "base", "standing_height", "wsm_width", "standing_pose", "joint", "contact", "imu"}
 JOINT_KEYS = {"name", "stiffness", "rest", "actuated"}
 ROTOR_KEYS = {"name", "armature"}
 CONTACT_KEYS = {"name", "link", "position", "radius", "role"}
@@ -116,6 +116,12 @@ def test_extras_format(robot, file):
     assert extras["urdf"] == f"{robot}.urdf"
     assert extras["base"] == ("planar" if robot.startswith("patrush") else "floating")
     assert isinstance(extras["standing_height"], float) and extras["standing_height"] > 0
+    if robot == "tekken2":
+        # Seed 001 eq. 3 normalizes the WSM by "the body width of Tekken2 (135 mm)": the trunk's, narrower than the
+        # hips on their brackets outside it.
+        assert extras["wsm_width"] == 0.135
+    else:
+        assert "wsm_width" not in extras
     model = ff_model(robot)
     names = list(model.names[2:])
     link_names = {f.name for f in model.frames if f.type == pin.FrameType.BODY}

@@ -380,14 +380,15 @@ const TEKKEN2_LIMITS: TorqueLimits = TorqueLimits {
     knee: 5.6,
 };
 /// Where Tekken2's legs join its trunk and its centre of mass (plant/robots/tekken2/tekken2.urdf: the hip pitch
-/// axes; the mass-weighted centre of trunk and legs at the standing pose), for its own WSM, which is normalized by
-/// the trunk's 135 mm width, seed 001 eq. 3's "body width of Tekken2" (the robot description's `wsm_width`).
+/// axes, 175 mm apart on brackets outside the trunk; the mass-weighted centre of trunk and legs at the standing
+/// pose), for its own WSM, which is normalized by the trunk's 135 mm width, seed 001 eq. 3's "body width of
+/// Tekken2" (the robot description's `wsm_width`).
 const TEKKEN2_BODY: BodySchema = BodySchema {
     hips: [
-        [0.12, 0.0675, -0.055],
-        [-0.12, 0.0675, -0.055],
-        [0.12, -0.0675, -0.055],
-        [-0.12, -0.0675, -0.055],
+        [0.12, 0.0875, -0.055],
+        [-0.12, 0.0875, -0.055],
+        [0.12, -0.0875, -0.055],
+        [-0.12, -0.0875, -0.055],
     ],
     center_of_mass: [-0.0043, 0.0, -0.0501],
     width: Some(0.135),

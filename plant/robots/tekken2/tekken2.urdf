@@ -16,7 +16,7 @@
   <joint name="lf_hip_yaw" type="revolute">
     <parent link="body"/>
     <child link="lf_hip"/>
-    <origin xyz="0.12 0.0675 -0.035" rpy="0 0 0"/>
+    <origin xyz="0.12 0.0875 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
@@ -92,7 +92,7 @@
   <joint name="lh_hip_yaw" type="revolute">
     <parent link="body"/>
     <child link="lh_hip"/>
-    <origin xyz="-0.12 0.0675 -0.035" rpy="0 0 0"/>
+    <origin xyz="-0.12 0.0875 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
@@ -168,7 +168,7 @@
   <joint name="rf_hip_yaw" type="revolute">
     <parent link="body"/>
     <child link="rf_hip"/>
-    <origin xyz="0.12 -0.0675 -0.035" rpy="0 0 0"/>
+    <origin xyz="0.12 -0.0875 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
@@ -244,7 +244,7 @@
   <joint name="rh_hip_yaw" type="revolute">
     <parent link="body"/>
     <child link="rh_hip"/>
-    <origin xyz="-0.12 -0.0675 -0.035" rpy="0 0 0"/>
+    <origin xyz="-0.12 -0.0875 -0.035" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-0.5" upper="0.5" effort="1.0" velocity="10.0"/>
     <dynamics damping="0.02" friction="0"/>
