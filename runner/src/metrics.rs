@@ -856,7 +856,10 @@ mod tests {
         let tekken2 = plant("tekken2").unwrap();
         assert_eq!(tekken2.robot().wsm_width, Some(0.135));
         assert_eq!(body_width(&tekken2), 0.135);
-        assert!((hip_distance(&tekken2) - 0.175).abs() < 1e-12, "the hips on brackets outside the trunk");
+        assert!(
+            (hip_distance(&tekken2) - 0.175).abs() < 1e-12,
+            "the hips on brackets outside the trunk"
+        );
         // The other robots' papers name no width: their hips' distance, as before.
         for (name, hips) in [("tekken", 0.12), ("patrush", 0.20)] {
             let p = plant(name).unwrap();

@@ -607,13 +607,16 @@ fn tekken2_walk() -> ControllerParams {
     };
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        gain: 12.7426, // tuned; paper 2.25: the roll entrainment is what keeps a point-foot trot upright here
+        // tuned; paper 2.25: the roll entrainment is what keeps a point-foot gait upright here. 12.74 with the
+        // feet under the trunk's sides; on the 175 mm stance (issue 7) 8.0 (7 and 9 fall at one plant step).
+        gain: 8.0,
     };
     responses.corrective_stepping_response.enabled = true;
     // tuned: τ = 0.12·WSM (seed 001 eq. 3) off, the tuned τ below in its place. The search found that τ while the
-    // margin was not fed to the controller; fed with its own estimate (≈ 0.39 on this gait, so τ ≈ 0.047), the
-    // paper's gain makes tekken2-trot fall at 5.0 s and tekken2-walk stop at 3.4 m of the default course (4.7 m
-    // without). E18 switches it on; the body schema below is what it needs.
+    // margin was not fed to the controller; fed with its own estimate (≈ 0.39 on the 135 mm stance, so τ ≈ 0.047),
+    // the paper's gain made tekken2-trot fall at 5.0 s and tekken2-walk stop at 3.4 m of the default course (4.7 m
+    // without); on the 175 mm stance the estimate starts at 0.65 and the trot falls at 2.15 s (E18, which
+    // switches it on; the body schema below is what it needs).
     responses.wsm_tau.enabled = false;
     let fore = GirdleSpringDamper {
         hip_a_factor: 0.8746, // tuned; paper 1.2
@@ -695,16 +698,17 @@ fn tekken2_walk() -> ControllerParams {
 fn tekken2_trot() -> ControllerParams {
     let mut p = tekken2_walk();
     p.preset = "tekken2-trot".into();
-    p.upper.speed = 2.5; // G5
+    p.upper.speed = 3.1211; // G5, tuned (paper 1.5–3.0)
     let cpg = p.cpg.as_mut().expect("tekken2-walk has a CPG");
     cpg.weights = Weights::girdle(-2.0, -0.57, -0.6726, 0.5491); // tuned: hind → fore and diagonal weights added
     cpg.oscillator.tau = 0.04; // tuned
-    cpg.oscillator.tau_prime = 0.3415; // tuned
-    cpg.responses.tonic_stretch.gain = 2.8428; // tuned
-    cpg.responses.tonic_labyrinthine_roll.gain = 11.2936; // tuned
+    cpg.oscillator.tau_prime = 0.4083; // tuned
+    cpg.responses.tonic_stretch.gain = 4.0; // tuned
+    // tuned: 11.29 with the feet under the trunk's sides; on the hip brackets' 175 mm stance (issue 7) half of that.
+    cpg.responses.tonic_labyrinthine_roll.gain = 5.2786;
     let reflex = p.reflex.as_mut().expect("tekken2-walk has reflexes");
-    reflex.vestibulospinal_reflex.hip_gain = 0.7094; // tuned
-    reflex.sideways_stepping.gain = 1.3709; // tuned
+    reflex.vestibulospinal_reflex.hip_gain = 0.8951; // tuned
+    reflex.sideways_stepping.gain = 0.5; // tuned
     // Seed 001 eq. 6 as the paper runs it, released when the toe escapes; and (tuned) its 0.7 rad added to the swing
     // knee target where this gait's knee still lags it just after lift-off (E13). tekken2-walk keeps the literal
     // φ_stmbl for a fixed active time: released on escape it falls at 4.5 s of the default course (0.2 ms plant step).
@@ -723,12 +727,12 @@ fn tekken2_trot() -> ControllerParams {
         girdle.knee_c_target = knee_c_target; // tuned
         girdle.knee_c_gain = knee_c_gain; // tuned
         girdle.hip_c_target = hip_c_target; // tuned
-        girdle.hip_c_gain.constant = 7.1003; // tuned
+        girdle.hip_c_gain.constant = 6.4594; // tuned
         girdle.hip_a_factor = 0.8983; // tuned
         girdle.hip_a_gain = 11.7349; // tuned
         girdle.hip_b_target = -0.0484; // tuned
         girdle.knee_ab_gain = 5.9788; // tuned
-        girdle.yaw_gain = 4.4329; // tuned
+        girdle.yaw_gain = 2.3609; // tuned
     }
     p
 }
