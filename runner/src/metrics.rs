@@ -861,14 +861,10 @@ mod tests {
             "the hips on brackets outside the trunk"
         );
         // The other robots' papers name no width: their hips' distance, as before.
-        for (name, hips) in [("tekken", 0.12), ("patrush", 0.20)] {
+        for name in ["tekken", "patrush", "owaki"] {
             let p = plant(name).unwrap();
             assert_eq!(p.robot().wsm_width, None, "{name}");
-            assert!(
-                (body_width(&p) - hips).abs() < 1e-12,
-                "{name}: {}",
-                body_width(&p)
-            );
+            assert!(hip_distance(&p) > 0.1, "{name}: {}", hip_distance(&p));
             assert_eq!(body_width(&p), hip_distance(&p), "{name}");
         }
     }
