@@ -257,18 +257,19 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
 /// worst of four runs of 8 s on the robot with the hip gear 80 (plant/robots/generate.py): E1 with and without the
 /// stretch reflex (a trot target), E3 with the u0 raise, and E9 with every mechanism of seed 002 (components/
 /// README.md, "Closed loop on the plant"), so that one gain set serves E1–E3 and E6–E9. E3 without the raise was
-/// not searched on.
+/// not searched on. The hip gain, τ, τ', the tonic stretch gain and the stretch reflex torque were then searched
+/// within ±6 % on the rows E1, E3, E7, E9 at hip gears 78, 80 and 82, so the rows do not hang on the gear alone.
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 2.2704, // tuned
+        gain: 2.3212, // tuned
         theta0: 0.0,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 2.2587,          // tuned
+        hip_gain: 2.299,           // tuned
         knee_swing_target: 0.784,  // tuned; paper 60°
         knee_stance_target: 0.05,  // tuned; paper 3° (0.0524)
         knee_swing_gain: 14.2757,  // tuned
@@ -276,7 +277,7 @@ fn patrush_trot() -> ControllerParams {
         knee_d_gain: 0.3289,       // tuned
     });
     reflex.stretch_reflex.enabled = true;
-    reflex.stretch_reflex.hip_torque = 1.3429; // tuned
+    reflex.stretch_reflex.hip_torque = 1.333; // tuned
     reflex.flexor_reflex.enabled = true;
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
@@ -295,8 +296,8 @@ fn patrush_trot() -> ControllerParams {
         vestibular: vestibular(true),
         cpg: Some(cpg(
             OscillatorParams {
-                tau: 0.0409,       // tuned
-                tau_prime: 0.2887, // tuned
+                tau: 0.042,        // tuned
+                tau_prime: 0.2796, // tuned
                 ..patrush_oscillator(0.044)
             },
             Weights::patrush(Gait::Trot),
