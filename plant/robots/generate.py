@@ -157,7 +157,7 @@ PATRUSH_RUNNING = dict(
     # until E4/E5 are searched again on the walking robot's hip gear.
     damping=dict(hip_pitch=0.19, knee=0.19, ankle=0.01,
                  extension=2.0),  # N s/m: damping ratio 0.03, the spring "reuses" the energy
-    armature=dict(hip_pitch=1.08e-6 * 28**2, knee=1.08e-6 * 28**2),
+    armature=dict(hip_pitch=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2, knee=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2),
     leg_spring=dict(stiffness=680.0, rest=0.0, slider_mass=0.02),  # N/m along the shank, m, kg
 )
 
