@@ -3,13 +3,17 @@
 //! the CPG's swing the foot spends on the ground. Also the two loads the load feedback has to tell apart: on three
 //! feet, the load on the lifted foot's diagonal partner (the leg the feedback must hold down), and on four feet,
 //! the least loaded foot's (the leg it must let go); each as N and as a share of the feet's total. And at each
-//! oscillator's swing onset, which other foot is off the ground then (a walk lifts a leg from four feet). Written
+//! oscillator's swing onset, which other foot is off the ground then (a walk lifts a leg from four feet). And where
+//! the centre of mass lies on three feet: its distance from the line through the two feet beside the lifted one
+//! (positive toward the diagonal partner, i.e. inside the triangle that loads the partner) against the partner
+//! foot's own distance from that line (their ratio is the partner's static share of the weight), and its lateral
+//! offset from the four feet's centroid (heading frame), signed away from the lifted foot's side. Written
 //! for issue 7's Owaki walk (seed 004: the load feedback is meant to keep the robot out of two-legged support).
 //!
-//! `cargo run --release -p spinal-runner --example support -- SCENARIO [--from T]`
+//! `cargo run --release -p spinal-runner --example support -- SCENARIO [--from T] [--set KEY=VALUE]...`
 
 use spinal_msgs::Leg;
-use spinal_runner::{Scenario, metrics::cpg_stance, run};
+use spinal_runner::{Scenario, metrics, metrics::cpg_stance, overrides::Override, run};
 
 #[derive(Default)]
 struct LegStats {
@@ -31,20 +35,39 @@ fn main() {
         .position(|a| a == "--from")
         .and_then(|i| args.get(i + 1))
         .map_or(1.0, |s| s.parse().expect("--from seconds"));
-    let scenario = Scenario::load(std::path::Path::new(path)).expect("scenario");
+    let mut scenario = Scenario::load(std::path::Path::new(path)).expect("scenario");
+    for (i, a) in args.iter().enumerate() {
+        if a == "--set" {
+            let o = Override::parse(args.get(i + 1).expect("--set KEY=VALUE")).expect("KEY=VALUE");
+            scenario
+                .set(&o)
+                .expect("a key of the scenario or the controller");
+        }
+    }
     let mut legs: [LegStats; 4] = Default::default();
     let mut feet_down = [0usize; 5];
     let mut pairs = std::collections::BTreeMap::<String, usize>::new();
     // (sum of N, sum of the share of the total load, steps)
     let mut partner = (0.0, 0.0, 0usize);
     let mut least = (0.0, 0.0, 0usize);
+    // on three feet: (sum of the centre of mass's distance from the line, sum of the partner's, steps inside)
+    let mut margin = (0.0, 0.0, 0usize);
+    // lateral offset of the centre of mass from the feet's centroid: all steps (sum, sum of squares, min, max),
+    // and on three feet signed away from the lifted foot's side (sum)
+    let mut lateral = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY, 0usize);
+    let mut lateral_away = 0.0;
     let mut was_stance = [true; 4];
+    // the oscillators' own stance (sin φ < 0), from the start: their gait, beside the feet's
+    let mut cpg_samples: [Vec<(f64, bool)>; 4] = Default::default();
     // swing onsets with all other feet down, or with the diagonal / contralateral / ipsilateral foot up
     let mut onsets = [0usize; 4];
-    run(&scenario, |p, _| {
+    let summary = run(&scenario, |p, _| {
         let stance: [bool; 4] = std::array::from_fn(|i| cpg_stance(&p.cpg.legs[i], p.cpg.phase[i]));
         let onset = std::array::from_fn::<bool, 4, _>(|i| was_stance[i] && !stance[i]);
         was_stance = stance;
+        for (samples, s) in cpg_samples.iter_mut().zip(stance) {
+            samples.push((p.sensors.time, s));
+        }
         if p.sensors.time < from {
             return;
         }
@@ -59,6 +82,44 @@ fn main() {
             let lifted = Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap();
             let n = load(lifted.diagonal());
             partner = (partner.0 + n, partner.1 + n / total, partner.2 + 1);
+            let xy = |l: Leg| {
+                let f = p.truth.feet[l.index()];
+                [f[0], f[1]]
+            };
+            let (a, b) = (xy(lifted.ipsilateral()), xy(lifted.contralateral()));
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let len = dx.hypot(dy);
+            let side = |q: [f64; 2]| (dx * (q[1] - a[1]) - dy * (q[0] - a[0])) / len;
+            let h = side(xy(lifted.diagonal()));
+            let c = p.truth.center_of_mass;
+            let m = side([c[0], c[1]]) * h.signum();
+            margin = (
+                margin.0 + m,
+                margin.1 + h.abs(),
+                margin.2 + usize::from(m > 0.0),
+            );
+        }
+        {
+            let q = p.truth.orientation;
+            let yaw =
+                (2.0 * (q[3] * q[2] + q[0] * q[1])).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+            let feet = p.truth.feet;
+            let cx = feet.iter().map(|f| f[0]).sum::<f64>() / 4.0;
+            let cy = feet.iter().map(|f| f[1]).sum::<f64>() / 4.0;
+            let c = p.truth.center_of_mass;
+            // left of the heading +
+            let y = -(c[0] - cx) * yaw.sin() + (c[1] - cy) * yaw.cos();
+            lateral = (
+                lateral.0 + y,
+                lateral.1 + y * y,
+                lateral.2.min(y),
+                lateral.3.max(y),
+                lateral.4 + 1,
+            );
+            if down.len() == 3 {
+                let lifted = Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap();
+                lateral_away += if lifted.is_right() { y } else { -y };
+            }
         }
         if down.len() == 4 && total > 0.0 {
             let n = down.iter().map(|l| load(*l)).fold(f64::INFINITY, f64::min);
@@ -94,6 +155,19 @@ fn main() {
         }
     })
     .expect("run");
+    let m = &summary.metrics;
+    println!(
+        "feet: stride variation {:.2}, gait {}, LH, RF, RH {:.2?} cycle after LF, duty {:.2?}, diagonality {:.0?} %, \
+         settled at {:.1?} cycles, {:.2} m, fell {}",
+        m.stride_variation.unwrap_or(f64::NAN),
+        m.gait.name(),
+        m.phases.unwrap_or_default(),
+        m.mean_duty,
+        m.diagonality,
+        m.settle_cycles,
+        m.distance,
+        m.fell
+    );
     let total: usize = feet_down.iter().sum();
     let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
     println!(
@@ -108,10 +182,49 @@ fn main() {
         "on three feet, the lifted foot's diagonal partner carries {pn:.2} N ({ps:.0} % of the load); \
          on four feet, the least loaded foot {ln:.2} N ({ls:.0} %)"
     );
+    let k = partner.2.max(1) as f64;
+    let n = lateral.4.max(1) as f64;
+    let lm = lateral.0 / n;
+    println!(
+        "on three feet, the centre of mass lies {:.1} mm inside the partner's triangle (partner foot {:.1} mm from \
+         the line: static share {:.0} %; inside {:.0} % of the time); lateral offset from the feet's centroid \
+         {:.1} ± {:.1} mm ({:.1} to {:.1}), on three feet {:.1} mm away from the lifted foot's side",
+        1e3 * margin.0 / k,
+        1e3 * margin.1 / k,
+        100.0 * margin.0 / margin.1.max(1e-9),
+        pct(margin.2, partner.2),
+        1e3 * lm,
+        1e3 * (lateral.1 / n - lm * lm).max(0.0).sqrt(),
+        1e3 * lateral.2,
+        1e3 * lateral.3,
+        1e3 * lateral_away / k
+    );
     println!(
         "swing onsets: {} with the other feet down, {} with the diagonal foot up, {} the contralateral, {} the ipsilateral",
         onsets[0], onsets[1], onsets[2], onsets[3]
     );
+    // The oscillators' gait, by the metrics the summary applies to the feet.
+    let cpg = cpg_samples.map(|s| metrics::stances(&s));
+    let periods: Vec<f64> = cpg
+        .iter()
+        .filter_map(|s| metrics::stride_period(s))
+        .collect();
+    if periods.len() == 4 {
+        let t = periods.iter().sum::<f64>() / 4.0;
+        let phases: Option<Vec<f64>> = (1..4)
+            .map(|l| metrics::relative_phase(&cpg[0], &cpg[l], t))
+            .collect();
+        let duty: Option<Vec<f64>> = cpg.iter().map(|s| metrics::duty_factor(s)).collect();
+        let settle = metrics::settle_time(&metrics::phase_history(&cpg, t));
+        println!(
+            "oscillators: period {t:.2} s, stride variation {:.2}, LH, RF, RH {:.2?} cycle after LF, duty {:.2?}, \
+             settled at {:?} cycles",
+            metrics::stride_variation(&cpg).unwrap_or(f64::NAN),
+            phases.unwrap_or_default(),
+            duty.unwrap_or_default(),
+            settle.map(|s| (s / t * 10.0).round() / 10.0)
+        );
+    }
     for (leg, s) in Leg::ALL.iter().zip(&legs) {
         let n = s.stance_steps.max(1) as f64;
         let mean = s.load_sum / n;
