@@ -15,6 +15,12 @@
 use spinal_msgs::Leg;
 use spinal_runner::{Scenario, metrics, metrics::cpg_stance, overrides::Override, run};
 
+/// Owaki's toe sphere (plant/robots/generate.py): the toe centre's height above flat ground less this is the
+/// clearance.
+const TOE_RADIUS: f64 = 0.01;
+/// Owaki's hip axes to toe centre, m.
+const LEG_REACH: f64 = 0.15;
+
 #[derive(Default)]
 struct LegStats {
     stance_steps: usize,
@@ -58,6 +64,10 @@ fn main() {
     let mut lateral_away = 0.0;
     let mut was_stance = [true; 4];
     // the oscillators' own stance (sin φ < 0), from the start: their gait, beside the feet's
+    // the swing by sixths of φ ∈ [0, π), all legs pooled: (steps, on the ground, toe height above the ground,
+    // outward hip roll, trunk roll toward the swing leg's side, hip height: the toe's plus the leg's reach on a
+    // level trunk)
+    let mut swing_bins = [(0usize, 0usize, 0.0, 0.0, 0.0, 0.0); 6];
     let mut cpg_samples: [Vec<(f64, bool)>; 4] = Default::default();
     // swing onsets with all other feet down, or with the diagonal / contralateral / ipsilateral foot up
     let mut onsets = [0usize; 4];
@@ -138,6 +148,25 @@ fn main() {
                 .position(up);
             onsets[kind.map_or(0, |k| k + 1)] += 1;
         }
+        let q = p.truth.orientation;
+        let trunk_roll =
+            (2.0 * (q[3] * q[0] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]));
+        for leg in Leg::ALL {
+            let phi = p.cpg.phase[leg.index()];
+            if phi < std::f64::consts::PI {
+                let b = &mut swing_bins[((phi / std::f64::consts::PI * 6.0) as usize).min(5)];
+                let l = p.sensors.leg(leg);
+                let side = if leg.is_right() { -1.0 } else { 1.0 };
+                b.0 += 1;
+                b.1 += usize::from(l.foot_contact);
+                b.2 += p.truth.feet[leg.index()][2] - TOE_RADIUS;
+                b.3 += side * l.hip_roll.angle;
+                // trunk roll (about x, left side up +) that drops this leg's hip
+                b.4 += -side * trunk_roll;
+                b.5 += p.truth.feet[leg.index()][2]
+                    + LEG_REACH * l.hip_roll.angle.cos() * l.hip_pitch.angle.cos();
+            }
+        }
         for (i, s) in legs.iter_mut().enumerate() {
             let l = &p.sensors.legs[i];
             if l.foot_contact {
@@ -203,6 +232,23 @@ fn main() {
         "swing onsets: {} with the other feet down, {} with the diagonal foot up, {} the contralateral, {} the ipsilateral",
         onsets[0], onsets[1], onsets[2], onsets[3]
     );
+    println!(
+        "swing by sixths of φ: on the ground %, toe height mm, hip roll outward rad (target), trunk roll dropping the hip rad, hip height mm"
+    );
+    for (k, b) in swing_bins.iter().enumerate() {
+        let n = b.0.max(1) as f64;
+        let phi = (k as f64 + 0.5) / 6.0 * std::f64::consts::PI;
+        println!(
+            "  φ {:.2}: {:3.0} %, {:5.1} mm, {:.3} ({:.3}), {:.3}, {:.1}",
+            phi,
+            pct(b.1, b.0),
+            1e3 * b.2 / n,
+            b.3 / n,
+            (0.09 * phi.sin() / 0.16).asin(),
+            b.4 / n,
+            1e3 * b.5 / n
+        );
+    }
     // The oscillators' gait, by the metrics the summary applies to the feet.
     let cpg = cpg_samples.map(|s| metrics::stances(&s));
     let periods: Vec<f64> = cpg
