@@ -11,11 +11,13 @@
 //! toward its own side, which is how a leg's stance shifts load between the others (the physical interlimb
 //! communication the paper is about).
 //!
-//! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither gives a
-//! plausible step rate for a 0.16 m leg. What shapes the gait is the ratio ω/σ, the load at which a leg late in
-//! stance stalls: 7.7 N in the paper's units (about half the 1.6 kg robot's weight). We choose the time scale so that
-//! the unloaded period is 1 s, ω = 2π rad/s, and set σ for the stall load (see `PhaseParams::owaki`). The
-//! upper-level speed command multiplies ω (1 = nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
+//! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither is a
+//! period in seconds that fits its Fig. 3 (157 s and 16 s unloaded). What shapes the gait is the ratio ω/σ, the
+//! load at which a leg late in stance stalls: Table 1's 7.7 N, about half the 1.6 kg robot's weight, is consistent
+//! with the paper's own duty factors (0.64 at ω, 0.56 at 1.5 ω; components/README.md, "Reading Table 1"), the
+//! text's 0.4 with Table 1's σ is not. We choose the time scale so that the unloaded period is 1 s, ω = 2π rad/s,
+//! and set σ for the stall load (see `PhaseParams::owaki`). The upper-level speed command multiplies ω (1 =
+//! nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
 //!
 //! The paper's X axis points backward (the foot must advance while swinging, φ from 0 to π), so the forward
 //! target is −B cos φ.
@@ -60,10 +62,10 @@ impl PhaseParams {
         let omega = 2.0 * std::f64::consts::PI;
         Self {
             omega,
-            // The paper's ratio ω/σ = 7.7 N stalls a leg only under about half the weight; on this plant the legs
-            // then rarely stall, and the robot shuffles in place. σ = 1.25 (ω/σ = 5.0 N, a third of the weight)
-            // came from the search that tuned the servo gains below (components/README.md). The paper's N is an
-            // FSR reading, not a calibrated force, so the ratio is the least certain number of its table.
+            // The paper's ratio ω/σ = 7.7 N stalls a leg only under about half the weight, which predicts the
+            // paper's duty factors; on this plant, whose feet land early and carry weight in the swing, it gives
+            // oscillator duties of 0.45–0.60 and loses E20's fore-load order. σ = 1.25 (ω/σ = 5.0 N, a third of
+            // the weight) came from the search that tuned the servo gains below (components/README.md).
             sigma: 1.25, // tuned (paper ratio: ω·0.0052/0.04 = 0.817)
             load_feedback: true,
             swing_amplitude: 0.09,
