@@ -13,13 +13,8 @@
 //! `cargo run --release -p spinal-runner --example support -- SCENARIO [--from T] [--set KEY=VALUE]...`
 
 use spinal_msgs::Leg;
+use spinal_plant::robot::ContactRole;
 use spinal_runner::{Scenario, metrics, metrics::cpg_stance, overrides::Override, run};
-
-/// Owaki's toe sphere (plant/robots/generate.py): the toe centre's height above flat ground less this is the
-/// clearance.
-const TOE_RADIUS: f64 = 0.01;
-/// Owaki's hip axes to toe centre, m.
-const LEG_REACH: f64 = 0.15;
 
 #[derive(Default)]
 struct LegStats {
@@ -71,7 +66,18 @@ fn main() {
     let mut cpg_samples: [Vec<(f64, bool)>; 4] = Default::default();
     // swing onsets with all other feet down, or with the diagonal / contralateral / ipsilateral foot up
     let mut onsets = [0usize; 4];
-    let summary = run(&scenario, |p, _| {
+    let summary = run(&scenario, |p, plant| {
+        // Each leg's toe sphere: its radius (the toe centre's height less it is the clearance) and its distance
+        // from the leg link's origin, the hip axes of Owaki's rigid leg.
+        let toe = |leg: Leg| {
+            let c = plant
+                .robot()
+                .contacts
+                .iter()
+                .find(|c| c.role == ContactRole::Foot && c.leg == Some(leg))
+                .expect("a foot contact on every leg");
+            (c.radius, c.position.norm())
+        };
         let stance: [bool; 4] = std::array::from_fn(|i| cpg_stance(&p.cpg.legs[i], p.cpg.phase[i]));
         let onset = std::array::from_fn::<bool, 4, _>(|i| was_stance[i] && !stance[i]);
         was_stance = stance;
@@ -159,12 +165,13 @@ fn main() {
                 let side = if leg.is_right() { -1.0 } else { 1.0 };
                 b.0 += 1;
                 b.1 += usize::from(l.foot_contact);
-                b.2 += p.truth.feet[leg.index()][2] - TOE_RADIUS;
+                let (radius, reach) = toe(leg);
+                b.2 += p.truth.feet[leg.index()][2] - radius;
                 b.3 += side * l.hip_roll.angle;
                 // trunk roll (about x, left side up +) that drops this leg's hip
                 b.4 += -side * trunk_roll;
                 b.5 += p.truth.feet[leg.index()][2]
-                    + LEG_REACH * l.hip_roll.angle.cos() * l.hip_pitch.angle.cos();
+                    + reach * l.hip_roll.angle.cos() * l.hip_pitch.angle.cos();
             }
         }
         for (i, s) in legs.iter_mut().enumerate() {
@@ -233,7 +240,7 @@ fn main() {
         onsets[0], onsets[1], onsets[2], onsets[3]
     );
     println!(
-        "swing by sixths of φ: on the ground %, toe height mm, hip roll outward rad (target), trunk roll dropping the hip rad, hip height mm"
+        "swing by sixths of φ: on the ground %, toe height mm, hip roll outward rad (owaki-walk's target, A = 0.09 m, L = 0.16 m), trunk roll dropping the hip rad, hip height mm"
     );
     for (k, b) in swing_bins.iter().enumerate() {
         let n = b.0.max(1) as f64;
