@@ -7,7 +7,9 @@
 //! the centre of mass lies on three feet: its distance from the line through the two feet beside the lifted one
 //! (positive toward the diagonal partner, i.e. inside the triangle that loads the partner) against the partner
 //! foot's own distance from that line (their ratio is the partner's static share of the weight), and its lateral
-//! offset from the four feet's centroid (heading frame), signed away from the lifted foot's side. Written
+//! offset from the four feet's centroid (heading frame), signed away from the lifted foot's side. And the swing by
+//! sixths of φ (on the ground, toe clearance, hip roll, the trunk roll and hip height under the swing leg), and the
+//! gait of the oscillators' own stances (sin φ < 0) beside the feet's. Written
 //! for issue 7's Owaki walk (seed 004: the load feedback is meant to keep the robot out of two-legged support).
 //!
 //! `cargo run --release -p spinal-runner --example support -- SCENARIO [--from T] [--set KEY=VALUE]...`
@@ -58,11 +60,11 @@ fn main() {
     let mut lateral = (0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY, 0usize);
     let mut lateral_away = 0.0;
     let mut was_stance = [true; 4];
-    // the oscillators' own stance (sin φ < 0), from the start: their gait, beside the feet's
     // the swing by sixths of φ ∈ [0, π), all legs pooled: (steps, on the ground, toe height above the ground,
     // outward hip roll, trunk roll toward the swing leg's side, hip height: the toe's plus the leg's reach on a
     // level trunk)
     let mut swing_bins = [(0usize, 0usize, 0.0, 0.0, 0.0, 0.0); 6];
+    // the oscillators' own stance (sin φ < 0), from the start: their gait, beside the feet's
     let mut cpg_samples: [Vec<(f64, bool)>; 4] = Default::default();
     // swing onsets with all other feet down, or with the diagonal / contralateral / ipsilateral foot up
     let mut onsets = [0usize; 4];
@@ -94,8 +96,15 @@ fn main() {
         feet_down[down.len()] += 1;
         let load = |l: Leg| p.sensors.leg(l).foot_load;
         let total: f64 = down.iter().map(|l| load(*l)).sum();
-        if down.len() == 3 && total > 0.0 {
-            let lifted = Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap();
+        let lifted =
+            (down.len() == 3).then(|| Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap());
+        let q = p.truth.orientation;
+        let yaw =
+            (2.0 * (q[3] * q[2] + q[0] * q[1])).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+        // about x, left side up +
+        let trunk_roll =
+            (2.0 * (q[3] * q[0] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]));
+        if let Some(lifted) = lifted.filter(|_| total > 0.0) {
             let n = load(lifted.diagonal());
             partner = (partner.0 + n, partner.1 + n / total, partner.2 + 1);
             let xy = |l: Leg| {
@@ -116,9 +125,6 @@ fn main() {
             );
         }
         {
-            let q = p.truth.orientation;
-            let yaw =
-                (2.0 * (q[3] * q[2] + q[0] * q[1])).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
             let feet = p.truth.feet;
             let cx = feet.iter().map(|f| f[0]).sum::<f64>() / 4.0;
             let cy = feet.iter().map(|f| f[1]).sum::<f64>() / 4.0;
@@ -132,8 +138,7 @@ fn main() {
                 lateral.3.max(y),
                 lateral.4 + 1,
             );
-            if down.len() == 3 {
-                let lifted = Leg::ALL.into_iter().find(|l| !down.contains(l)).unwrap();
+            if let Some(lifted) = lifted {
                 lateral_away += if lifted.is_right() { y } else { -y };
             }
         }
@@ -154,9 +159,6 @@ fn main() {
                 .position(up);
             onsets[kind.map_or(0, |k| k + 1)] += 1;
         }
-        let q = p.truth.orientation;
-        let trunk_roll =
-            (2.0 * (q[3] * q[0] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]));
         for leg in Leg::ALL {
             let phi = p.cpg.phase[leg.index()];
             if phi < std::f64::consts::PI {
@@ -168,7 +170,7 @@ fn main() {
                 let (radius, reach) = toe(leg);
                 b.2 += p.truth.feet[leg.index()][2] - radius;
                 b.3 += side * l.hip_roll.angle;
-                // trunk roll (about x, left side up +) that drops this leg's hip
+                // the trunk roll that drops this leg's hip
                 b.4 += -side * trunk_roll;
                 b.5 += p.truth.feet[leg.index()][2]
                     + reach * l.hip_roll.angle.cos() * l.hip_pitch.angle.cos();
