@@ -203,107 +203,18 @@ impl ControllerParams {
         Ok(())
     }
 
-    /// Switches a reflex or response by its name in [`MECHANISMS`].
+    /// Switches a reflex or response by its name in [`MECHANISMS`], through [`Self::set`] at its key, so the
+    /// result is validated as any other change (e.g. `wsm_tau` needs a body schema) and a preset without the
+    /// mechanism's layer is refused with the full key.
     pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), ParamError> {
-        let missing =
-            |layer: &str| ParamError::new(name, format!("this preset has no {layer} layer"));
-        let flag: &mut bool = match name {
-            "tonic_stretch_response" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .tonic_stretch
-                    .enabled
-            }
-            "vestibulospinal_correction" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .vestibulospinal_correction
-                    .enabled
-            }
-            "tonic_labyrinthine_roll" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .tonic_labyrinthine_roll
-                    .enabled
-            }
-            "tonic_labyrinthine_pitch" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .tonic_labyrinthine_pitch
-                    .enabled
-            }
-            "corrective_stepping_response" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .corrective_stepping_response
-                    .enabled
-            }
-            "wsm_tau" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .wsm_tau
-                    .enabled
-            }
-            "cerebellar_tau" => {
-                &mut self
-                    .cpg
-                    .as_mut()
-                    .ok_or_else(|| missing("cpg"))?
-                    .responses
-                    .cerebellar_tau
-                    .enabled
-            }
-            "vestibulospinal_coordination" => &mut self.vestibular.coordination.enabled,
-            "load_feedback" => {
-                &mut self
-                    .phase
-                    .as_mut()
-                    .ok_or_else(|| missing("phase"))?
-                    .load_feedback
-            }
-            _ => {
-                let r = self.reflex.as_mut().ok_or_else(|| missing("reflex"));
-                match name {
-                    "stretch_reflex" => &mut r?.stretch_reflex.enabled,
-                    "flexor_reflex" => &mut r?.flexor_reflex.enabled,
-                    "crossed_extension" => &mut r?.crossed_extension.enabled,
-                    "stumble_flexor_reflex" => &mut r?.stumble_flexor_reflex.enabled,
-                    "muscle_stiffness" => &mut r?.muscle_stiffness.enabled,
-                    "vestibulospinal_reflex" => &mut r?.vestibulospinal_reflex.enabled,
-                    "sideways_stepping" => &mut r?.sideways_stepping.enabled,
-                    "corrective_stepping" => &mut r?.corrective_stepping.enabled,
-                    "crossed_flexor" => &mut r?.crossed_flexor.enabled,
-                    "stepping_reflex" => &mut r?.stepping_reflex.enabled,
-                    _ => {
-                        let names: Vec<&str> = MECHANISMS.iter().map(|m| m.0).collect();
-                        return Err(ParamError::new(
-                            name,
-                            format!("unknown mechanism; one of {}", names.join(", ")),
-                        ));
-                    }
-                }
-            }
-        };
-        *flag = on;
-        Ok(())
+        let (_, key) = MECHANISMS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            let names: Vec<&str> = MECHANISMS.iter().map(|m| m.0).collect();
+            ParamError::new(
+                name,
+                format!("unknown mechanism; one of {}", names.join(", ")),
+            )
+        })?;
+        self.set(key, if on { "true" } else { "false" })
     }
 }
 
