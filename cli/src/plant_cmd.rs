@@ -22,7 +22,7 @@ pub enum PlantCommand {
     /// velocity in the base frame, then joint rates; tau = one force per joint (no base wrench); qdd = the time
     /// derivative of qd.
     Dynamics {
-        #[arg(long, default_value = "tekken2")]
+        #[arg(long, default_value = spinal_plant::robot::DEFAULT_ROBOT)]
         robot: String,
         /// JSON file of states; `-` reads standard input.
         #[arg(long)]
@@ -30,18 +30,18 @@ pub enum PlantCommand {
     },
     /// Prints an MJCF of the same model: free base, masses, inertias, joints, contact spheres, a floor plane.
     Mjcf {
-        #[arg(long, default_value = "tekken2")]
+        #[arg(long, default_value = spinal_plant::robot::DEFAULT_ROBOT)]
         robot: String,
     },
     /// Prints the path of the URDF the robot is built from.
     Urdf {
-        #[arg(long, default_value = "tekken2")]
+        #[arg(long, default_value = spinal_plant::robot::DEFAULT_ROBOT)]
         robot: String,
     },
     /// Times the plant step (standing on its feet, held by joint springs to the standing pose, as
     /// bench/plant_vs_peers.py holds MuJoCo's) and the articulated-body algorithm alone.
     Bench {
-        #[arg(long, default_value = "tekken2")]
+        #[arg(long, default_value = spinal_plant::robot::DEFAULT_ROBOT)]
         robot: String,
         /// Approximate time per measurement, s.
         #[arg(long, default_value_t = 2.0)]
@@ -89,7 +89,7 @@ fn dynamics(robot: &str, input: &Path) -> Result<(), String> {
             input.display()
         )
     })?;
-    let gravity = nalgebra::Vector3::new(0.0, 0.0, -9.81);
+    let gravity = nalgebra::Vector3::from(spinal_plant::STANDARD_GRAVITY);
     let qdd = states
         .iter()
         .enumerate()
@@ -196,7 +196,7 @@ fn bench(robot_name: &str, seconds: f64, json: bool) -> Result<(), String> {
         qdd: vec![0.0; model.joint_count()],
     };
     let tau: Vec<f64> = (0..model.joint_count()).map(|j| (j as f64).sin()).collect();
-    let gravity = nalgebra::Vector3::new(0.0, 0.0, -9.81);
+    let gravity = nalgebra::Vector3::from(spinal_plant::STANDARD_GRAVITY);
     // Pinocchio's aba takes (q, v, tau) and does its own kinematics: time both together, as it does.
     let aba_rate = rate(seconds, || {
         kin.update(model, std::hint::black_box(&state));

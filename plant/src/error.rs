@@ -7,8 +7,8 @@ use thiserror::Error;
 pub enum DescriptionError {
     #[error("{file}: {what}")]
     Invalid { file: String, what: String },
-    #[error("unknown robot '{0}' (known: tekken2, tekken, patrush, owaki)")]
-    UnknownRobot(String),
+    #[error("unknown robot '{name}' (known: {known})")]
+    UnknownRobot { name: String, known: String },
 }
 
 /// A scenario or terrain file that cannot be used.
@@ -16,7 +16,7 @@ pub enum DescriptionError {
 #[error("{file}: {key}: {reason}")]
 pub struct ScenarioError {
     pub file: String,
-    /// The dotted key path at fault (`terrain.features[2].height`), or `-` for the whole file.
+    /// The dotted key path at fault (`terrain.feature[2].height`), or `-` for the whole file.
     pub key: String,
     pub reason: String,
 }
@@ -28,7 +28,7 @@ pub struct Divergence {
     pub time: f64,
     /// The body (or contact) where it was seen.
     pub body: String,
-    /// What went wrong, e.g. `joint acceleration`, `penetration`, `kinetic energy`.
+    /// What went wrong, e.g. `joint rate`, `trunk twist`, `penetration`.
     pub quantity: String,
     pub value: f64,
     pub reason: String,

@@ -2,7 +2,7 @@
 //!
 //! A Rust multibody quadruped with contact springs on terrain, knowing nothing of the controller.
 //!
-//! - [`robot`]: the robot descriptions (URDF + simulation extras), four built in.
+//! - [`robot`]: the robot descriptions (URDF + simulation extras), five built in.
 //! - [`model`] and [`dynamics`]: the kinematic tree; articulated-body forward dynamics, with the
 //!   composite-rigid-body algorithm as a cross-check.
 //! - [`terrain`] and [`contact`]: the ground and the contact springs.
@@ -32,5 +32,6 @@ pub mod terrain;
 pub use error::{DescriptionError, Divergence, InputError, ScenarioError};
 pub use model::{Base, Model};
 pub use plant::{
-    GroundTruth, Integrator, Plant, PlantConfig, PlantError, PlantSnapshot, TrunkLoad,
+    GroundTruth, Integrator, Plant, PlantConfig, PlantError, PlantSnapshot, STANDARD_GRAVITY,
+    TrunkLoad,
 };

@@ -8,6 +8,7 @@
 use std::fmt::Write;
 
 use crate::model::JointKind;
+use crate::plant::STANDARD_GRAVITY;
 use crate::robot::Robot;
 use crate::spatial::Transform;
 
@@ -22,7 +23,8 @@ pub fn to_mjcf(robot: &Robot, timestep: f64) -> String {
     );
     let _ = writeln!(
         out,
-        "  <option timestep=\"{timestep}\" gravity=\"0 0 -9.81\" integrator=\"Euler\"/>"
+        "  <option timestep=\"{timestep}\" gravity=\"{} {} {}\" integrator=\"Euler\"/>",
+        STANDARD_GRAVITY[0], STANDARD_GRAVITY[1], STANDARD_GRAVITY[2]
     );
     let _ = writeln!(out, "  <worldbody>");
     let _ = writeln!(

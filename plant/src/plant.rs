@@ -14,7 +14,7 @@ use crate::dynamics::{
     kinetic_energy,
 };
 use crate::error::{Divergence, InputError};
-use crate::model::{Base, JointKind};
+use crate::model::Base;
 use crate::robot::{ContactRole, Robot};
 use crate::spatial::{Force, Motion, RigidInertia, angular, linear, spatial};
 use crate::terrain::Terrain;
@@ -49,6 +49,9 @@ pub struct SensorNoise {
 }
 
 /// Simulation settings of the plant.
+/// Gravity along −z, m/s²: the plant's default, and the one the MJCF and the Pinocchio dynamics contract use.
+pub const STANDARD_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
@@ -73,7 +76,7 @@ impl Default for PlantConfig {
         PlantConfig {
             internal_step: 2.0e-4,
             integrator: Integrator::ImplicitDamping,
-            gravity: [0.0, 0.0, -9.81],
+            gravity: STANDARD_GRAVITY,
             joint_limit_stiffness: 50.0,
             joint_limit_damping: 0.02,
             contacts: true,
@@ -362,26 +365,6 @@ impl Plant {
                 }
             }
         }
-        self.limit_command();
-        Ok(())
-    }
-
-    /// Holds joint forces given in model joint order (the FMU and the dynamics tools use this).
-    pub fn hold_joint_forces(&mut self, forces: &[f64]) -> Result<(), InputError> {
-        let n = self.robot.model.joint_count();
-        if forces.len() != n {
-            return Err(InputError {
-                what: "joint forces".into(),
-                reason: format!("need {n} values, got {}", forces.len()),
-            });
-        }
-        if let Some(j) = forces.iter().position(|f| !f.is_finite()) {
-            return Err(InputError {
-                what: format!("joint force '{}'", self.robot.model.joint(j).name),
-                reason: format!("is {}", forces[j]),
-            });
-        }
-        self.now.command.copy_from_slice(forces);
         self.limit_command();
         Ok(())
     }
@@ -775,11 +758,6 @@ impl Plant {
             feet,
             body_touches_ground,
         }
-    }
-
-    /// Kinematic joint kind of each joint, for adapters that label units.
-    pub fn joint_kinds(&self) -> Vec<JointKind> {
-        self.robot.model.joints().map(|j| j.kind).collect()
     }
 }
 

@@ -155,7 +155,7 @@ impl Robot {
         let (_, urdf, extras) = BUILT_IN
             .iter()
             .find(|(n, _, _)| *n == name)
-            .ok_or_else(|| DescriptionError::UnknownRobot(name.to_string()))?;
+            .ok_or_else(|| unknown_robot(name))?;
         Self::from_description(
             urdf,
             &format!("builtin:{name}.urdf"),
@@ -199,7 +199,7 @@ impl Robot {
         } else if name_or_path.ends_with(".toml") {
             Self::from_extras_file(Path::new(name_or_path), base)
         } else {
-            Err(DescriptionError::UnknownRobot(name_or_path.to_string()))
+            Err(unknown_robot(name_or_path))
         }
     }
 
@@ -356,4 +356,12 @@ fn span_note(e: &toml::de::Error) -> String {
     e.span()
         .map(|s| format!(" (at byte {})", s.start))
         .unwrap_or_default()
+}
+
+/// The error for a robot name that is neither built in nor an extras file, listing the built-in names.
+fn unknown_robot(name: &str) -> DescriptionError {
+    DescriptionError::UnknownRobot {
+        name: name.to_string(),
+        known: Robot::builtin_names().collect::<Vec<_>>().join(", "),
+    }
 }

@@ -86,7 +86,12 @@ fn table() -> Vec<(Variable, Slot)> {
     t.push((
         param(
             "robot",
-            "built-in robot (tekken2, tekken, patrush, owaki) or a robot extras .toml path; empty = the scenario's robot",
+            &format!(
+                "built-in robot ({}) or a robot extras .toml path; empty = the scenario's robot",
+                spinal_plant::robot::Robot::builtin_names()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             VarType::String,
             Value::String(String::new()),
         ),
