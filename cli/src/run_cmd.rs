@@ -163,8 +163,8 @@ fn print_summary(s: &Summary) {
     outln!(out, "speed      {:.3} m/s mean", m.mean_speed);
     outln!(
         out,
-        "gait       {:?}, stride {} s, diagonality {} %",
-        m.gait,
+        "gait       {}, stride {} s, diagonality {} %",
+        m.gait.name(),
         opt(m.stride_period, 3),
         opt(m.diagonality, 1)
     );

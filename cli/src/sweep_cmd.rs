@@ -52,8 +52,7 @@ pub fn execute(args: SweepArgs) -> Result<(), String> {
         .iter()
         .filter_map(|p| {
             let m = &p.summary.as_ref()?.metrics;
-            let duty = m.duty_factors.iter().copied().sum::<Option<f64>>()? / 4.0;
-            Some((duty, m.diagonality?))
+            Some((m.mean_duty?, m.diagonality?))
         })
         .collect();
     plot::hildebrand(&format!("{title}: Hildebrand"), &hildebrand).save(&args.out, "hildebrand")?;

@@ -298,6 +298,14 @@ pub fn cyclic_distance(a: f64, b: f64) -> f64 {
 /// the controller's own estimate shares.
 pub use spinal_wsm::wide_stability_margin;
 
+/// The wide stability margin of the ground truth: its centre of mass and feet projected on the ground, in body
+/// widths. The one reading the figures (`min_wsm`, `mean_wsm`) and the plots share.
+pub fn truth_wsm(truth: &spinal_plant::GroundTruth, body_width: f64) -> f64 {
+    let feet = truth.feet.map(|f| [f[0], f[1]]);
+    let com = [truth.center_of_mass[0], truth.center_of_mass[1]];
+    wide_stability_margin(com, feet, body_width)
+}
+
 /// The body width that normalizes the WSM, m: the robot description's `wsm_width` where its paper names one
 /// (Tekken2's trunk, 135 mm, seed 001 eq. 3), else the lateral distance between the left and right hips.
 pub fn body_width(plant: &Plant) -> f64 {
@@ -531,7 +539,8 @@ impl MetricsAccumulator {
     pub fn new(plant: &Plant, period: f64) -> MetricsAccumulator {
         MetricsAccumulator::for_body(
             body_width(plant),
-            plant.robot().model.total_mass() * 9.81,
+            plant.robot().model.total_mass()
+                * nalgebra::Vector3::from(plant.config().gravity).norm(),
             period,
         )
     }
@@ -580,9 +589,7 @@ impl MetricsAccumulator {
             self.fell_at = Some(t);
         }
         if self.fell_at.is_none() {
-            let feet = p.truth.feet.map(|f| [f[0], f[1]]);
-            let com = [p.truth.center_of_mass[0], p.truth.center_of_mass[1]];
-            let wsm = wide_stability_margin(com, feet, self.body_width);
+            let wsm = truth_wsm(&p.truth, self.body_width);
             self.min_wsm = self.min_wsm.min(wsm);
             if wsm.is_finite() {
                 self.wsm_sum += wsm;

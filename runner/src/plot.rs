@@ -9,7 +9,7 @@
 use std::fmt::Write;
 
 use crate::Period;
-use crate::metrics::{Stance, pitch_roll, wide_stability_margin};
+use crate::metrics::{Stance, pitch_roll, truth_wsm};
 
 pub const LEGS: [&str; 4] = ["LF", "LH", "RF", "RH"];
 
@@ -654,10 +654,7 @@ impl Traces {
         let (pitch, roll) = pitch_roll(p.truth.orientation);
         self.pitch.push(pitch);
         self.roll.push(roll);
-        let feet = p.truth.feet.map(|f| [f[0], f[1]]);
-        let com = [p.truth.center_of_mass[0], p.truth.center_of_mass[1]];
-        self.wsm
-            .push(wide_stability_margin(com, feet, self.body_width));
+        self.wsm.push(truth_wsm(&p.truth, self.body_width));
     }
 }
 
@@ -670,12 +667,7 @@ pub fn save_run_plots(
 ) -> Result<Vec<String>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let m = &summary.metrics;
-    let duty = m
-        .duty_factors
-        .iter()
-        .copied()
-        .collect::<Option<Vec<f64>>>()
-        .map(|d| d.iter().sum::<f64>() / 4.0);
+    let duty = m.mean_duty;
     let named = |v: &[Vec<f64>; 4]| -> Vec<(&str, Vec<f64>)> {
         LEGS.iter().zip(v).map(|(l, v)| (*l, v.clone())).collect()
     };

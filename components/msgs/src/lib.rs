@@ -10,7 +10,7 @@
 //! - Hip yaw ψ is positive counter-clockwise seen from above (rotation about +z): the toe moves left.
 //! - Hip roll (Owaki's lateral servo) is positive about the body's +x axis: the toe moves **left**, on either side
 //!   (so it abducts a left leg and adducts a right one, as body roll positive puts the right side down).
-//! - Leg extension (Owaki's prismatic leg) is positive when the leg lengthens, in m.
+//! - Leg extension (the passive prismatic leg spring of `patrush_running`) is positive when the leg lengthens, in m.
 //! - Body pitch is positive **nose up**, body roll positive **right side down** (the sense in which seed 003 eq. 6
 //!   makes the right legs' extensors stronger).
 //!
