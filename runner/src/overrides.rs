@@ -1,5 +1,6 @@
-//! Parameters changed by dotted key, the one home of `key = value` overrides: a scenario's `[controller]` table,
-//! `spinal run --set`, `spinal sweep --vary` and the `switch` events all come here.
+//! Parameters changed by dotted key, the runner's one home of `key = value` overrides: a scenario's `[controller]`
+//! table, `spinal run --set`, `spinal sweep --vary` and the `switch` events all come here. (The FMU and the Zenoh
+//! nodes set one controller parameter at a time through `ControllerParams::set`, which reads the same keys.)
 //!
 //! A key names a value in the serde form of the thing it changes, the way `--dump-params` prints it:
 //! `reflex.spring_damper.fore.knee_c_gain`, `cpg.weights[0][1]` (or `cpg.weights.0.1`). The value replaces the
