@@ -441,6 +441,7 @@ fn tekken_reflexes(
         swing_height: 0.136,
         speed_command,
         a_reach_tolerance: 0.0,
+        touchdown_stance: TouchdownStance::Off,
     });
     reflex.stepping_reflex.enabled = true;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {
@@ -679,6 +680,7 @@ fn tekken2_walk() -> ControllerParams {
         swing_height: 0.1556, // tuned; paper 0.155 m
         speed_command: SpeedCommand::StanceGain,
         a_reach_tolerance: 0.0,
+        touchdown_stance: TouchdownStance::Off,
     });
     reflex.stepping_reflex.enabled = true;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {

@@ -526,3 +526,62 @@ fn vestibulospinal_reflex_follows_pitch_and_waits_for_the_cerebellum() {
     );
     assert!(on[400].legs[0].hip_pitch < on[200].legs[0].hip_pitch);
 }
+
+#[test]
+fn touchdown_stance_ends_the_fore_swing_at_contact_and_waits_for_the_extensor() {
+    use spinal_msgs::SpringDamperState::{A, B, C};
+    use spinal_reflex::TouchdownStance;
+    // LF and LH swing from 0.02 s (in B from 0.05 s, past their A target as in the stepping test), touch down at
+    // 0.3 s while their CPGs still swing; the extensors turn on at 0.6 s, the flexors again at 0.8 s. RF swings
+    // the same way but its foot leaves the ground again at 0.45 s, with the flexor still on.
+    let (params, upper) = reflex_params("tekken-bound");
+    let a_target = params.spring_damper.unwrap().fore.hip_a_factor * -0.5;
+    let script = move |_k: usize, t: f64| {
+        let mut s = Sensors::default();
+        stand(&mut s);
+        for i in [0, 1, 2] {
+            s.legs[i].hip_pitch.angle = if t < 0.05 { -0.5 } else { 2.0 * a_target + 0.5 };
+        }
+        s.legs[0].foot_contact = t >= 0.3 - 1e-9;
+        s.legs[1].foot_contact = t >= 0.3 - 1e-9;
+        s.legs[2].foot_contact = within(t, 0.3, 0.45);
+        let y = if t < 0.02 || within(t, 0.6, 0.8) {
+            -0.2
+        } else {
+            0.2
+        };
+        (s, Attitude::default(), [y, y, 0.2, -0.2])
+    };
+    assert_eq!(
+        params.spring_damper.unwrap().touchdown_stance,
+        TouchdownStance::Off
+    );
+    let off = run(&params, &upper, &script);
+    let mut fore = params;
+    fore.spring_damper.as_mut().unwrap().touchdown_stance = TouchdownStance::Fore;
+    let on = run(&fore, &upper, &script);
+    let state =
+        |r: &[Commands], leg: Leg, t: f64| r[(t / DT).round() as usize].legs[leg.index()].state;
+    // The papers' rule: the landed foot keeps swinging forward until the extensor.
+    assert_eq!(state(&off, Leg::LF, 0.4), B);
+    assert_eq!(state(&off, Leg::LF, 0.7), C);
+    // With it the fore leg takes its stance targets at contact and keeps them through the rest of the old
+    // flexor burst; the next flexor burst lifts it.
+    assert_eq!(state(&on, Leg::LF, 0.299), B);
+    assert_eq!(state(&on, Leg::LF, 0.3), C);
+    assert_eq!(state(&on, Leg::LF, 0.59), C);
+    assert_eq!(state(&on, Leg::LF, 0.7), C);
+    assert_eq!(state(&on, Leg::LF, 0.85), A);
+    assert_ne!(
+        on[400].legs[0].hip_pitch, off[400].legs[0].hip_pitch,
+        "the stance target replaces the swing target"
+    );
+    // A foot that leaves the ground again while the flexor holds swings on (C→A).
+    assert_eq!(state(&on, Leg::RF, 0.4), C);
+    assert_eq!(state(&on, Leg::RF, 0.5), A);
+    // `Fore` leaves the hind legs to the papers' rule.
+    for t in [0.4, 0.7, 0.85] {
+        assert_eq!(state(&on, Leg::LH, t), state(&off, Leg::LH, t));
+    }
+    assert_eq!(state(&on, Leg::LH, 0.4), B);
+}

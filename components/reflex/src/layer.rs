@@ -24,6 +24,10 @@ pub struct LegReflexState {
     pub theta_lift_off: f64,
     /// The foot has touched the ground since the leg entered C.
     pub contact_since_stance: bool,
+    /// The leg entered C at foot contact while its CPG still swings (`touchdown_stance`) and the extensor has
+    /// not yet turned on: the flexor's y > 0 is the old swing's, not a new one.
+    #[serde(default)]
+    pub touchdown_stance: bool,
     pub was_contact: bool,
     pub stretch: ReflexTimer,
     pub flexor: ReflexTimer,
@@ -46,6 +50,7 @@ impl Default for LegReflexState {
             state: SpringDamperState::default(),
             theta_lift_off: 0.0,
             contact_since_stance: true,
+            touchdown_stance: false,
             was_contact: false,
             stretch: ReflexTimer::default(),
             flexor: ReflexTimer::default(),
@@ -117,21 +122,37 @@ impl ReflexLayer {
         let touchdown: [bool; 4] =
             std::array::from_fn(|i| s.legs[i].foot_contact && !self.legs[i].was_contact);
 
-        // State machine (seed 003 §3.4): C→A on y > 0, A→B when the hip reaches its A target, A/B→C on y ≤ 0.
+        // State machine (seed 003 §3.4): C→A on y > 0, A→B when the hip reaches its A target, A/B→C on y ≤ 0;
+        // with `touchdown_stance` also B→C at foot contact, and that stance lasts until the extensor has turned
+        // on and off again, or until the foot leaves the ground while the flexor still holds.
         let mut swing_ended = [false; 4];
         for leg in Leg::ALL {
             let i = leg.index();
             let ls = &s.legs[i];
             let st = &mut self.legs[i];
             let girdle = p.spring_damper.as_ref().map(|sd| girdle_of(sd, leg));
+            let lands = p
+                .spring_damper
+                .is_some_and(|sd| sd.touchdown_stance.applies(leg.is_fore()))
+                && ls.foot_contact;
+            if !swing[i] {
+                st.touchdown_stance = false;
+            }
             match st.state {
-                SpringDamperState::C if swing[i] => {
+                SpringDamperState::C if swing[i] && !(st.touchdown_stance && ls.foot_contact) => {
                     st.state = SpringDamperState::A;
                     st.theta_lift_off = ls.hip_pitch.angle;
+                    st.touchdown_stance = false;
                 }
                 SpringDamperState::A | SpringDamperState::B if !swing[i] => {
                     st.state = SpringDamperState::C;
                     st.contact_since_stance = false;
+                    swing_ended[i] = true;
+                }
+                SpringDamperState::B if lands => {
+                    st.state = SpringDamperState::C;
+                    st.contact_since_stance = false;
+                    st.touchdown_stance = true;
                     swing_ended[i] = true;
                 }
                 SpringDamperState::A => {

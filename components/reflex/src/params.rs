@@ -76,6 +76,31 @@ pub struct SpringDamperParams {
     /// asymptotically; 0 = only when it crosses the target).
     #[serde(default)]
     pub a_reach_tolerance: f64,
+    /// Which legs also end their swing at foot contact (B→C while the CPG still swings). Seeds 001/003 switch
+    /// B→C only on the extensor (y ≤ 0), so a foot that lands early keeps swinging forward against the ground.
+    #[serde(default)]
+    pub touchdown_stance: TouchdownStance,
+}
+
+/// Legs whose swing forward (B) ends at foot contact as well as on the CPG's extensor.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TouchdownStance {
+    /// The papers' rule: B→C on y ≤ 0 only.
+    #[default]
+    Off,
+    Fore,
+    All,
+}
+
+impl TouchdownStance {
+    pub fn applies(self, fore: bool) -> bool {
+        match self {
+            Self::Off => false,
+            Self::Fore => fore,
+            Self::All => true,
+        }
+    }
 }
 
 /// Patrush's motor scheme (seed 000 §2.1–2.3): hip torque proportional to the oscillator's inner states, knee
