@@ -471,13 +471,13 @@ fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
     let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 5.0; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 4.0034; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
-        // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11 at
-        // 3.1 s); searched at 3.0–4.2, the survivors walk at 0.1–0.19 m/s before E10's change (components/README.md).
-        gain: 4.1773,
+        // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11);
+        // searched at 3.0–5.0 (components/README.md).
+        gain: 3.8957,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
@@ -513,7 +513,7 @@ fn tekken_walk() -> ControllerParams {
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
     sd.d_gain = 0.2409; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.8533; // tuned; paper 1.0
+    reflex.vestibulospinal_reflex.hip_gain = 0.8599; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -524,10 +524,12 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.4187, // tuned; paper 0.6
+                tau_prime: 0.4942, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
-            Weights::tekken_walking(),
+            // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight the roll
+            // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/README.md).
+            Weights::girdle(-2.0, -1.1599, 0.0, 0.0),
             staggered(),
             responses,
         )),
