@@ -29,6 +29,10 @@ pub struct Joint {
     pub effort: f64,
     /// Viscous damping, N m s/rad (N s/m).
     pub damping: f64,
+    /// Coulomb friction of the gear train, N m (N): URDF `<dynamics friction>`, zero when absent. The plant
+    /// smooths its sign as tanh(q̇ / FRICTION_SMOOTHING_RATE) so the force stays differentiable for the
+    /// integrator (see `Joint::friction_torque`).
+    pub friction: f64,
     /// Reflected rotor inertia of the motor behind a gear, kg m² (kg for prismatic): it adds to the joint's own
     /// diagonal of the mass matrix (simulation extra; Pinocchio's `model.armature`, MuJoCo's `armature`).
     pub armature: f64,
@@ -39,7 +43,29 @@ pub struct Joint {
     pub actuated: bool,
 }
 
+/// Rate, rad/s (m/s), below which a joint's Coulomb friction fades linearly to zero: a hundredth of the walking
+/// robots' joint rates (≈ 1 rad/s), so the friction is nearly the dry one, and its slope friction / rate (16 N m s/rad
+/// for 0.16 N m) stays an easy damper for the implicit step.
+pub const FRICTION_SMOOTHING_RATE: f64 = 0.01;
+
 impl Joint {
+    /// The gear train's Coulomb friction at rate `qd`, opposing the motion: −friction · tanh(q̇ / v₀).
+    pub fn friction_torque(&self, qd: f64) -> f64 {
+        if self.friction == 0.0 {
+            return 0.0;
+        }
+        -self.friction * (qd / FRICTION_SMOOTHING_RATE).tanh()
+    }
+
+    /// −∂friction_torque/∂q̇ ≥ 0: the friction's slope at `qd`, a viscous damper for the linearly implicit step.
+    pub fn friction_slope(&self, qd: f64) -> f64 {
+        if self.friction == 0.0 {
+            return 0.0;
+        }
+        let t = (qd / FRICTION_SMOOTHING_RATE).tanh();
+        self.friction / FRICTION_SMOOTHING_RATE * (1.0 - t * t)
+    }
+
     /// How far `q` lies beyond the mechanical range (negative below `lower`), zero inside it.
     pub fn beyond_limits(&self, q: f64) -> f64 {
         if q > self.upper {
@@ -165,6 +191,7 @@ struct UrdfJoint {
     upper: f64,
     effort: f64,
     damping: f64,
+    friction: f64,
 }
 
 #[derive(Debug)]
@@ -363,20 +390,23 @@ impl UrdfRobot {
                 }
                 effort = parse_number(limit, "effort", f64::INFINITY, source, &whose)?;
             }
-            let damping = child(node, "dynamics")
-                .map(|d| parse_number(d, "damping", 0.0, source, &whose))
-                .transpose()?
-                .unwrap_or(0.0);
+            let dynamics = |attr| {
+                child(node, "dynamics")
+                    .map(|d| parse_number(d, attr, 0.0, source, &whose))
+                    .transpose()
+                    .map(|v| v.unwrap_or(0.0))
+            };
+            let (damping, friction) = (dynamics("damping")?, dynamics("friction")?);
             if lower > upper {
                 return Err(bad(
                     source,
                     format!("{whose}: limit lower {lower} is above upper {upper}"),
                 ));
             }
-            if effort < 0.0 || damping < 0.0 {
+            if effort < 0.0 || damping < 0.0 || !(friction >= 0.0 && friction.is_finite()) {
                 return Err(bad(
                     source,
-                    format!("{whose}: effort and damping must be ≥ 0"),
+                    format!("{whose}: effort, damping and friction must be ≥ 0"),
                 ));
             }
             let joint = UrdfJoint {
@@ -390,6 +420,7 @@ impl UrdfRobot {
                 upper,
                 effort,
                 damping,
+                friction,
             };
             if joints.insert(name.clone(), joint).is_some() {
                 return Err(bad(source, format!("joint '{name}' is defined twice")));
@@ -447,6 +478,7 @@ impl UrdfRobot {
                 upper: f64::INFINITY,
                 effort: 0.0,
                 damping: 0.0,
+                friction: 0.0,
                 stiffness: 0.0,
                 armature: 0.0,
                 rest: 0.0,
@@ -526,6 +558,7 @@ impl UrdfRobot {
                 upper: j.upper,
                 effort: j.effort,
                 damping: j.damping,
+                friction: j.friction,
                 armature: 0.0,
                 stiffness: 0.0,
                 rest: 0.0,

@@ -61,7 +61,8 @@ pub struct PlantConfig {
     pub joint_limit_damping: f64,
     /// Off only for energy checks: contact springs with the terrain.
     pub contacts: bool,
-    /// Off only for energy checks: joint viscous damping (and the joint-limit damper).
+    /// Off only for energy checks: joint viscous damping, the gear trains' Coulomb friction and the joint-limit
+    /// damper.
     pub joint_damping: bool,
     /// Normal force above which a foot switch closes, N.
     pub foot_switch_threshold: f64,
@@ -484,14 +485,14 @@ impl Plant {
         self.check_divergence()
     }
 
-    /// Joint forces: held command + passive spring–damper + limit penalty.
+    /// Joint forces: held command + passive spring–damper + gear-train friction + limit penalty.
     fn actuate(&mut self) {
         let s = &self.now.state;
         for (j, joint) in self.robot.model.joints().enumerate() {
             let (q, qd) = (s.q[j], s.qd[j]);
             let mut tau = self.now.command[j] - joint.stiffness * (q - joint.rest);
             if self.config.joint_damping {
-                tau -= joint.damping * qd;
+                tau += -joint.damping * qd + joint.friction_torque(qd);
             }
             let over = joint.beyond_limits(q);
             if over != 0.0 {
@@ -536,7 +537,8 @@ impl Plant {
         self.implicit.clear();
         if self.config.joint_damping {
             for (j, joint) in model.joints().enumerate() {
-                let mut c = joint.damping;
+                // The friction enters linearized about the step's start rate, like the contact dampers.
+                let mut c = joint.damping + joint.friction_slope(s.qd[j]);
                 // The limit damper only while moving further in, as in `actuate`.
                 let over = joint.beyond_limits(s.q[j]);
                 if over != 0.0 && over * s.qd[j] > 0.0 {

@@ -587,3 +587,73 @@ fn the_light_feet_land_where_explicit_dampers_diverge() {
         truth.kinetic_energy
     );
 }
+
+/// A 0.01 kg m² wheel on a revolute joint with `friction` N m of Coulomb friction, on a hub far heavier than it,
+/// floating without gravity or ground: the joint's own torque balance only.
+fn wheel(friction: f64) -> Plant {
+    let urdf = format!(
+        r#"<robot name="wheel"><link name="hub"><inertial><mass value="100.0"/>
+  <inertia ixx="1000" iyy="1000" izz="1000" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="wheel"><inertial><mass value="0.1"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="spin" type="continuous"><parent link="hub"/><child link="wheel"/><axis xyz="0 0 1"/>
+  <limit effort="10" velocity="100"/><dynamics damping="0" friction="{friction}"/></joint></robot>"#
+    );
+    let extras = "name = \"wheel\"\nurdf = \"wheel.urdf\"\nbase = \"floating\"\nstanding_height = 1.0\n[imu]\nlink = \"hub\"\n";
+    let robot = Robot::from_description(&urdf, "wheel.urdf", extras, "wheel.toml", None).unwrap();
+    let config = PlantConfig {
+        gravity: [0.0; 3],
+        contacts: false,
+        ..PlantConfig::default()
+    };
+    Plant::new(robot, Terrain::default(), config).unwrap()
+}
+
+fn wheel_rate_after(friction: f64, torque: f64, seconds: f64) -> f64 {
+    let mut plant = wheel(friction);
+    plant.hold_joint_forces(&[torque]).unwrap();
+    plant.advance(seconds).unwrap();
+    plant.state().qd[0]
+}
+
+/// The gear train's Coulomb friction (URDF `<dynamics friction>`): a torque below it holds the joint (up to the
+/// smoothing's creep), one above it accelerates the joint by the excess only, and a spinning joint stops in
+/// I ω / friction.
+#[test]
+fn joint_friction_holds_below_its_torque_and_takes_its_torque_off_above() {
+    let (inertia, friction) = (0.01, 0.2);
+    assert_eq!(wheel(friction).robot().model.joint(0).friction, friction);
+    // Held: 0.1 N m would spin the free wheel to 10 rad/s in 1 s; the friction balances it at a creep rate of
+    // v₀ atanh(0.1 / 0.2).
+    let free = wheel_rate_after(0.0, 0.1, 1.0);
+    assert!((free - 10.0).abs() < 0.05, "free wheel {free} rad/s");
+    let held = wheel_rate_after(friction, 0.1, 1.0);
+    let creep = spinal_plant::model::FRICTION_SMOOTHING_RATE * 0.5f64.atanh();
+    assert!(
+        (held - creep).abs() < 0.1 * creep,
+        "held {held} against {creep} rad/s"
+    );
+    // Sliding: 0.3 N m against 0.2 N m leaves 0.1 N m, 10 rad/s after 1 s.
+    let sliding = wheel_rate_after(friction, 0.3, 1.0);
+    assert!(
+        (sliding - (0.3 - friction) / inertia).abs() < 0.1,
+        "sliding {sliding} rad/s"
+    );
+    // Spinning down from 5 rad/s: stopped after I ω / friction = 0.25 s, not reversed.
+    let mut plant = wheel(friction);
+    let mut state = plant.state().clone();
+    state.qd[0] = 5.0;
+    plant.set_state(state).unwrap();
+    plant.advance(0.2).unwrap();
+    let before = plant.state().qd[0];
+    assert!((before - 1.0).abs() < 0.05, "after 0.2 s: {before} rad/s");
+    plant.advance(0.3).unwrap();
+    let after = plant.state().qd[0];
+    assert!(after.abs() < 1e-3, "after 0.5 s: {after} rad/s");
+    // A negative friction is a description error.
+    let bad = "<robot name=\"b\"><link name=\"a\"/><link name=\"c\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"c\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/><dynamics friction=\"-0.1\"/></joint></robot>";
+    let e =
+        spinal_plant::model::Model::from_urdf(bad, "b.urdf", spinal_plant::model::Base::Floating)
+            .unwrap_err();
+    assert!(e.to_string().contains("friction must be ≥ 0"), "{e}");
+}
