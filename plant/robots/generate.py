@@ -105,6 +105,10 @@ TEKKEN = dict(
 # Patrush's joint motors (seed 000 names DC servo motors only): see the damping and armature below.
 PATRUSH_KT, PATRUSH_R, PATRUSH_ROTOR = 0.0234, 2.3, 1.08e-6  # N m/A, ohm, kg m^2
 PATRUSH_HIP_GEAR, PATRUSH_KNEE_GEAR = 80, 28
+# Coulomb friction of motor and gearhead referred to the motor shaft, N m: the motor's no-load current (~40 mA for a
+# 20 W coreless motor) times k_t is ~1 mN m, a planetary gearhead's no-load drag about as much again
+# (docs/provenance.md). At the joint it is N times that: 0.16 N m at the hip (2.7 % of the 6 N m stall torque).
+PATRUSH_SHAFT_FRICTION = 2.0e-3
 
 PATRUSH = dict(
     name="patrush",
@@ -137,6 +141,8 @@ PATRUSH = dict(
                  knee=PATRUSH_KT**2 * PATRUSH_KNEE_GEAR**2 / PATRUSH_R, ankle=0.01),
     ankle_spring=dict(stiffness=3.0, rest=0.0),
     armature=dict(hip_pitch=PATRUSH_ROTOR * PATRUSH_HIP_GEAR**2, knee=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2),
+    friction=dict(hip_pitch=PATRUSH_SHAFT_FRICTION * PATRUSH_HIP_GEAR,
+                  knee=PATRUSH_SHAFT_FRICTION * PATRUSH_KNEE_GEAR),
 )
 
 # Seed 000 §4.1: for running, "two springs were attached between the lower limb and the long foot", a hard
@@ -158,6 +164,7 @@ PATRUSH_RUNNING = dict(
     damping=dict(hip_pitch=0.19, knee=0.19, ankle=0.01,
                  extension=2.0),  # N s/m: damping ratio 0.03, the spring "reuses" the energy
     armature=dict(hip_pitch=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2, knee=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2),
+    friction={},  # tuned without gear-train friction
     leg_spring=dict(stiffness=680.0, rest=0.0, slider_mass=0.02),  # N/m along the shank, m, kg
 )
 
@@ -238,7 +245,7 @@ class Urdf:
             self.lines.append("    </visual>")
         self.lines.append("  </link>")
 
-    def joint(self, name, kind, parent, child, origin, axis, limit, damping):
+    def joint(self, name, kind, parent, child, origin, axis, limit, damping, friction=0.0):
         lower, upper, effort, velocity = limit
         self.lines.append(f'  <joint name="{name}" type="{kind}">')
         self.lines.append(f'    <parent link="{parent}"/>')
@@ -247,7 +254,7 @@ class Urdf:
         self.lines.append(f'    <axis xyz="{axis}"/>')
         self.lines.append(
             f'    <limit lower="{f(lower)}" upper="{f(upper)}" effort="{f(effort)}" velocity="{f(velocity)}"/>')
-        self.lines.append(f'    <dynamics damping="{f(damping)}" friction="0"/>')
+        self.lines.append(f'    <dynamics damping="{f(damping)}" friction="{f(friction) if friction else 0}"/>')
         self.lines.append("  </joint>")
 
     def text(self):
@@ -295,6 +302,7 @@ def build_legged(p):
     hx, hy = p["hip_xy"]
     th, sh, ft = p["thigh"], p["shank"], p["foot"]
     lim, damp = p["limits"], p["damping"]
+    fric = p.get("friction", {})
     for leg in LEGS:
         origin = (FORE[leg] * hx, SIDE[leg] * hy, p["hip_z"])
         pitch_parent = "body"
@@ -307,12 +315,12 @@ def build_legged(p):
             pitch_parent = f"{leg}_hip"
             origin = (0, 0, -hp["drop"])
         u.joint(f"{leg}_hip_pitch", "revolute", pitch_parent, f"{leg}_thigh", origin, PITCH_AXIS,
-                lim["hip_pitch"], damp["hip_pitch"])
+                lim["hip_pitch"], damp["hip_pitch"], fric.get("hip_pitch", 0.0))
         l1 = th["length"]
         u.link(f"{leg}_thigh", th["mass"], (0, 0, -th["com"] * l1), cylinder_z_inertia(th["mass"], th["radius"], l1),
                ((0, 0, -l1 / 2), cyl_geom(th["radius"], l1)))
         u.joint(f"{leg}_knee", "revolute", f"{leg}_thigh", f"{leg}_shank", (0, 0, -l1), PITCH_AXIS, lim["knee"],
-                damp["knee"])
+                damp["knee"], fric.get("knee", 0.0))
         l2 = sh["length"]
         u.link(f"{leg}_shank", sh["mass"], (0, 0, -l2 / 2), cylinder_z_inertia(sh["mass"], sh["radius"], l2),
                ((0, 0, -l2 / 2), cyl_geom(sh["radius"], l2)))
