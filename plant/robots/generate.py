@@ -107,7 +107,10 @@ PATRUSH_KT, PATRUSH_R, PATRUSH_ROTOR = 0.0234, 2.3, 1.08e-6  # N m/A, ohm, kg m^
 PATRUSH_HIP_GEAR, PATRUSH_KNEE_GEAR = 80, 28
 # Coulomb friction of motor and gearhead referred to the motor shaft, N m: the motor's no-load current (~40 mA for a
 # 20 W coreless motor) times k_t is ~1 mN m, a planetary gearhead's no-load drag about as much again
-# (docs/provenance.md). At the joint it is N times that: 0.16 N m at the hip (2.7 % of the 6 N m stall torque).
+# (docs/provenance.md). At the joint it would be N times that: 0.16 N m at the hip (2.7 % of the 6 N m stall torque).
+# Not applied: with it patrush-trot loses E3 and E9 and no gain set searched on it holds the four walking rows
+# (components/README.md, "patrush-trot's posture"). To measure it, give PATRUSH
+# friction=dict(hip_pitch=PATRUSH_SHAFT_FRICTION * PATRUSH_HIP_GEAR, knee=PATRUSH_SHAFT_FRICTION * PATRUSH_KNEE_GEAR).
 PATRUSH_SHAFT_FRICTION = 2.0e-3
 
 PATRUSH = dict(
@@ -141,8 +144,6 @@ PATRUSH = dict(
                  knee=PATRUSH_KT**2 * PATRUSH_KNEE_GEAR**2 / PATRUSH_R, ankle=0.01),
     ankle_spring=dict(stiffness=3.0, rest=0.0),
     armature=dict(hip_pitch=PATRUSH_ROTOR * PATRUSH_HIP_GEAR**2, knee=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2),
-    friction=dict(hip_pitch=PATRUSH_SHAFT_FRICTION * PATRUSH_HIP_GEAR,
-                  knee=PATRUSH_SHAFT_FRICTION * PATRUSH_KNEE_GEAR),
 )
 
 # Seed 000 §4.1: for running, "two springs were attached between the lower limb and the long foot", a hard
@@ -164,7 +165,6 @@ PATRUSH_RUNNING = dict(
     damping=dict(hip_pitch=0.19, knee=0.19, ankle=0.01,
                  extension=2.0),  # N s/m: damping ratio 0.03, the spring "reuses" the energy
     armature=dict(hip_pitch=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2, knee=PATRUSH_ROTOR * PATRUSH_KNEE_GEAR**2),
-    friction={},  # tuned without gear-train friction
     leg_spring=dict(stiffness=680.0, rest=0.0, slider_mass=0.02),  # N/m along the shank, m, kg
 )
 

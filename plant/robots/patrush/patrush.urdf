@@ -19,7 +19,7 @@
     <origin xyz="0.15 0.1 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="6.0" velocity="12.0"/>
-    <dynamics damping="1.52364521739" friction="0.16"/>
+    <dynamics damping="1.52364521739" friction="0"/>
   </joint>
   <link name="lf_thigh">
     <inertial>
@@ -38,7 +38,7 @@
     <origin xyz="0 0 -0.13" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.1" upper="2.0" effort="6.0" velocity="12.0"/>
-    <dynamics damping="0.18664653913" friction="0.056"/>
+    <dynamics damping="0.18664653913" friction="0"/>
   </joint>
   <link name="lf_shank">
     <inertial>
@@ -76,7 +76,7 @@
     <origin xyz="-0.15 0.1 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="6.0" velocity="12.0"/>
-    <dynamics damping="1.52364521739" friction="0.16"/>
+    <dynamics damping="1.52364521739" friction="0"/>
   </joint>
   <link name="lh_thigh">
     <inertial>
@@ -95,7 +95,7 @@
     <origin xyz="0 0 -0.13" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.1" upper="2.0" effort="6.0" velocity="12.0"/>
-    <dynamics damping="0.18664653913" friction="0.056"/>
+    <dynamics damping="0.18664653913" friction="0"/>
   </joint>
   <link name="lh_shank">
     <inertial>
@@ -133,7 +133,7 @@
     <origin xyz="0.15 -0.1 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="6.0" velocity="12.0"/>
-    <dynamics damping="1.52364521739" friction="0.16"/>
+    <dynamics damping="1.52364521739" friction="0"/>
   </joint>
   <link name="rf_thigh">
     <inertial>
@@ -152,7 +152,7 @@
     <origin xyz="0 0 -0.13" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.1" upper="2.0" effort="6.0" velocity="12.0"/>
-    <dynamics damping="0.18664653913" friction="0.056"/>
+    <dynamics damping="0.18664653913" friction="0"/>
   </joint>
   <link name="rf_shank">
     <inertial>
@@ -190,7 +190,7 @@
     <origin xyz="-0.15 -0.1 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="6.0" velocity="12.0"/>
-    <dynamics damping="1.52364521739" friction="0.16"/>
+    <dynamics damping="1.52364521739" friction="0"/>
   </joint>
   <link name="rh_thigh">
     <inertial>
@@ -209,7 +209,7 @@
     <origin xyz="0 0 -0.13" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-0.1" upper="2.0" effort="6.0" velocity="12.0"/>
-    <dynamics damping="0.18664653913" friction="0.056"/>
+    <dynamics damping="0.18664653913" friction="0"/>
   </joint>
   <link name="rh_shank">
     <inertial>
