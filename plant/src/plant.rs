@@ -492,7 +492,8 @@ impl Plant {
             let (q, qd) = (s.q[j], s.qd[j]);
             let mut tau = self.now.command[j] - joint.stiffness * (q - joint.rest);
             if self.config.joint_damping {
-                tau += -joint.damping * qd + joint.friction_torque(qd);
+                // Written so a joint without friction gets exactly the viscous term it had before.
+                tau -= joint.damping * qd - joint.friction_torque(qd);
             }
             let over = joint.beyond_limits(q);
             if over != 0.0 {
