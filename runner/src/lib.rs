@@ -54,6 +54,7 @@ pub struct Period {
     /// The controller's attitude estimate and CPG state of this period.
     pub attitude: Attitude,
     pub cpg: CpgState,
+    /// The controller's `Commands_k` (in a late period the plant held older ones: `schedule::LateCommands`).
     pub commands: Commands,
     pub truth: GroundTruth,
 }
@@ -66,6 +67,8 @@ pub struct ClosedLoop {
     pub period: f64,
     /// The scenario's timed events (empty for none).
     pub schedule: Schedule,
+    /// The scenario's `late_commands`: the periods whose commands miss their deadline (none by default).
+    pub late: Option<schedule::CommandDelay>,
 }
 
 impl ClosedLoop {
@@ -75,7 +78,8 @@ impl ClosedLoop {
     /// 1. the plant outputs `Sensors_k` (ground truth at t_k beside it, for the trace);
     /// 2. the controller computes `Attitude_k`, advances its CPG over [t_k, t_k + h] and emits `Commands_k`
     ///    (its internal order: vestibular → cpg → reflex, `Controller::step`);
-    /// 3. the plant holds `Commands_k` over [t_k, t_k + h], integrating with its own internal step.
+    /// 3. the plant holds `Commands_k` over [t_k, t_k + h], integrating with its own internal step (or, in a period
+    ///    the scenario's `late_commands` makes late, the older commands the real-time plant would still hold).
     pub fn step(&mut self) -> Result<Period, RunError> {
         // The plant's time is k h computed from counts, so rounding recovers k exactly.
         let k = (self.plant.time() / self.period).round() as u64;
@@ -86,9 +90,11 @@ impl ClosedLoop {
         let truth = self.plant.ground_truth();
         let commands = self.controller.step(&sensors, self.period);
         let (attitude, cpg) = (*self.controller.attitude(), *self.controller.cpg_state());
-        self.plant
-            .hold_commands(&commands)
-            .map_err(PlantError::from)?;
+        let held = match &mut self.late {
+            Some(late) => late.held(k, &commands),
+            None => commands,
+        };
+        self.plant.hold_commands(&held).map_err(PlantError::from)?;
         self.plant.advance(self.period)?;
         Ok(Period {
             sensors,

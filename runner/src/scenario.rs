@@ -6,7 +6,8 @@
 //! robot = "tekken2"
 //! preset = "tekken2-trot"
 //! duration = 10.0
-//! seed = 7                   # re-draws all randomness: sensor noise, pebble and HC fields
+//! seed = 7                   # re-draws all randomness: sensor noise, pebble and HC fields, late periods
+//! late_commands = { fraction = 0.45, periods = 1, seed = 7 }  # optional: see `schedule::LateCommands`
 //!
 //! [controller]               # over the preset, by dotted key (`spinal run --set` takes the same keys)
 //! reflex.spring_damper.fore.knee_c_gain = 20
@@ -26,7 +27,7 @@ use serde_json::{Map, Value};
 use std::path::Path;
 
 use crate::overrides::{self, Override};
-use crate::schedule::{Event, Schedule};
+use crate::schedule::{CommandDelay, Event, LateCommands, Schedule};
 use crate::{ClosedLoop, RunError};
 use spinal_controller::{Controller, ControllerParams};
 use spinal_plant::robot::Robot;
@@ -50,12 +51,15 @@ pub struct Scenario {
     /// Control period h, s.
     #[serde(default = "default_period")]
     pub control_period: f64,
+    /// Periods whose commands miss their deadline, as in the real-time deployment (`schedule::LateCommands`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub late_commands: Option<LateCommands>,
     #[serde(default)]
     pub terrain: TerrainSpec,
     #[serde(default)]
     pub plant: PlantConfig,
     /// The seed of every random draw of the run: when given, it is the sensor noise seed and re-draws each pebble
-    /// and HC field (mixed with the feature's own seed, so two fields stay different).
+    /// and HC field and the late periods (mixed with the feature's or the model's own seed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
     /// Controller parameters over the preset's, by dotted key (flattened on parsing).
@@ -140,6 +144,10 @@ impl Scenario {
                 ),
             ));
         }
+        if let Some(late) = &self.late_commands {
+            late.check()
+                .map_err(|(key, reason)| self.bad(&format!("late_commands.{key}"), reason))?;
+        }
         build_terrain(&self.terrain(), &self.source)?;
         let mut params = self.controller_params()?;
         for (i, event) in self.events.iter().enumerate() {
@@ -185,6 +193,7 @@ impl Scenario {
             "preset",
             "duration",
             "control_period",
+            "late_commands",
             "terrain",
             "plant",
             "seed",
@@ -199,6 +208,10 @@ impl Scenario {
             let mut tree = serde_json::to_value(&*self).expect("scenarios serialize");
             if first == "seed" && self.seed.is_none() {
                 tree["seed"] = Value::from(0);
+            }
+            if first == "late_commands" && self.late_commands.is_none() {
+                tree["late_commands"] =
+                    serde_json::json!({ "fraction": 0.0, "periods": 1, "seed": 0 });
             }
             overrides::set_path(&mut tree, &o.key, o.value.clone())
                 .map_err(|e| self.bad(&e.key, e.reason))?;
@@ -226,6 +239,16 @@ impl Scenario {
             }
         }
         spec
+    }
+
+    /// The late-command model as built: its periods re-drawn by the scenario's seed, if it has one.
+    pub fn late_commands(&self) -> Option<LateCommands> {
+        self.late_commands.map(|mut late| {
+            if let Some(seed) = self.seed {
+                late.seed = mix(seed, late.seed);
+            }
+            late
+        })
     }
 
     /// The plant settings as built: the noise seeded by the scenario's seed, if it has one.
@@ -266,6 +289,7 @@ impl Scenario {
             controller,
             period: self.control_period,
             schedule: Schedule::new(&self.events, self.control_period),
+            late: self.late_commands().map(CommandDelay::new),
         })
     }
 }

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::overrides::{self, Override};
 use spinal_controller::{Controller, ControllerParams};
-use spinal_msgs::UpperLevel;
+use spinal_msgs::{Commands, UpperLevel};
 use spinal_plant::Plant;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -264,4 +264,159 @@ fn due(events: &[(u64, Event)], next: usize, k: u64) -> Option<&(u64, Event)> {
 
 fn failed(event: &Event, what: &str, e: &dyn std::fmt::Display) -> String {
     format!("event at {} s: {what}: {e}", event.at)
+}
+
+/// Commands that miss their period's deadline, as the real-time deployment meets them (`spinal launch --mode
+/// realtime`): the plant takes commands until each period's deadline and otherwise holds the newest older ones.
+/// Under this model the in-process loop does the same in a deterministic pseudo-random set of periods, so a run or a
+/// search sees that jitter:
+///
+/// ```toml
+/// late_commands = { fraction = 0.45, periods = 1, seed = 7 }
+/// ```
+///
+/// In a late period k the plant holds `Commands_{k−periods}` over [t_k, t_k + h] instead of `Commands_k`; the
+/// controller still computes `Commands_k` from `Sensors_k` (its state goes on as in the deployment, where the late
+/// commands arrive after the deadline) and the period's record keeps them. Each period is late with probability
+/// `fraction`, independently (a hash of `seed` and k); the first `periods` periods are never late, there being nothing
+/// older to hold. Absent (the default), or at fraction 0, every period holds its own commands.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LateCommands {
+    /// The share of periods whose commands are late, in [0, 1].
+    pub fraction: f64,
+    /// How many periods old the commands held in a late period are (≥ 1).
+    #[serde(default = "one_period")]
+    pub periods: u32,
+    /// Draws the late periods.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn one_period() -> u32 {
+    1
+}
+
+impl LateCommands {
+    /// The key inside `late_commands` at fault and the reason.
+    pub fn check(&self) -> Result<(), EventError> {
+        if !(0.0..=1.0).contains(&self.fraction) {
+            return Err((
+                "fraction".into(),
+                format!("must be in [0, 1], got {}", self.fraction),
+            ));
+        }
+        if self.periods == 0 {
+            return Err(("periods".into(), "must be ≥ 1".into()));
+        }
+        Ok(())
+    }
+
+    /// Whether period k's commands miss their deadline.
+    pub fn late(&self, k: u64) -> bool {
+        if k < u64::from(self.periods) || self.fraction <= 0.0 {
+            return false;
+        }
+        // SplitMix64 of (seed, k): a uniform draw in [0, 1) per period, the same on every run.
+        let mut z = self
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        ((z >> 11) as f64 / (1u64 << 53) as f64) < self.fraction
+    }
+}
+
+/// The plant's side of [`LateCommands`] as a run goes: the last `periods` commands, and which one to hold.
+#[derive(Clone, Debug)]
+pub struct CommandDelay {
+    model: LateCommands,
+    /// `Commands_{k−periods}` … `Commands_{k−1}`, oldest first.
+    past: std::collections::VecDeque<Commands>,
+}
+
+impl CommandDelay {
+    pub fn new(model: LateCommands) -> CommandDelay {
+        CommandDelay {
+            model,
+            past: std::collections::VecDeque::with_capacity(model.periods as usize + 1),
+        }
+    }
+
+    /// What the plant holds over period k, given the controller's `Commands_k`.
+    pub fn held(&mut self, k: u64, commands: &Commands) -> Commands {
+        self.past.push_back(*commands);
+        let kept = self.model.periods as usize + 1;
+        if self.past.len() > kept {
+            self.past.pop_front();
+        }
+        if self.model.late(k) && self.past.len() == kept {
+            self.past[0]
+        } else {
+            *commands
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn late_periods_are_a_seeded_fraction() {
+        let model = |fraction, seed| LateCommands {
+            fraction,
+            periods: 1,
+            seed,
+        };
+        let count = |m: LateCommands| (0..100_000).filter(|&k| m.late(k)).count();
+        assert_eq!(count(model(0.0, 7)), 0);
+        assert_eq!(count(model(1.0, 7)), 99_999, "all but period 0");
+        let share = count(model(0.45, 7)) as f64 / 1e5;
+        assert!((share - 0.45).abs() < 0.01, "{share}");
+        let a: Vec<bool> = (0..64).map(|k| model(0.5, 7).late(k)).collect();
+        let b: Vec<bool> = (0..64).map(|k| model(0.5, 8).late(k)).collect();
+        assert_ne!(a, b, "the seed re-draws the late periods");
+        assert!(model(1.5, 7).check().is_err());
+        assert!(
+            LateCommands {
+                periods: 0,
+                ..model(0.5, 7)
+            }
+            .check()
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn a_late_period_holds_the_commands_of_periods_before() {
+        let numbered = |k: u64| {
+            let mut c = Commands::default();
+            c.legs[0].knee = k as f64;
+            c
+        };
+        for periods in [1, 3] {
+            let mut delay = CommandDelay::new(LateCommands {
+                fraction: 1.0,
+                periods,
+                seed: 0,
+            });
+            let held: Vec<f64> = (0..8)
+                .map(|k| delay.held(k, &numbered(k)).legs[0].knee)
+                .collect();
+            let p = f64::from(periods);
+            let want: Vec<f64> = (0..8)
+                .map(|k| {
+                    if k < periods as usize {
+                        k as f64
+                    } else {
+                        k as f64 - p
+                    }
+                })
+                .collect();
+            assert_eq!(held, want, "{periods} periods late");
+        }
+    }
 }

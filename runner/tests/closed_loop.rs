@@ -35,6 +35,58 @@ fn the_loop_holds_commands_over_the_period() {
     );
 }
 
+/// `late_commands` at fraction 0 is the run without it, bit for bit; at fraction 1 the plant holds every period the
+/// commands of the period before (the loop stepped by hand that way gives the same trace).
+#[test]
+fn late_commands_hold_the_previous_periods_commands() {
+    let mut s = Scenario::default_scenario();
+    s.duration = 0.3;
+    let trace = |s: &Scenario| {
+        let mut t = Vec::new();
+        run(s, |p, _| t.push((p.sensors, p.commands, p.truth.position))).unwrap();
+        t
+    };
+    let on_time = trace(&s);
+    let mut never = s.clone();
+    never
+        .set(&spinal_runner::Override {
+            key: "late_commands.fraction".into(),
+            value: 0.0.into(),
+        })
+        .unwrap();
+    assert!(never.late_commands.is_some());
+    assert!(trace(&never) == on_time, "fraction 0 changes nothing");
+
+    let mut always = s.clone();
+    always.late_commands = Some(spinal_runner::schedule::LateCommands {
+        fraction: 1.0,
+        periods: 1,
+        seed: 3,
+    });
+    let late = trace(&always);
+    let mut lp = s.build().unwrap();
+    let mut by_hand = Vec::new();
+    let mut previous = None;
+    for _ in 0..300 {
+        let sensors = lp.plant.sensors();
+        let position = lp.plant.ground_truth().position;
+        let commands = lp.controller.step(&sensors, lp.period);
+        lp.plant
+            .hold_commands(&previous.unwrap_or(commands))
+            .unwrap();
+        lp.plant.advance(lp.period).unwrap();
+        previous = Some(commands);
+        by_hand.push((sensors, commands, position));
+    }
+    assert!(late == by_hand, "fraction 1: every period one period late");
+    assert!(late != on_time, "late commands change the run");
+    assert_eq!(
+        late[..2],
+        on_time[..2],
+        "period 0 has nothing older to hold"
+    );
+}
+
 #[test]
 fn invalid_scenarios_name_the_file_key_and_reason() {
     let base = "name = \"x\"\nrobot = \"tekken2\"\npreset = \"tekken2-trot\"\nduration = 1.0\n";
@@ -44,6 +96,12 @@ fn invalid_scenarios_name_the_file_key_and_reason() {
     assert!(e.reason.contains("moonwalk"), "{e}");
     let e = Scenario::parse(&base.replace("1.0", "-2.0"), "x.toml").unwrap_err();
     assert_eq!(e.key, "duration");
+    let e = Scenario::parse(
+        &format!("{base}late_commands = {{ fraction = 1.5 }}\n"),
+        "x.toml",
+    )
+    .unwrap_err();
+    assert_eq!(e.key, "late_commands.fraction", "{e}");
     let e = Scenario::parse(&format!("{base}speed = 3\n"), "x.toml").unwrap_err();
     assert!(e.reason.contains("speed"), "{e}");
     let e = Scenario::parse(

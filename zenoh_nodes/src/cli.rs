@@ -259,10 +259,19 @@ fn tls_settings(dir: &Path, name: &str, side: &str) -> Result<Vec<(String, Strin
 }
 
 fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
-    match path {
-        Some(p) => Scenario::load(p).map_err(|e| e.to_string()),
-        None => Ok(Scenario::default_scenario()),
+    let s = match path {
+        Some(p) => Scenario::load(p).map_err(|e| e.to_string())?,
+        None => Scenario::default_scenario(),
+    };
+    // Simulated deadline misses are the in-process loop's model of this deployment's real ones: lock-step holds
+    // every period's own commands, real time misses what it misses.
+    if s.late_commands.is_some() {
+        return Err(format!(
+            "{}: late_commands: the in-process loop's model of real-time deadline misses; remove it to deploy",
+            s.source
+        ));
     }
+    Ok(s)
 }
 
 /// `spinal node ROLE …`.
