@@ -5,13 +5,17 @@
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED]]]... [--seconds S]
 //!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
-//!  [--speed-weight W] [--from T] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!  [--speed-weight W] [--wsm-weight W] [--from T] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
 //!
 //! `--scenario FILE@GAIT@SPEED` gives that scenario its own footfall target (`trot`, `pace`, `bound`, `pronk`,
 //! `walk_ls`, `walk_ds`, `walk` for either walk) and a target speed, m/s, scored in place of the distance (`--speed-weight` points per m/s
-//! off); either may be `-`. `--from T` measures the pattern and the speed from T s on (past the start).
+//! off); either may be `-`. `--from T` measures the pattern, the speed and the margin from T s on (past the start).
+//! A fourth part, `FILE@GAIT@SPEED@SECONDS`, runs that scenario for its own time instead of `--seconds` (an
+//! experiment over its own window beside a long course); a survivor of any length scores above every fall.
+//! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
+//! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
@@ -22,6 +26,7 @@ use spinal_runner::{Scenario, fallen};
 
 struct Outcome {
     score: f64,
+    min_wsm: f64,
     fell: Option<f64>,
     distance: f64,
     drift: f64,
@@ -64,6 +69,9 @@ struct Target {
     from: f64,
     gait_weight: f64,
     speed_weight: f64,
+    wsm_weight: f64,
+    /// This scenario's own run time, s, if not `--seconds`.
+    seconds: Option<f64>,
 }
 
 /// The footfall patterns a gait name accepts (a sample is scored against the nearest).
@@ -108,7 +116,7 @@ fn evaluate(
         Err(_) => return failed(values),
     };
     let start = lp.plant.ground_truth().position;
-    let steps = (seconds / lp.period).round() as usize;
+    let steps = (target.seconds.unwrap_or(seconds) / lp.period).round() as usize;
     let mut metrics = spinal_runner::metrics::MetricsAccumulator::new(&lp.plant, lp.period);
     let mut fell = None;
     let mut window_start = None;
@@ -133,7 +141,8 @@ fn evaluate(
     let distance = end[0] - start[0];
     let drift = end[1] - start[1];
     // A survivor also pays for its distance from the wanted footfall pattern (LH, RF, RH after LF, cycles).
-    let phases = metrics.finish().phases;
+    let finished = metrics.finish();
+    let phases = finished.phases;
     let speed = window_start.map_or(0.0, |(t0, x0)| {
         (end[0] - x0) / (lp.plant.time() - t0).max(1e-9)
     });
@@ -158,10 +167,14 @@ fn evaluate(
     // Survival first: a fall scores below every survivor however far the survivor is from its targets.
     let score = match fell {
         Some(t) => t - 1e3,
-        None => seconds + travel - 0.5 * drift.abs() - target.gait_weight * pattern_error,
+        None => {
+            seconds + travel - 0.5 * drift.abs() - target.gait_weight * pattern_error
+                + target.wsm_weight * finished.min_wsm
+        }
     };
     Outcome {
         score,
+        min_wsm: finished.min_wsm,
         fell,
         distance,
         drift,
@@ -174,6 +187,7 @@ fn evaluate(
 fn failed(values: Vec<f64>) -> Outcome {
     Outcome {
         score: f64::NEG_INFINITY,
+        min_wsm: f64::NAN,
         fell: Some(0.0),
         distance: 0.0,
         drift: 0.0,
@@ -199,7 +213,7 @@ fn main() {
     };
     // `--scenario` may repeat: a sample's outcome is its worst over the scenarios (robustness, not luck).
     let scenario_args = all("--scenario");
-    let mut scenarios: Vec<(Scenario, Option<&str>, Option<f64>)> = scenario_args
+    let mut scenarios: Vec<(Scenario, Option<&str>, Option<f64>, Option<f64>)> = scenario_args
         .iter()
         .map(|arg| {
             let mut parts = arg.split('@');
@@ -210,11 +224,15 @@ fn main() {
                 .next()
                 .filter(|v| *v != "-")
                 .map(|v| v.parse().expect("@SPEED in m/s"));
-            (scenario, gait, speed)
+            let own = parts
+                .next()
+                .filter(|v| *v != "-")
+                .map(|v| v.parse().expect("@SECONDS"));
+            (scenario, gait, speed, own)
         })
         .collect();
     if scenarios.is_empty() {
-        scenarios.push((Scenario::default_scenario(), None, None));
+        scenarios.push((Scenario::default_scenario(), None, None, None));
     }
     let seconds: f64 = get("--seconds").map_or(6.0, |s| s.parse().unwrap());
     let samples: usize = get("--samples").map_or(200, |s| s.parse().unwrap());
@@ -241,10 +259,11 @@ fn main() {
     // Score points lost per cycle of distance from the wanted pattern (its largest leg error).
     let gait_weight: f64 = get("--gait-weight").map_or(10.0, |s| s.parse().unwrap());
     let speed_weight: f64 = get("--speed-weight").map_or(10.0, |s| s.parse().unwrap());
+    let wsm_weight: f64 = get("--wsm-weight").map_or(0.0, |s| s.parse().unwrap());
     let from: f64 = get("--from").map_or(0.0, |s| s.parse().unwrap());
     let targets: Vec<Target> = scenarios
         .iter()
-        .map(|(_, g, speed)| Target {
+        .map(|(_, g, speed, own)| Target {
             gait: g
                 .or(gait.as_deref())
                 .map(|name| &*Vec::leak(patterns(name))),
@@ -252,6 +271,8 @@ fn main() {
             from,
             gait_weight,
             speed_weight,
+            wsm_weight,
+            seconds: *own,
         })
         .collect();
     let generations: usize = get("--generations").map_or(1, |s| s.parse().unwrap());
@@ -316,7 +337,7 @@ fn main() {
                         let o = scenarios
                             .iter()
                             .zip(&targets)
-                            .map(|((sc, _, _), target)| {
+                            .map(|((sc, _, _, _), target)| {
                                 evaluate(sc, seconds, &sets, &vary, values.clone(), *target)
                             })
                             .min_by(|a, b| a.score.total_cmp(&b.score))
@@ -354,12 +375,13 @@ fn main() {
             })
             .collect();
         println!(
-            "score {:.3} fell {} distance {:+.3} drift {:+.3} speed {:.3} phases {}\n  {}",
+            "score {:.3} fell {} distance {:+.3} drift {:+.3} speed {:.3} min WSM {:.3} phases {}\n  {}",
             o.score,
             o.fell.map_or("never".into(), |t| format!("{t:.2} s")),
             o.distance,
             o.drift,
             o.speed,
+            o.min_wsm,
             o.phases.map_or("-".into(), |p| format!(
                 "{:.2} {:.2} {:.2}",
                 p[0], p[1], p[2]
