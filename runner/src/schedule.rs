@@ -16,6 +16,9 @@
 //! parameters are what the controller uses at t_k, its load and push what the plant carries over [t_k, t_k + h].
 //! A push lasts `duration` rounded to whole control periods (at least one); a later push replaces a running one.
 //!
+//! A scenario's `late_commands` ([`LateCommands`]) belongs here too: which periods' commands miss their deadline,
+//! the in-process model of the real-time deployment's jitter.
+//!
 //! [`ClosedLoop::step`]: crate::ClosedLoop::step
 
 use serde::{Deserialize, Serialize};
@@ -299,7 +302,7 @@ fn one_period() -> u32 {
 
 impl LateCommands {
     /// The key inside `late_commands` at fault and the reason.
-    pub fn check(&self) -> Result<(), EventError> {
+    pub fn check(&self) -> Result<(), (String, String)> {
         if !(0.0..=1.0).contains(&self.fraction) {
             return Err((
                 "fraction".into(),
