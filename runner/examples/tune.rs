@@ -3,7 +3,7 @@
 //! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
-//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED]]]... [--seconds S]
+//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS]]]]... [--seconds S]
 //!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
 //!  [--speed-weight W] [--wsm-weight W] [--from T] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
