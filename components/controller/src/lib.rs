@@ -30,7 +30,7 @@ pub mod params;
 pub mod presets;
 
 use serde::{Deserialize, Serialize};
-use spinal_cpg::{CerebellumState, MatsuokaNetwork};
+use spinal_cpg::{CerebellumState, MatsuokaNetwork, WsmTauState};
 use spinal_msgs::{Attitude, Commands, CpgState, Leg, Reflex, Sensors, UpperLevel};
 use spinal_params::ParamError;
 use spinal_phase::PhaseOscillators;
@@ -41,7 +41,7 @@ pub use params::{ControllerParams, CpgParams, MECHANISMS, UpperLevelParams};
 pub use presets::{PRESETS, preset};
 
 /// Version of [`ControllerState`]'s layout, for adapters that store it.
-pub const STATE_VERSION: u32 = 1;
+pub const STATE_VERSION: u32 = 2;
 
 /// Everything the controller remembers between steps, serializable by value: restoring it resumes a run
 /// bit-identically.
@@ -53,6 +53,8 @@ pub struct ControllerState {
     /// its joint angles, the vestibular attitude and the body schema (`reflex.body_schema`); `None` without a
     /// schema.
     pub wsm: Option<f64>,
+    /// The margin that sets τ = 0.12·WSM, `wsm` through the response's filter.
+    pub wsm_tau: WsmTauState,
     pub vestibular: Vestibular,
     pub network: Option<MatsuokaNetwork>,
     pub cerebellum: CerebellumState,
@@ -110,6 +112,7 @@ impl Controller {
             version: STATE_VERSION,
             upper: p.upper.into(),
             wsm: None,
+            wsm_tau: WsmTauState::default(),
             vestibular: Vestibular::default(),
             network,
             cerebellum: CerebellumState::default(),
@@ -271,9 +274,12 @@ impl Controller {
             st.wsm = reflex
                 .body_schema
                 .map(|b| b.wide_stability_margin(&reflex.geometry, sensors, attitude));
+            let margin = st
+                .wsm_tau
+                .update(&cpg.responses.wsm_tau, cpg.oscillator.tau, st.wsm, dt);
             let tc = cpg
                 .responses
-                .time_constants(&cpg.oscillator, st.wsm, st.cerebellum.factor);
+                .time_constants(&cpg.oscillator, margin, st.cerebellum.factor);
             net.time = sensors.time;
             net.advance(&cpg.oscillator, tc, &cpg.weights, &drive, dt);
             st.cpg = net.state();

@@ -99,6 +99,8 @@ fn responses_off(theta0: f64) -> ResponseParams {
             gain: 0.12,
             tau_min: 0.03,
             tau_max: 0.12,
+            filter_time_constant: 0.0,
+            start_from_tau: false,
         },
         cerebellar_tau: CerebellarTauAdjustment {
             enabled: false,

@@ -14,4 +14,4 @@ pub mod responses;
 
 pub use gait::{Gait, Weights};
 pub use matsuoka::{LegDrive, MatsuokaNetwork, NeuronState, OscillatorParams, TimeConstants};
-pub use responses::{CerebellarTauAdjustment, CerebellumState, ResponseParams};
+pub use responses::{CerebellarTauAdjustment, CerebellumState, ResponseParams, WsmTauState};

@@ -61,6 +61,11 @@ pub struct CorrectiveSteppingResponse {
 
 /// τ = gain·WSM (seed 001 eq. 3), clamped to [tau_min, tau_max] so that a collapsing WSM cannot stop the
 /// integrator; τ' is left as it is, as in the paper.
+///
+/// The paper changes τ "according to the WSM while walking" to trade stability against energy (footnote 6, after
+/// Fukuoka et al. 2003a): an adaptation over strides, while the margin itself swings within every step. The
+/// margin that sets τ may therefore pass through a first-order filter ([`WsmTauState`]); with the defaults
+/// (`filter_time_constant` 0, `start_from_tau` false) it is the margin of this period, as the equation reads.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WsmTau {
@@ -68,6 +73,44 @@ pub struct WsmTau {
     pub gain: f64,
     pub tau_min: f64,
     pub tau_max: f64,
+    /// Time constant of the margin's filter, s; 0: unfiltered. The paper gives none.
+    #[serde(default)]
+    pub filter_time_constant: f64,
+    /// The filter starts at the oscillator's own τ (margin τ/gain) rather than at the first margin, so that the
+    /// standing margin, wider than any while walking, does not set the τ of the first strides.
+    #[serde(default)]
+    pub start_from_tau: bool,
+}
+
+/// The margin that sets τ, remembered between control periods for the filter of [`WsmTau`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct WsmTauState {
+    pub margin: Option<f64>,
+}
+
+impl WsmTauState {
+    /// Feeds this period's margin (`None` or non-finite: the filter holds) and returns the margin that sets τ.
+    /// `tau` is the oscillator's own τ, the filter's start with `start_from_tau`.
+    pub fn update(&mut self, p: &WsmTau, tau: f64, wsm: Option<f64>, dt: f64) -> Option<f64> {
+        let Some(wsm) = wsm.filter(|w| w.is_finite()) else {
+            return self.margin;
+        };
+        self.margin = Some(match self.margin {
+            None if p.start_from_tau => filtered(tau / p.gain, wsm, p.filter_time_constant, dt),
+            None => wsm,
+            Some(m) => filtered(m, wsm, p.filter_time_constant, dt),
+        });
+        self.margin
+    }
+}
+
+/// One step of a first-order lag from `m` toward `wsm`, exact for an input held over `dt`.
+fn filtered(m: f64, wsm: f64, time_constant: f64, dt: f64) -> f64 {
+    if time_constant > 0.0 {
+        m + (wsm - m) * (-(-dt / time_constant).exp_m1())
+    } else {
+        wsm
+    }
 }
 
 /// The cerebellum lengthens the CPG period when the actual stance lags the CPG stance (seed 002 §4.3.2).
@@ -122,6 +165,7 @@ impl ResponseParams {
         k.positive("gain", self.wsm_tau.gain)?;
         k.positive("tau_min", self.wsm_tau.tau_min)?;
         k.positive("tau_max", self.wsm_tau.tau_max)?;
+        k.non_negative("filter_time_constant", self.wsm_tau.filter_time_constant)?;
         k.require(
             "tau_max",
             self.wsm_tau.tau_max >= self.wsm_tau.tau_min,
@@ -180,8 +224,8 @@ impl ResponseParams {
         }
     }
 
-    /// τ and τ' for this period: τ = 0.12·WSM when WSM is given and the response is on, then both scaled by the
-    /// cerebellar factor.
+    /// τ and τ' for this period: τ = 0.12·WSM when WSM (the margin [`WsmTauState::update`] returns) is given and
+    /// the response is on, then both scaled by the cerebellar factor.
     pub fn time_constants(
         &self,
         osc: &OscillatorParams,

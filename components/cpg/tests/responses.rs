@@ -1,7 +1,7 @@
 //! The responses' signs and sizes, against the papers' equations.
 
 use spinal_cpg::responses::*;
-use spinal_cpg::{OscillatorParams, ResponseParams};
+use spinal_cpg::{OscillatorParams, ResponseParams, WsmTauState};
 use spinal_msgs::{Attitude, Leg};
 
 fn all_on() -> ResponseParams {
@@ -29,6 +29,8 @@ fn all_on() -> ResponseParams {
             gain: 0.12,
             tau_min: 0.03,
             tau_max: 0.12,
+            filter_time_constant: 0.0,
+            start_from_tau: false,
         },
         cerebellar_tau: CerebellarTauAdjustment {
             enabled: true,
@@ -158,6 +160,77 @@ fn tau_follows_the_wide_stability_margin_and_the_cerebellum() {
     );
     let tc = p.time_constants(&osc, None, 1.2);
     assert!((tc.tau - 0.072).abs() < 1e-12 && (tc.tau_prime - 0.72).abs() < 1e-12);
+}
+
+#[test]
+fn unfiltered_the_margin_that_sets_tau_is_this_periods() {
+    let p = all_on().wsm_tau;
+    let mut s = WsmTauState::default();
+    for wsm in [0.65, 0.2, 0.5] {
+        assert_eq!(s.update(&p, 0.04, Some(wsm), 0.01), Some(wsm));
+    }
+    assert_eq!(s.update(&p, 0.04, None, 0.01), Some(0.5), "no margin: held");
+    assert_eq!(s.update(&p, 0.04, Some(f64::NAN), 0.01), Some(0.5));
+}
+
+#[test]
+fn the_filtered_margin_lags_the_swings_within_a_step() {
+    let p = WsmTau {
+        filter_time_constant: 0.4,
+        ..all_on().wsm_tau
+    };
+    let dt = 0.001;
+    let mut s = WsmTauState::default();
+    assert_eq!(
+        s.update(&p, 0.04, Some(0.65), dt),
+        Some(0.65),
+        "starts at the first margin"
+    );
+    // One time constant of a held margin 0.3: 1 − 1/e of the way from 0.65.
+    let mut m = None;
+    for _ in 0..400 {
+        m = s.update(&p, 0.04, Some(0.3), dt);
+    }
+    let expected = 0.3 + 0.35 * (-1.0f64).exp();
+    assert!((m.unwrap() - expected).abs() < 1e-9, "{m:?} vs {expected}");
+    // A margin swinging 0.2–0.8 every 0.15 s (a step): the filter settles near the mean, within ±0.05.
+    let mut s = WsmTauState { margin: Some(0.5) };
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..3000 {
+        let wsm = if (k / 75) % 2 == 0 { 0.2 } else { 0.8 };
+        let m = s.update(&p, 0.04, Some(wsm), dt).unwrap();
+        if k >= 2000 {
+            lo = lo.min(m);
+            hi = hi.max(m);
+        }
+    }
+    assert!(lo > 0.45 && hi < 0.55, "filtered margin in [{lo}, {hi}]");
+}
+
+#[test]
+fn started_from_tau_the_standing_margin_does_not_set_tau() {
+    let p = WsmTau {
+        filter_time_constant: 0.4,
+        start_from_tau: true,
+        ..all_on().wsm_tau
+    };
+    let mut s = WsmTauState::default();
+    // τ 0.04 is the margin 0.04/0.12 = 1/3; one period of 1 ms toward the standing 0.65 barely moves it.
+    let m = s.update(&p, 0.04, Some(0.65), 0.001).unwrap();
+    let expected = 1.0 / 3.0 + (0.65 - 1.0 / 3.0) * (1.0 - (-0.0025f64).exp());
+    assert!((m - expected).abs() < 1e-12, "{m} vs {expected}");
+    let osc = OscillatorParams {
+        tau: 0.04,
+        tau_prime: 0.4,
+        beta: 3.0,
+        w_fe: -2.0,
+        max_substep: 0.0005,
+    };
+    let tau = all_on().time_constants(&osc, Some(m), 1.0).tau;
+    assert!(
+        (tau - 0.04).abs() < 1e-4,
+        "τ {tau} starts at the oscillator's own"
+    );
 }
 
 #[test]
