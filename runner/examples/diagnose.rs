@@ -177,6 +177,11 @@ fn main() {
             );
         }
         line += &format!(" x {:+.3}", p.truth.position[0]);
+        // The controller's own WSM and the margin that sets τ = 0.12·WSM (its filter's output), with a body schema.
+        if let Some(wsm) = lp.controller.wsm() {
+            let margin = lp.controller.state().wsm_tau.margin.unwrap_or(f64::NAN);
+            line += &format!(" wsm {wsm:.3} τ-margin {margin:.3}");
+        }
         println!("{line}");
         if forces {
             // Per toe: ground force (x, z) in N and S if slipping; trunk forward velocity and pitch rate.
