@@ -56,6 +56,45 @@ fn restoring_a_saved_state_resumes_bit_identically() {
 }
 
 #[test]
+fn the_filtered_wsm_of_tau_is_saved_with_the_state() {
+    let filtered = || {
+        let mut c = Controller::from_preset("tekken2-trot").unwrap();
+        for (key, value) in [
+            ("cpg.responses.wsm_tau.enabled", "true"),
+            ("cpg.responses.wsm_tau.filter_time_constant", "0.5"),
+            ("cpg.responses.wsm_tau.start_from_tau", "true"),
+        ] {
+            c.set_param(key, value).unwrap();
+        }
+        c
+    };
+    let mut unbroken = filtered();
+    let mut reference = Vec::new();
+    run(&mut unbroken, 0, 3000, Commands::default(), &mut reference);
+
+    let mut first = filtered();
+    let mut resumed = Vec::new();
+    let last = run(&mut first, 0, 1700, Commands::default(), &mut resumed);
+    let margin = first
+        .state()
+        .wsm_tau
+        .margin
+        .expect("a body schema gives a margin");
+    // The filter lags: after 1.7 s from τ/gain it is neither its start nor this period's margin.
+    assert_ne!(Some(margin), first.wsm());
+    assert_ne!(margin, 0.04 / 0.12);
+    let saved = serde_json::to_string(first.state()).unwrap();
+    let mut second = filtered();
+    second
+        .restore(serde_json::from_str(&saved).unwrap())
+        .unwrap();
+    assert_eq!(second.state().wsm_tau.margin, Some(margin));
+    run(&mut second, 1700, 3000, last, &mut resumed);
+    assert_eq!(reference, resumed);
+    assert_eq!(second.state(), unbroken.state());
+}
+
+#[test]
 fn reset_returns_to_the_initial_state() {
     let mut c = Controller::from_preset("patrush-trot").unwrap();
     let initial = c.state().clone();
