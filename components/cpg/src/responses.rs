@@ -62,8 +62,8 @@ pub struct CorrectiveSteppingResponse {
 /// τ = gain·WSM (seed 001 eq. 3), clamped to [tau_min, tau_max] so that a collapsing WSM cannot stop the
 /// integrator; τ' is left as it is, as in the paper.
 ///
-/// The paper changes τ "according to the WSM while walking" to trade stability against energy (footnote 6, after
-/// Fukuoka et al. 2003a): an adaptation over strides, while the margin itself swings within every step. The
+/// The paper changes τ "according to the WSM while walking" to trade stability against energy (seed 001 §3.1,
+/// after Fukuoka et al. 2003a): an adaptation over strides, while the margin itself swings within every step. The
 /// margin that sets τ may therefore pass through a first-order filter ([`WsmTauState`]); with the defaults
 /// (`filter_time_constant` 0, `start_from_tau` false) it is the margin of this period, as the equation reads.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
