@@ -63,9 +63,8 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
     let mut traces = match &args.plots {
         Some(_) => {
             let lp = scenario.build().map_err(|e| e.to_string())?;
-            let periods = (scenario.duration / scenario.control_period).round() as usize;
             Some(spinal_runner::plot::Traces::new(
-                periods,
+                scenario.periods(),
                 4000,
                 spinal_runner::metrics::body_width(&lp.plant),
             ))

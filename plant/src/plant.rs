@@ -370,6 +370,27 @@ impl Plant {
         Ok(())
     }
 
+    /// Holds joint forces given in model joint order (a rig that drives the joints directly, as the
+    /// plant's physics tests do).
+    pub fn hold_joint_forces(&mut self, forces: &[f64]) -> Result<(), InputError> {
+        let n = self.robot.model.joint_count();
+        if forces.len() != n {
+            return Err(InputError {
+                what: "joint forces".into(),
+                reason: format!("need {n} values, got {}", forces.len()),
+            });
+        }
+        if let Some(j) = forces.iter().position(|f| !f.is_finite()) {
+            return Err(InputError {
+                what: format!("joint force '{}'", self.robot.model.joint(j).name),
+                reason: format!("is {}", forces[j]),
+            });
+        }
+        self.now.command.copy_from_slice(forces);
+        self.limit_command();
+        Ok(())
+    }
+
     /// Holds an external force on the trunk's centre of mass, world frame, N, until the next call (zero ends a
     /// push).
     pub fn hold_trunk_force(&mut self, force: [f64; 3]) -> Result<(), InputError> {

@@ -152,7 +152,7 @@ fn evaluate(
             .map(|want| {
                 want.iter()
                     .zip(&have)
-                    .map(|(w, h)| spinal_runner::metrics::cyclic_distance(*w, *h))
+                    .map(|(w, h)| spinal_runner::metrics::phase_distance(*w, *h))
                     .fold(0.0, f64::max)
             })
             .fold(f64::INFINITY, f64::min),

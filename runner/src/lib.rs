@@ -130,7 +130,7 @@ pub fn run(
     mut observe: impl FnMut(Period, &Plant),
 ) -> Result<Summary, RunError> {
     let mut lp = scenario.build()?;
-    let steps = (scenario.duration / scenario.control_period).round() as usize;
+    let steps = scenario.periods();
     let mut metrics = metrics::MetricsAccumulator::new(&lp.plant, scenario.control_period);
     let mut stopped = None;
     for _ in 0..steps {

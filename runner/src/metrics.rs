@@ -136,7 +136,7 @@ pub fn settle_time(history: &[(f64, [f64; 3])]) -> Option<f64> {
         .map(|l| circular_mean(last.iter().map(|(_, p)| p[l])))
         .collect::<Option<_>>()?;
     let in_gait =
-        |p: &[f64; 3]| (0..3).all(|l| cyclic_distance(p[l], fin[l]) <= SETTLED_PHASE_TOLERANCE);
+        |p: &[f64; 3]| (0..3).all(|l| phase_distance(p[l], fin[l]) <= SETTLED_PHASE_TOLERANCE);
     // The settled stretch is the longest tail of strides all in the final gait.
     let first = history
         .iter()
@@ -265,7 +265,7 @@ pub fn gait_label(phases: Option<[f64; 3]>, duty: Option<f64>) -> Gait {
     let (Some([lh, rf, rh]), Some(duty)) = (phases, duty) else {
         return Gait::Unknown;
     };
-    let near = |a: f64, b: f64| cyclic_distance(a, b) < 0.1;
+    let near = |a: f64, b: f64| phase_distance(a, b) < 0.1;
     if near(lh, 0.0) && near(rf, 0.0) && near(rh, 0.0) {
         Gait::Pronk
     } else if near(rf, 0.0) && near(lh, 0.5) && near(rh, 0.5) {
@@ -281,18 +281,16 @@ pub fn gait_label(phases: Option<[f64; 3]>, duty: Option<f64>) -> Gait {
         } else {
             Gait::WalkDs
         }
-    } else if !near(rf, 0.5) && !near(rf, 0.0) && cyclic_distance(rf, 0.0) < 0.3 {
+    } else if !near(rf, 0.5) && !near(rf, 0.0) && phase_distance(rf, 0.0) < 0.3 {
         Gait::Gallop
     } else {
         Gait::Free
     }
 }
 
-/// Distance between two phases on the unit circle, cycles (0..0.5).
-pub fn cyclic_distance(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(1.0);
-    d.min(1.0 - d)
-}
+/// Distance between two phases on the unit circle, cycles (0..0.5): one definition for the CPG's phases and the
+/// feet's.
+pub use spinal_cpg::analysis::phase_distance;
 
 /// Kimura's wide stability margin (seed 001 §2.2), here of the ground truth: its one home is `spinal-wsm`, which
 /// the controller's own estimate shares.
@@ -756,7 +754,7 @@ mod tests {
         assert!(
             (p[0] - 0.5).abs() < 0.01
                 && (p[1] - 0.5).abs() < 0.01
-                && cyclic_distance(p[2], 0.0) < 0.01
+                && phase_distance(p[2], 0.0) < 0.01
         );
         assert!((duty - 0.6).abs() < 0.01 && (d - 50.0).abs() < 1.0);
         assert_eq!(gait_of([0.0, 0.0, 0.5, 0.5], 0.6).0, Gait::Pace);
@@ -815,7 +813,7 @@ mod tests {
             })
             .collect();
         let phase = relative_phase(&lf, &rh, period).unwrap();
-        assert!(cyclic_distance(phase, 0.0) < 0.06, "{phase}");
+        assert!(phase_distance(phase, 0.0) < 0.06, "{phase}");
     }
 
     #[test]

@@ -85,6 +85,11 @@ fn default_period() -> f64 {
 }
 
 impl Scenario {
+    /// The control periods the run has: its duration in whole periods.
+    pub fn periods(&self) -> usize {
+        (self.duration / self.control_period).round() as usize
+    }
+
     pub fn parse(text: &str, source: &str) -> Result<Scenario, ScenarioError> {
         let mut s: Scenario = parse_toml(text, source)?;
         s.source = source.to_string();
@@ -294,8 +299,9 @@ impl Scenario {
     }
 }
 
-/// SplitMix64 of the two seeds: nearby scenario seeds give unrelated fields.
-fn mix(scenario: u64, feature: u64) -> u64 {
+/// SplitMix64 of the two seeds: nearby scenario seeds give unrelated fields (and, for `late_commands`, nearby
+/// periods unrelated draws).
+pub(crate) fn mix(scenario: u64, feature: u64) -> u64 {
     let mut z = scenario
         .wrapping_mul(0x9E37_79B9_7F4A_7C15)
         .wrapping_add(feature);

@@ -320,14 +320,8 @@ impl LateCommands {
         if k < u64::from(self.periods) || self.fraction <= 0.0 {
             return false;
         }
-        // SplitMix64 of (seed, k): a uniform draw in [0, 1) per period, the same on every run.
-        let mut z = self
-            .seed
-            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            .wrapping_add(k.wrapping_mul(0xD1B5_4A32_D192_ED03));
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
+        // A uniform draw in [0, 1) per period, the same on every run.
+        let z = crate::scenario::mix(self.seed, k.wrapping_mul(0xD1B5_4A32_D192_ED03));
         ((z >> 11) as f64 / (1u64 << 53) as f64) < self.fraction
     }
 }

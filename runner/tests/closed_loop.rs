@@ -253,13 +253,13 @@ fn tekken2_trots_over_the_default_course() {
         after_lh(rh)
     );
     assert!(
-        metrics::cyclic_distance(after_lh(rh), 0.5) < 0.1,
+        metrics::phase_distance(after_lh(rh), 0.5) < 0.1,
         "hind legs alternate: RH {:.2} after LH",
         after_lh(rh)
     );
     // The diagonal pairs move together: what makes it a trot, and what the summary says.
     assert!(
-        metrics::cyclic_distance(after_lh(rf), 0.0) < 0.1,
+        metrics::phase_distance(after_lh(rf), 0.0) < 0.1,
         "LH and RF together: RF {:.2} after LH",
         after_lh(rf)
     );

@@ -291,7 +291,10 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
     // Negated so that NaN is refused too.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
     if !(args.common.timeout > 0.0) {
-        return Err("--timeout must be > 0".into());
+        return Err(format!(
+            "--timeout {}: must be a number > 0",
+            args.common.timeout
+        ));
     }
     let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
     if let Some(file) = &args.common.credentials {

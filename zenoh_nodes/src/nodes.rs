@@ -595,10 +595,6 @@ fn recv(rx: &Receiver<Input>, setup: &NodeSetup, node: &str, what: &str) -> Resu
     })
 }
 
-fn periods(s: &Scenario) -> u64 {
-    (s.duration / s.control_period).round() as u64
-}
-
 /// The plant node. Lock-step: apply the plant's half of the events due at t_k (loads, pushes; the controller-side
 /// nodes apply the other half), publish `Sensors_k`, wait for `Commands_k`, hold them over [t_k, t_k + h], publish
 /// the state at t_k + h. Real time: the same on the wall clock, holding the newest commands at each period's
@@ -641,7 +637,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     alive.extend(setup.wait_for.iter().map(String::as_str));
     wait_peers(&session, setup, NODE, Token::Alive, &alive, false)?;
     wait_peers(&session, setup, NODE, Token::Ready, &ready, false)?;
-    let steps = periods(&setup.scenario);
+    let steps = setup.scenario.periods() as u64;
     log(
         NODE,
         &format!(

@@ -43,6 +43,9 @@ pub use presets::{PRESETS, preset};
 /// Version of [`ControllerState`]'s layout, for adapters that store it.
 pub const STATE_VERSION: u32 = 2;
 
+/// Why a parameter change that would swap a Matsuoka controller for a phase-oscillator one (or back) is refused.
+const KIND_CHANGE: &str = "the kind of controller (Matsuoka network or phase oscillators) cannot change mid-run: its state is of that kind";
+
 /// Everything the controller remembers between steps, serializable by value: restoring it resumes a run
 /// bit-identically.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -131,13 +134,8 @@ impl Controller {
     pub fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
         let mut params = self.params.clone();
         params.set(key, value)?;
-        if params.cpg.is_some() != self.params.cpg.is_some()
-            || params.phase.is_some() != self.params.phase.is_some()
-        {
-            return Err(ParamError::new(
-                key,
-                "the kind of controller cannot change mid-run",
-            ));
+        if !self.same_kind(&params) {
+            return Err(ParamError::new(key, KIND_CHANGE));
         }
         self.params = params;
         Ok(())
@@ -153,14 +151,17 @@ impl Controller {
     /// `cpg.initial` only set the start: they have no effect here.
     pub fn set_params(&mut self, params: ControllerParams) -> Result<(), ParamError> {
         params.validate()?;
-        if params.cpg.is_some() != self.params.cpg.is_some() {
-            return Err(ParamError::new(
-                "cpg",
-                "the new parameters are of a different kind of preset than the running controller",
-            ));
+        if !self.same_kind(&params) {
+            return Err(ParamError::new("cpg", KIND_CHANGE));
         }
         self.params = params;
         Ok(())
+    }
+
+    /// Whether `params` are of this controller's kind (Matsuoka network or phase oscillators), which its state is.
+    fn same_kind(&self, params: &ControllerParams) -> bool {
+        params.cpg.is_some() == self.params.cpg.is_some()
+            && params.phase.is_some() == self.params.phase.is_some()
     }
 
     pub fn set_upper_level(&mut self, upper: UpperLevel) {

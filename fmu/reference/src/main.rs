@@ -57,7 +57,7 @@ fn run() -> Result<(), String> {
         s.duration = d;
     }
     let mut lp = s.build().map_err(|e| e.to_string())?;
-    let steps = (s.duration / s.control_period).round() as usize;
+    let steps = s.periods();
     let sensors = sensor_variables(Causality::Output);
     let torques = torque_variables(Causality::Output);
     let mut w: Box<dyn Write> = match &out {
