@@ -661,6 +661,8 @@ fn tekken2_walk() -> ControllerParams {
         },
         hip_c_target: -1.1161, // tuned; paper −1.0
         hip_c_gain: SpeedGain {
+            // Not in effect: with `SpeedCommand::StanceGain` the reflex layer puts G5 (`upper.speed`) here each
+            // period, so searches that varied it changed nothing (3 and 12 run identically, components/README.md).
             constant: 7.6792, // tuned; paper G5 = 1.5–3.0 as the speed command, see `upper.speed`
             per_speed: 1.0,
         },
@@ -761,7 +763,7 @@ fn tekken2_trot() -> ControllerParams {
         girdle.knee_c_target = knee_c_target; // tuned
         girdle.knee_c_gain = knee_c_gain; // tuned
         girdle.hip_c_target = hip_c_target; // tuned
-        girdle.hip_c_gain.constant = 6.4594; // tuned
+        girdle.hip_c_gain.constant = 6.4594; // tuned, but not in effect: G5 (`upper.speed`) replaces it
         girdle.hip_a_factor = 0.8983; // tuned
         girdle.hip_a_gain = 11.7349; // tuned
         girdle.hip_b_target = -0.0484; // tuned
