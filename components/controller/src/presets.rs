@@ -662,7 +662,8 @@ fn tekken2_walk() -> ControllerParams {
         hip_c_target: -1.1161, // tuned; paper −1.0
         hip_c_gain: SpeedGain {
             // Not in effect: with `SpeedCommand::StanceGain` the reflex layer puts G5 (`upper.speed`) here each
-            // period, so searches that varied it changed nothing (3 and 12 run identically, components/README.md).
+            // period, so searches that varied it changed nothing (on tekken2-trot 3 and 12 run identically,
+            // components/README.md, "What sets Tekken2's cycle").
             constant: 7.6792, // tuned; paper G5 = 1.5–3.0 as the speed command, see `upper.speed`
             per_speed: 1.0,
         },
