@@ -168,7 +168,24 @@ impl ControllerParams {
     /// `cpg.initial[0].u_e`, `cpg.weights.w[1][0]`) to `value`, a TOML value (`20`, `-0.7`, `true`, `"text"`).
     /// The value must have the parameter's type (an integer is taken for a float); the whole table is validated
     /// as a loaded file is. On error nothing changes.
+    /// A key the preset's speed command overwrites every period is refused, naming `upper.speed` instead: a
+    /// search that varied it would vary nothing.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        if let Some(sd) = self.reflex.as_ref().and_then(|r| r.spring_damper.as_ref())
+            && let Some(field) = sd.speed_command.replaced_key()
+            && ["fore", "hind"]
+                .iter()
+                .any(|g| key == format!("reflex.spring_damper.{g}.{field}"))
+        {
+            return Err(ParamError::new(
+                key,
+                format!(
+                    "replaced every period by upper.speed (reflex.spring_damper.speed_command = {}); set upper.speed",
+                    toml::Value::try_from(sd.speed_command)
+                        .map_or_else(|_| "?".into(), |v| v.to_string())
+                ),
+            ));
+        }
         let new = toml::from_str::<toml::Table>(&format!("value = {value}"))
             .ok()
             .and_then(|mut t| t.remove("value"))

@@ -661,10 +661,10 @@ fn tekken2_walk() -> ControllerParams {
         },
         hip_c_target: -1.1161, // tuned; paper −1.0
         hip_c_gain: SpeedGain {
-            // Not in effect: with `SpeedCommand::StanceGain` the reflex layer puts G5 (`upper.speed`) here each
-            // period, so searches that varied it changed nothing (on tekken2-trot 3 and 12 run identically,
-            // components/README.md, "What sets Tekken2's cycle").
-            constant: 7.6792, // tuned; paper G5 = 1.5–3.0 as the speed command, see `upper.speed`
+            // G5: under `SpeedCommand::StanceGain` the reflex layer puts `upper.speed` here every period (and
+            // `ControllerParams::set` refuses this key). Earlier searches that varied it varied nothing: it held a
+            // dead 7.68, and 3 or 12 run identically (components/README.md, "What sets Tekken2's cycle").
+            constant: 2.9097,
             per_speed: 1.0,
         },
         knee_ab_gain: 6.2299,  // tuned; paper 7.0 (G6)
@@ -764,7 +764,7 @@ fn tekken2_trot() -> ControllerParams {
         girdle.knee_c_target = knee_c_target; // tuned
         girdle.knee_c_gain = knee_c_gain; // tuned
         girdle.hip_c_target = hip_c_target; // tuned
-        girdle.hip_c_gain.constant = 6.4594; // tuned, but not in effect: G5 (`upper.speed`) replaces it
+        girdle.hip_c_gain.constant = p.upper.speed; // G5, as the speed command puts it
         girdle.hip_a_factor = 0.8983; // tuned
         girdle.hip_a_gain = 11.7349; // tuned
         girdle.hip_b_target = -0.0484; // tuned

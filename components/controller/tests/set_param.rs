@@ -63,6 +63,12 @@ fn bad_keys_and_values_are_refused_by_name_and_reason() {
             "inside a value",
         ),
         ("", "1", "no such parameter"),
+        // Tekken2's speed command (G5) overwrites the stance hip gain every period.
+        (
+            "reflex.spring_damper.hind.hip_c_gain.constant",
+            "12",
+            "set upper.speed",
+        ),
     ];
     for (key, value, reason) in cases {
         let e = c.set_param(key, value).unwrap_err();
@@ -74,4 +80,21 @@ fn bad_keys_and_values_are_refused_by_name_and_reason() {
         assert!(e.to_string().contains(reason), "{key}={value}: {e}");
         assert_eq!(c.params(), &before, "{key}={value} changed the parameters");
     }
+}
+
+#[test]
+fn the_speed_commanded_key_is_refused_only_under_its_own_speed_command() {
+    // Tekken's θ_stance command replaces the stance hip target, not the gain; Patrush has no spring-damper.
+    let mut tekken = Controller::from_preset("tekken-walk").unwrap();
+    let e = tekken
+        .set_param("reflex.spring_damper.fore.hip_c_target", "-0.9")
+        .unwrap_err();
+    assert!(e.to_string().contains("theta_stance"), "{e}");
+    tekken
+        .set_param("reflex.spring_damper.fore.hip_c_gain.constant", "5")
+        .unwrap();
+    let mut tekken2 = tekken2();
+    tekken2
+        .set_param("reflex.spring_damper.fore.hip_c_target", "-1.0")
+        .unwrap();
 }

@@ -62,6 +62,18 @@ pub enum SpeedCommand {
     None,
 }
 
+impl SpeedCommand {
+    /// The girdle parameter (as its key under `spring_damper.fore`/`.hind`) that `UpperLevel::speed` replaces
+    /// every control period, so a value given there has no effect.
+    pub const fn replaced_key(self) -> Option<&'static str> {
+        match self {
+            SpeedCommand::ThetaStance => Some("hip_c_target"),
+            SpeedCommand::StanceGain => Some("hip_c_gain.constant"),
+            SpeedCommand::None => None,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SpringDamperParams {
