@@ -318,6 +318,8 @@ fn patrush_trot() -> ControllerParams {
 fn patrush_running(name: &str, gait: Gait) -> ControllerParams {
     // (hip torque gain, u0, Feed gain, Feed θ0, knee PD gain in both phases, knee D gain)
     let (hip_gain, u0, feed_gain, theta0, knee_gain, knee_d_gain) = match gait {
+        // tuned on the whole run: from 1 s on these sit on the hind knees and do not pronk (E4's why); no gain set
+        // searched since entrains the CPG above its own 0.30 s (components/README.md, "E4 revisited").
         Gait::Pronk => (0.604, 0.92, 0.905, -0.09, 13.36, 0.257), // tuned
         _ => (2.25, 0.874, 1.447, 0.308, 9.87, 0.346),            // tuned
     };
