@@ -50,7 +50,7 @@ fn main() {
     let endpoint = vec![format!("tcp/127.0.0.1:{}", args.port)];
 
     let pong = session(&endpoint, &[]);
-    let back = nodes::publisher(&pong, "bench/pong".into()).unwrap();
+    let back = nodes::publisher(&pong, "bench/pong".into(), nodes::Carries::Loop).unwrap();
     let _echo = pong
         .declare_subscriber("bench/ping")
         .callback(move |s| back.put(s.payload().clone()).wait().unwrap())
@@ -58,7 +58,7 @@ fn main() {
         .unwrap();
 
     let ping = session(&[], &endpoint);
-    let out = nodes::publisher(&ping, "bench/ping".into()).unwrap();
+    let out = nodes::publisher(&ping, "bench/ping".into(), nodes::Carries::Loop).unwrap();
     let (tx, rx) = channel();
     let _returns = ping
         .declare_subscriber("bench/pong")

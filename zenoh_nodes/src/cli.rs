@@ -85,6 +85,11 @@ pub struct Common {
     /// Real time: the safe posture's damping, N m s/rad (tekken2-trot's D gain).
     #[arg(long, default_value_t = 0.25)]
     pub safe_kd: f64,
+    /// Real time: the niceness the recorder's working thread yields to (0 to 19; 0 keeps the others' priority).
+    /// The recorder is off the control loop, and its work (restoring the plant's state, writing the trace) would
+    /// otherwise take the CPU from the loop's nodes; it catches up when they wait.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(i32).range(0..=19))]
+    pub recorder_nice: i32,
     /// A file of `user:password` lines: the node authenticates as the user named like itself (the secured set,
     /// zenoh_config/secure/).
     #[arg(long)]
@@ -315,6 +320,7 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
         wait_for: args.common.wait_for.clone(),
         combined: args.common.combined,
         mode: args.common.mode,
+        recorder_nice: args.common.recorder_nice,
         watchdog: nodes::Watchdog {
             stale_after: Duration::from_secs_f64(args.common.stale_after),
             kp: args.common.safe_kp,
@@ -390,6 +396,7 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
     }
     if role == Role::Recorder {
         a.extend(["--out".into(), launch.out.display().to_string()]);
+        a.extend(["--recorder-nice".into(), c.recorder_nice.to_string()]);
     }
     a
 }

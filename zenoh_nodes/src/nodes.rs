@@ -7,14 +7,14 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, TryRecvError, channel};
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
-use zenoh::qos::CongestionControl;
+use zenoh::qos::{CongestionControl, Priority};
 use zenoh::query::{Query, Queryable};
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
@@ -40,6 +40,8 @@ pub struct NodeSetup {
     /// The controller runs as one node (`controller`) instead of the vestibular, cpg and reflex stages.
     pub combined: bool,
     pub mode: Mode,
+    /// Real time: the niceness of the recorder's working thread (`--recorder-nice`).
+    pub recorder_nice: i32,
     pub watchdog: Watchdog,
 }
 
@@ -107,14 +109,39 @@ fn open(setup: &NodeSetup, node: &str) -> Result<Session, String> {
     Ok(session)
 }
 
-/// A reliable publisher that blocks rather than drops when the link is congested (lock-step must lose nothing).
-pub fn publisher(session: &Session, key: String) -> Result<Publisher<'static>, String> {
-    session
+/// What a publisher carries, which sets how its messages travel. Every publisher is reliable and blocks rather
+/// than drops when the link is congested (lock-step must lose nothing); none of this changes what arrives or in
+/// what order per key, so lock-step is unaffected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Carries {
+    /// A message on the control loop's critical path, every period (sensors, attitude, cpg output, the reflex's
+    /// feedback, commands): express, so zenoh sends it at once instead of holding it for a batch (with batching
+    /// the transmit task may back off on a timer of 1 ms resolution, the whole control period), and at the
+    /// real-time priority, so on a shared link it goes ahead of the recorder's traffic.
+    Loop,
+    /// Every period but off the critical path, for the recorder (the plant's state; the combined node's attitude
+    /// and cpg output): express too, at the default data priority, behind the loop's messages.
+    Record,
+    /// Now and then (events, parameter changes): zenoh's defaults.
+    Occasional,
+}
+
+/// A publisher of `key` for what it carries.
+pub fn publisher(
+    session: &Session,
+    key: String,
+    carries: Carries,
+) -> Result<Publisher<'static>, String> {
+    let p = session
         .declare_publisher(key)
         .congestion_control(CongestionControl::Block)
-        .encoding(Encoding::APPLICATION_JSON)
-        .wait()
-        .map_err(err)
+        .encoding(Encoding::APPLICATION_JSON);
+    let p = match carries {
+        Carries::Loop => p.express(true).priority(Priority::RealTime),
+        Carries::Record => p.express(true),
+        Carries::Occasional => p,
+    };
+    p.wait().map_err(err)
 }
 
 /// The subscriptions feeding a node's queue, the queue's sender (for queries) and its receiver.
@@ -340,8 +367,8 @@ impl<'a> Stage<'a> {
         })
     }
 
-    fn publisher(&self, key: String) -> Result<Publisher<'static>, String> {
-        publisher(&self.session, key)
+    fn publisher(&self, key: String, carries: Carries) -> Result<Publisher<'static>, String> {
+        publisher(&self.session, key, carries)
     }
 
     /// Announces the node, then reads its inputs until the plant's end-of-run event: parameter queries and
@@ -355,8 +382,17 @@ impl<'a> Stage<'a> {
         let presence = announce(&self.session, setup, node)?;
         let mut decoder = Decoder::new(node);
         let events = setup.keys.events();
+        let mut queued = std::collections::VecDeque::new();
         loop {
-            let (key, bytes) = match recv(&self.rx, setup, node, "inputs")? {
+            if queued.is_empty() {
+                queued.push_back(recv(&self.rx, setup, node, "inputs")?);
+                if setup.mode == Mode::Realtime {
+                    queued.extend(self.rx.try_iter());
+                    newest_inputs_only(&mut queued, &[&events, &self.params.changed]);
+                }
+            }
+            let input = queued.pop_front().expect("one input at least");
+            let (key, bytes) = match input {
                 Input::Query(query) => {
                     self.params.answer(&query, &mut self.controller.controller);
                     continue;
@@ -381,6 +417,25 @@ impl<'a> Stage<'a> {
         drop(presence);
         self.session.close().wait().map_err(err)
     }
+}
+
+/// Real time: of the samples a node has not read yet, only the newest of each input key (a key's samples arrive
+/// in order: one publisher, reliable), so a node that fell behind (descheduled on a busy machine) decodes one
+/// sample per key and answers the newest period at once, instead of working through periods the plant is done
+/// with and lagging by ever more. Queries and the samples of `every_one` (events, parameter changes) all stay.
+fn newest_inputs_only(queued: &mut std::collections::VecDeque<Input>, every_one: &[&String]) {
+    let mut seen = BTreeSet::new();
+    let mut kept: Vec<Input> = Vec::with_capacity(queued.len());
+    while let Some(input) = queued.pop_back() {
+        let keep = match &input {
+            Input::Sample(key, _) => every_one.contains(&key) || seen.insert(key.clone()),
+            Input::Query(_) => true,
+        };
+        if keep {
+            kept.push(input);
+        }
+    }
+    queued.extend(kept.into_iter().rev());
 }
 
 /// A controller-side node's controller with the controller's half of the scenario's events: every node applies
@@ -450,7 +505,11 @@ impl Parameters {
             );
         }
         let changed_pub = if authority {
-            Some(publisher(session, k_.parameters_changed())?)
+            Some(publisher(
+                session,
+                k_.parameters_changed(),
+                Carries::Occasional,
+            )?)
         } else {
             None
         };
@@ -611,9 +670,9 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let k_ = &setup.keys;
     let session = open(setup, NODE)?;
     let out = PlantOutputs {
-        sensors: publisher(&session, k_.sensors())?,
-        state: publisher(&session, k_.plant_state())?,
-        events: publisher(&session, k_.events())?,
+        sensors: publisher(&session, k_.sensors(), Carries::Loop)?,
+        state: publisher(&session, k_.plant_state(), Carries::Record)?,
+        events: publisher(&session, k_.events(), Carries::Occasional)?,
         robot: k_.robot.clone(),
     };
     let (_subs, _tx, rx) = subscribe(&session, &[k_.commands()])?;
@@ -960,12 +1019,19 @@ fn plant_realtime(
                 &out.sensors,
                 &Envelope::new(schema::SENSORS, robot, k, &sensors),
             )?;
+            // Until the deadline, and past it (a plant that overran) whatever has arrived: a plant catching up
+            // after a stall still holds the newest commands there are, not those of before the stall.
             loop {
                 let now = Instant::now();
-                if now >= deadline {
-                    break;
-                }
-                match rx.recv_timeout(deadline - now) {
+                let input = if now >= deadline {
+                    rx.try_recv().map_err(|e| match e {
+                        TryRecvError::Empty => RecvTimeoutError::Timeout,
+                        TryRecvError::Disconnected => RecvTimeoutError::Disconnected,
+                    })
+                } else {
+                    rx.recv_timeout(deadline - now)
+                };
+                match input {
                     Ok(Input::Sample(key, bytes)) => {
                         if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
                         {
@@ -1048,7 +1114,7 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
     let stage = Stage::open(setup, keys::VESTIBULAR, &[k_.sensors()])?;
-    let attitude_pub = stage.publisher(k_.attitude())?;
+    let attitude_pub = stage.publisher(k_.attitude(), Carries::Loop)?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
@@ -1078,7 +1144,7 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let k_ = &setup.keys;
     let inputs = [k_.sensors(), k_.attitude(), k_.feedback()];
     let stage = Stage::open(setup, keys::CPG, &inputs)?;
-    let cpg_pub = stage.publisher(k_.cpg())?;
+    let cpg_pub = stage.publisher(k_.cpg(), Carries::Loop)?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
     let initial = stage.controller.controller.reflex_feedback();
@@ -1133,8 +1199,8 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
     let k_ = &setup.keys;
     let inputs = [k_.sensors(), k_.attitude(), k_.cpg()];
     let stage = Stage::open(setup, keys::REFLEX, &inputs)?;
-    let feedback_pub = stage.publisher(k_.feedback())?;
-    let commands_pub = stage.publisher(k_.commands())?;
+    let feedback_pub = stage.publisher(k_.feedback(), Carries::Loop)?;
+    let commands_pub = stage.publisher(k_.commands(), Carries::Loop)?;
     let mut periods: Gather<ReflexInputs> = Gather::new(setup.mode);
     let robot = &k_.robot;
     stage.serve(|d, controller, key, bytes| {
@@ -1173,9 +1239,9 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
     let k_ = &setup.keys;
     let stage = Stage::open(setup, keys::CONTROLLER, &[k_.sensors()])?;
-    let attitude_pub = stage.publisher(k_.attitude())?;
-    let cpg_pub = stage.publisher(k_.cpg())?;
-    let commands_pub = stage.publisher(k_.commands())?;
+    let commands_pub = stage.publisher(k_.commands(), Carries::Loop)?;
+    let attitude_pub = stage.publisher(k_.attitude(), Carries::Record)?;
+    let cpg_pub = stage.publisher(k_.cpg(), Carries::Record)?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     let robot = &k_.robot;
     stage.serve(|d, controller, key, bytes| {
@@ -1183,6 +1249,11 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
         while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
             let controller = controller.at(k)?;
             let commands = controller.step(&sensors, h);
+            // The commands first: the plant waits for them; attitude and cpg output are for the recorder.
+            put(
+                &commands_pub,
+                &Envelope::new(schema::COMMANDS, robot, k, &commands),
+            )?;
             // The stage output as the cpg node would send it: the reflex stage marks exactly the raised legs.
             let out = CpgOutput {
                 cpg: *controller.cpg_state(),
@@ -1195,10 +1266,6 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
                 &Envelope::new(schema::ATTITUDE, robot, k, controller.attitude()),
             )?;
             put(&cpg_pub, &Envelope::new(schema::CPG, robot, k, out))?;
-            put(
-                &commands_pub,
-                &Envelope::new(schema::COMMANDS, robot, k, &commands),
-            )?;
         }
         Ok(())
     })
@@ -1236,6 +1303,9 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     ];
     let (_subs, _tx, rx) = subscribe(&session, &topics)?;
     let presence = announce(&session, setup, NODE)?;
+    if setup.mode == Mode::Realtime {
+        yield_to_the_loop(NODE, setup.recorder_nice);
+    }
     let mut decoder = Decoder::new(NODE);
     let mut periods: Gather<Partial> = Gather::new(setup.mode);
     let mut end = None;
@@ -1310,9 +1380,76 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// Lowers the calling thread's priority to niceness `nice`: in real time the recorder's own work waits for the
+/// control loop's nodes. Only this thread: zenoh's receiving threads, started with the session, keep theirs, so the
+/// recorder still drains its links at once (a reader that lags would fill the plant's blocking transmit queue and
+/// stall the loop); its queue holds what it has not recorded yet.
+#[cfg(unix)]
+fn yield_to_the_loop(node: &str, nice: i32) {
+    if nice == 0 {
+        return;
+    }
+    // On Linux, PRIO_PROCESS with id 0 is the calling thread. Raising one's own niceness needs no privilege.
+    // SAFETY: setpriority reads no memory of ours.
+    let failed = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, nice) } != 0;
+    if failed {
+        log(
+            node,
+            &format!(
+                "cannot lower the priority to niceness {nice}: {}",
+                std::io::Error::last_os_error()
+            ),
+        );
+    } else {
+        log(
+            node,
+            &format!("working at niceness {nice}, below the control loop"),
+        );
+    }
+}
+
+#[cfg(not(unix))]
+fn yield_to_the_loop(node: &str, nice: i32) {
+    if nice != 0 {
+        log(
+            node,
+            "no niceness on this platform: the recorder works at the loop's priority",
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A backlog of two periods' sensors and attitudes with an event and a parameter change between them: the
+    /// newest sample of each input key is kept, every event and change too, in arrival order.
+    #[test]
+    fn a_backlog_keeps_the_newest_sample_of_each_input_and_every_event() {
+        let sample =
+            |key: &str, payload: &str| Input::Sample(key.into(), payload.as_bytes().to_vec());
+        let (events, changed) = ("events".to_string(), "changed".to_string());
+        let mut queued: std::collections::VecDeque<Input> = [
+            sample("sensors", "s1"),
+            sample("events", "e1"),
+            sample("attitude", "a1"),
+            sample("changed", "c1"),
+            sample("sensors", "s2"),
+            sample("events", "e2"),
+            sample("attitude", "a2"),
+            sample("changed", "c2"),
+        ]
+        .into();
+        newest_inputs_only(&mut queued, &[&events, &changed]);
+        let left: Vec<String> = queued
+            .iter()
+            .map(|i| match i {
+                Input::Sample(_, b) => String::from_utf8_lossy(b).into_owned(),
+                Input::Query(_) => "query".into(),
+            })
+            .collect();
+        assert_eq!(left, ["e1", "c1", "s2", "e2", "a2", "c2"]);
+    }
 
     /// Latencies of 1, 2, …, 100 × 100 µs (made from instants, no clock read): the median is the 50th, the 99th
     /// percentile the 99th, each to its 5 µs bin; a repeated or unmatched period's commands count nothing, and a

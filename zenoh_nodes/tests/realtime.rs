@@ -50,6 +50,7 @@ fn realtime_deployment(
             stale_after,
             safe_kp: 30.0,
             safe_kd: 0.25,
+            recorder_nice: 10,
             credentials: None,
             tls: None,
         },
