@@ -39,6 +39,10 @@ struct Args {
     /// to compare with: it must know the variants' arguments (the `*-default` variants pass none).
     #[arg(long)]
     exe: Option<PathBuf>,
+    /// An older build of the node binary: adds the variants `split-before` and `combined-before`, that binary with
+    /// its own configs and defaults, measured in turns with the others.
+    #[arg(long)]
+    before: Option<PathBuf>,
     /// Print the variants and exit.
     #[arg(long)]
     list: bool,
@@ -63,6 +67,8 @@ struct Variant {
     env: Vec<(&'static str, &'static str)>,
     /// More arguments of `spinal launch`.
     args: Vec<&'static str>,
+    /// Another node binary than the default one.
+    exe: Option<PathBuf>,
 }
 
 /// `qos/publication` overwrites of the per-period topics.
@@ -94,6 +100,7 @@ fn variants() -> Vec<Variant> {
         config,
         env,
         args,
+        exe: None,
     };
     let no_nice = || vec!["--recorder-nice", "0"];
     vec![
@@ -188,6 +195,10 @@ struct Run {
     p99: f64,
     max: f64,
     distance: f64,
+    /// When the trunk first touched the ground, s (NaN: never).
+    down: f64,
+    /// Periods in the safe posture (the watchdog's).
+    safe: f64,
     cpu: f64,
     load: f64,
     ok: bool,
@@ -298,20 +309,26 @@ fn run(exe: &Path, dir: &Path, scenario: &Path, v: &Variant, port: u16) -> Run {
         r.p50 = after(report, "p50 ").unwrap_or(f64::NAN);
         r.p99 = after(report, "p99 ").unwrap_or(f64::NAN);
         r.max = after(report, "ms, max ").unwrap_or(f64::NAN);
+        r.safe = report
+            .split_once(" periods in the safe posture")
+            .and_then(|(head, _)| head.rsplit(' ').next()?.parse().ok())
+            .unwrap_or(f64::NAN);
     }
-    r.distance = match spinal_trace::read_trace(&out) {
-        Ok((trace, _)) => {
-            let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.0];
-            match (truth.first(), truth.last()) {
-                (Some(a), Some(b)) => {
-                    b.1["position"][0].as_f64().unwrap_or(f64::NAN)
-                        - a.1["position"][0].as_f64().unwrap_or(f64::NAN)
-                }
-                _ => f64::NAN,
-            }
+    if let Ok((trace, _)) = spinal_trace::read_trace(&out) {
+        let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.0];
+        let x = |t: &serde_json::Value| t["position"][0].as_f64().unwrap_or(f64::NAN);
+        if let (Some(a), Some(b)) = (truth.first(), truth.last()) {
+            r.distance = x(&b.1) - x(&a.1);
         }
-        Err(_) => f64::NAN,
-    };
+        r.down = truth
+            .iter()
+            .find(|(_, t)| t["body_touches_ground"] == true)
+            .and_then(|(_, t)| t["time"].as_f64())
+            .unwrap_or(f64::NAN);
+    } else {
+        r.distance = f64::NAN;
+        r.down = f64::NAN;
+    }
     if !r.ok {
         let tail: Vec<&str> = log.lines().rev().take(6).collect();
         eprintln!("  {} failed ({}): {:?}", v.name, output.status, tail);
@@ -336,7 +353,27 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let args = Args::parse();
-    let all = variants();
+    let mut all = variants();
+    if let Some(before) = &args.before {
+        for (name, what, combined) in [
+            ("split-before", "split, the older binary as it was", false),
+            (
+                "combined-before",
+                "combined, the older binary as it was",
+                true,
+            ),
+        ] {
+            all.push(Variant {
+                name,
+                what,
+                combined,
+                config: vec![],
+                env: vec![],
+                args: vec![],
+                exe: Some(before.clone()),
+            });
+        }
+    }
     if args.list {
         for v in &all {
             println!("{:26} {}", v.name, v.what);
@@ -394,10 +431,10 @@ fn main() {
         for (i, v) in chosen.iter().enumerate() {
             // A port range per variant and round: a slow-closing socket of the last run is never in the way.
             let port = args.port + ((round * chosen.len() + i) * 8) as u16;
-            let r = run(&exe, &dir, &scenario, v, port);
+            let r = run(v.exe.as_ref().unwrap_or(&exe), &dir, &scenario, v, port);
             println!(
-                "{:26} run {}: late {:5.1} %  p50 {:6.3}  p99 {:7.3}  max {:7.3}  distance {:6.3}  CPU {:5.2} s  \
-                 load {:4.2}{}",
+                "{:26} run {}: late {:5.1} %  p50 {:6.3}  p99 {:7.3}  max {:7.3}  distance {:6.3}  down {:4.2}  safe \
+                 {:4}  CPU {:5.2} s  load {:4.2}{}",
                 v.name,
                 round + 1,
                 r.late,
@@ -405,6 +442,8 @@ fn main() {
                 r.p99,
                 r.max,
                 r.distance,
+                r.down,
+                r.safe,
                 r.cpu,
                 r.load,
                 if r.ok { "" } else { "  FAILED" }

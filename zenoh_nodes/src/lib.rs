@@ -20,7 +20,10 @@
 //!
 //! **Real time** (`--mode realtime`): the plant steps on the wall clock, period k starting at k h after step 0;
 //! it publishes `Sensors_k`, takes commands as they arrive until the period's deadline and holds the newest. The
-//! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped).
+//! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped; a node
+//! that fell behind decodes only the newest unread sample of each input). The loop's per-period messages are
+//! express at zenoh's real-time priority (`nodes::Carries`), and the recorder's working thread yields to the
+//! loop's nodes (`--recorder-nice`).
 //! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing).
 //! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods
 //! (two real-time deployments on 2 cores: every period late), the simulated closed loop can diverge, and the
