@@ -279,13 +279,15 @@ fn run(exe: &Path, dir: &Path, scenario: &Path, v: &Variant, port: u16) -> Run {
     .arg(scenario)
     .arg("--out")
     .arg(&out)
-    .arg("--config")
-    .arg(&config)
     .envs(v.env.iter().copied())
     .stdout(Stdio::null())
     .stderr(Stdio::piped());
     if v.combined {
         c.arg("--combined");
+    }
+    // An older binary runs with the peer config built into it.
+    if v.exe.is_none() {
+        c.arg("--config").arg(&config);
     }
     c.args(&v.args);
     let load = loadavg();

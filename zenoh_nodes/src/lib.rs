@@ -24,7 +24,8 @@
 //! that fell behind decodes only the newest unread sample of each input). The loop's per-period messages are
 //! express at zenoh's real-time priority (`nodes::Carries`), and the recorder's working thread yields to the
 //! loop's nodes (`--recorder-nice`).
-//! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing).
+//! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing, and
+//! so are those a node skipped to catch up).
 //! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods
 //! (two real-time deployments on 2 cores: every period late), the simulated closed loop can diverge, and the
 //! plant then stops the run with the divergence's joint and reason.

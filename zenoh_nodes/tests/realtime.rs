@@ -134,9 +134,10 @@ fn number_after(text: &str, label: &str) -> Option<f64> {
 /// in-process loop but for rare one-period delays, and the in-process model of misses (`late_commands`,
 /// runner/README.md) still walks over 1 m in 5 s with a quarter of the periods one period late. With more late
 /// periods the walk is the machine's, not the code's: on this 2-core machine shared with other builds (load
-/// average 8–10) the split deployment had 38–92 % of its periods late (sensors to commands p50 0.75–4 ms, p99
-/// 3–49 ms) and the same build walked anywhere from −0.39 to 1.77 m in 5 s; idle, 74.8 % late, 1.695 m. One
-/// period's delay in most periods, in bursts of several, is a perturbation this trot survives or not by its
+/// average 5.6–9.4) the split deployment as it is had 65 %, 30 % and 82 % of its periods late in three runs
+/// (sensors to commands p50 0.7–1.8 ms, p99 3–13 ms) and walked 0.06, 1.93 and −0.39 m in 5 s; the combined one,
+/// 17–63 % late, 1.39, 0.49 and 0.20 m; idle, the split one 74.8 % late and 1.695 m. A delay of one period in many
+/// periods, in bursts of several, is a perturbation this trot survives or not by its
 /// margins (it falls at 11.4 s in process even without any). `examples/realtime_latency.rs` measures it.
 #[test]
 fn realtime_deployment_walks_and_reports_its_deadline_misses() {
