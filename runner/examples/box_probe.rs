@@ -1,0 +1,117 @@
+//! Replays one contact sphere against the terrain's solids internal step by internal step: which face of which box
+//! it meets, its centre's depth inside the box, speed, normal and tangential force, and the leg's toe switch.
+//! Written to see why Patrush's right hind toe jams in E2's box (plant/src/terrain.rs, `sphere_vs_box`).
+//!
+//! `cargo run --release -p spinal-runner --example box_probe -- --scenario scenarios/experiments/E02.toml
+//!  [--contact rh_toe] [--from 1.0] [--to 1.5] [--every 1] [--set KEY=VALUE]...`
+//!
+//! `--every N` prints every N-th internal step (default every one while the sphere touches a solid).
+
+use spinal_runner::Scenario;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let get = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1).cloned())
+    };
+    let path = get("--scenario").expect("--scenario FILE");
+    let mut scenario = Scenario::load(std::path::Path::new(&path)).expect("scenario");
+    for (i, a) in args.iter().enumerate() {
+        if a == "--set" {
+            let o = spinal_runner::Override::parse(&args[i + 1]).expect("--set KEY=VALUE");
+            scenario.set(&o).expect("--set");
+        }
+    }
+    let name = get("--contact").unwrap_or_else(|| "rh_toe".into());
+    let from: f64 = get("--from").map_or(1.0, |s| s.parse().unwrap());
+    let to: f64 = get("--to").map_or(1.5, |s| s.parse().unwrap());
+    let every: usize = get("--every").map_or(1, |s| s.parse().unwrap());
+    let mut lp = scenario.build().expect("build");
+    let k = lp
+        .plant
+        .robot()
+        .contacts
+        .iter()
+        .position(|c| c.name == name)
+        .expect("--contact names a contact sphere");
+    let sphere = lp.plant.robot().contacts[k].clone();
+    let material = lp.plant.terrain().spec.material;
+    println!(
+        "material: k {} N/m, λ {} s/m, μ {}, k_t {} N/m, c_t {} N s/m; internal step {} s",
+        material.stiffness,
+        material.damping,
+        material.friction,
+        material.tangential_stiffness,
+        material.tangential_damping,
+        lp.plant.config().internal_step
+    );
+    let boxes: Vec<_> = lp.plant.terrain().boxes().collect();
+    let h = lp.plant.config().internal_step;
+    let substeps = (lp.period / h).ceil() as usize;
+    println!(
+        "t        centre x,z (mm)      v x,z (m/s)   inside: gap to faces -x,+x,+z (mm)  normal        depth mm  Fn N     Ft N    slip toe"
+    );
+    let mut n = 0usize;
+    while lp.plant.time() < to {
+        let t_k = (lp.plant.time() / lp.period).round() as u64;
+        lp.schedule
+            .apply_due(t_k, lp.period, &mut lp.plant, &mut lp.controller)
+            .expect("events");
+        let sensors = lp.plant.sensors();
+        let commands = lp.controller.step(&sensors, lp.period);
+        lp.plant.hold_commands(&commands).expect("commands");
+        let toe = sensors.legs[sphere.leg.expect("a leg's sphere") as usize].toe_contact;
+        for _ in 0..substeps {
+            if let Err(e) = lp.plant.advance(lp.period / substeps as f64) {
+                println!("stopped: {e}");
+                return;
+            }
+            let t = lp.plant.time();
+            if t < from {
+                continue;
+            }
+            let pose = &lp.plant.kinematics().pose[sphere.body];
+            let center = pose.point_to_world(&sphere.position);
+            let near = boxes.iter().find(|(lo, hi)| {
+                (0..3)
+                    .all(|i| center[i] > lo[i] - sphere.radius && center[i] < hi[i] + sphere.radius)
+            });
+            let Some((lo, hi)) = near else { continue };
+            n += 1;
+            if n % every != 0 {
+                continue;
+            }
+            let c = &lp.plant.contacts()[k];
+            let v = lp.plant.kinematics().point_velocity(sphere.body, &center);
+            let inside = (0..3).all(|i| center[i] > lo[i] && center[i] < hi[i]);
+            let gaps = if inside {
+                format!(
+                    "in {:5.1} {:5.1} {:5.1}",
+                    (center.x - lo.x) * 1e3,
+                    (hi.x - center.x) * 1e3,
+                    (hi.z - center.z) * 1e3
+                )
+            } else {
+                "out".to_string()
+            };
+            let tangential = c.force - c.normal * c.force.dot(&c.normal);
+            println!(
+                "{t:.4}  {:7.1} {:6.1}   {:6.3} {:6.3}   {gaps:28}  {:5.2} {:5.2} {:5.2}  {:6.2}  {:7.1}  {:6.1}  {}  {}",
+                center.x * 1e3,
+                center.z * 1e3,
+                v.x,
+                v.z,
+                c.normal.x,
+                c.normal.y,
+                c.normal.z,
+                c.depth * 1e3,
+                c.normal_force,
+                tangential.norm(),
+                if c.slipping { "s" } else { "-" },
+                if toe { "T" } else { "-" },
+            );
+        }
+    }
+}
