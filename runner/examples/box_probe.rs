@@ -5,7 +5,9 @@
 //! `cargo run --release -p spinal-runner --example box_probe -- --scenario scenarios/experiments/E02.toml
 //!  [--contact rh_toe] [--from 1.0] [--to 1.5] [--every 1] [--set KEY=VALUE]...`
 //!
-//! `--every N` prints every N-th internal step (default every one while the sphere touches a solid).
+//! `--every N` prints every N-th internal step (default every one while the sphere touches a solid). `--swings`
+//! prints instead, for every foot sphere, each flight from lift-off to touchdown with its centre's highest point
+//! (how high the swing carries the toe, against the box's height).
 
 use spinal_runner::Scenario;
 
@@ -50,9 +52,17 @@ fn main() {
     let boxes: Vec<_> = lp.plant.terrain().boxes().collect();
     let h = lp.plant.config().internal_step;
     let substeps = (lp.period / h).ceil() as usize;
-    println!(
-        "t        centre x,z (mm)      v x,z (m/s)   inside: gap to faces -x,+x,+z (mm)  normal        depth mm  Fn N     Ft N    slip toe"
-    );
+    if !args.iter().any(|a| a == "--swings") {
+        println!(
+            "t        centre x,z (mm)      v x,z (m/s)   inside: gap to faces -x,+x,+z (mm)  normal        depth mm  Fn N     Ft N    slip toe"
+        );
+    }
+    let swings = args.iter().any(|a| a == "--swings");
+    let feet: Vec<usize> = (0..lp.plant.robot().contacts.len())
+        .filter(|&i| lp.plant.robot().contacts[i].role == spinal_plant::robot::ContactRole::Foot)
+        .collect();
+    // Per foot sphere: lift-off time and the highest centre (z, x) since.
+    let mut flight: Vec<Option<(f64, f64, f64)>> = vec![None; feet.len()];
     let mut n = 0usize;
     while lp.plant.time() < to {
         let t_k = (lp.plant.time() / lp.period).round() as u64;
@@ -69,6 +79,33 @@ fn main() {
                 return;
             }
             let t = lp.plant.time();
+            if swings {
+                for (j, &i) in feet.iter().enumerate() {
+                    let c = &lp.plant.robot().contacts[i];
+                    let p = lp.plant.kinematics().pose[c.body].point_to_world(&c.position);
+                    let active = lp.plant.contacts()[i].active;
+                    match (&mut flight[j], active) {
+                        (None, false) => flight[j] = Some((t, p.z, p.x)),
+                        (Some(f), false) if p.z > f.1 => (f.1, f.2) = (p.z, p.x),
+                        (Some(f), true) => {
+                            if t >= from && t - f.0 > 0.02 {
+                                println!(
+                                    "{:7} {:.3}..{:.3} s  peak centre {:5.1} mm at x {:6.3} m, lands at x {:6.3} m",
+                                    c.name,
+                                    f.0,
+                                    t,
+                                    f.1 * 1e3,
+                                    f.2,
+                                    p.x
+                                );
+                            }
+                            flight[j] = None;
+                        }
+                        _ => {}
+                    }
+                }
+                continue;
+            }
             if t < from {
                 continue;
             }
