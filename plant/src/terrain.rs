@@ -522,25 +522,8 @@ impl Terrain {
         h
     }
 
-    /// The deepest overlap of a sphere with the terrain, if any, for a sphere with no contact history (a solid
-    /// whose inside holds the centre is left through its nearest face).
+    /// The deepest overlap of a sphere with the terrain, if any.
     pub fn touch(&self, center: &Vector3<f64>, radius: f64) -> Option<Touch> {
-        self.touch_from(center, radius, None).0
-    }
-
-    /// The overlap of a sphere with the terrain, and the face to keep for its next query. `entry` is the face
-    /// by which the sphere's centre entered a solid (or would, while it is still outside): a centre inside a box
-    /// is pushed back out through that face, not through whichever face is nearest, so a toe that sank deep into
-    /// a box's front below its top is pushed back out of the front (the nearest face of a box standing on the
-    /// ground would be its bottom, and the toe was pushed down through the ground), and a toe deep in a thin
-    /// box's top stays on top. The plant keeps it per contact sphere like the stick anchor and forgets it when
-    /// the contact ends; `None` falls back to the nearest face.
-    pub fn touch_from(
-        &self,
-        center: &Vector3<f64>,
-        radius: f64,
-        entry: Option<Face>,
-    ) -> (Option<Touch>, Option<Face>) {
         let mut best: Option<Touch> = None;
         let mut offer = |t: Touch| {
             if t.depth > 0.0 && best.is_none_or(|b| t.depth > b.depth) {
@@ -596,22 +579,9 @@ impl Terrain {
                 }
             }
         }
-        // Solids: the deepest one. Its face and the ground meet at the foot of a box standing on the ground: a
-        // sphere touching both is pushed out of both at once, like the riser's corner above (two solids, such as a
-        // low HC tile's top against its higher neighbour's riser, still give the deeper one only). Taking only the deeper let the two take turns: a toe held against a box's face at ground level
-        // was pushed up by the ground in one step and back by the face in the next, with the face absent every
-        // other step, and it worked its way 10 mm into the face until its centre was inside.
-        let mut solid: Option<(Touch, Face)> = None;
+        offer(ground);
         for s in self.nearby_solids(center) {
-            let (t, face) = sphere_vs_box(center, radius, s, entry);
-            if t.depth > 0.0 && solid.is_none_or(|(b, _)| t.depth > b.depth) {
-                solid = Some((t, face));
-            }
-        }
-        match solid {
-            Some((t, _)) if ground.depth > 0.0 => offer(out_of_both(&ground, &t)),
-            Some((t, _)) => offer(t),
-            None => offer(ground),
+            offer(sphere_vs_box(center, radius, s));
         }
         for b in &self.pebble_buckets {
             for id in b.near(center.x, center.y) {
@@ -626,9 +596,7 @@ impl Terrain {
                 }
             }
         }
-        // The face to remember is the touched solid's (none once the sphere is clear of every solid: its centre
-        // meets the next one from outside, which sets the face anew).
-        (best, solid.map(|(_, face)| face))
+        best
     }
 
     fn nearby_solids<'a>(
@@ -675,105 +643,31 @@ fn sphere_vs_point(
     }
 }
 
-/// A face of an axis-aligned box, named by its outward normal: what a contact sphere remembers of the face its
-/// centre entered by.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Face {
-    MinX,
-    MaxX,
-    MinY,
-    MaxY,
-    MinZ,
-    MaxZ,
-}
-
-impl Face {
-    const ALL: [Face; 6] = [
-        Face::MinX,
-        Face::MaxX,
-        Face::MinY,
-        Face::MaxY,
-        Face::MinZ,
-        Face::MaxZ,
+fn sphere_vs_box(center: &Vector3<f64>, radius: f64, s: &Solid) -> Touch {
+    let closest = Vector3::new(
+        center.x.clamp(s.min.x, s.max.x),
+        center.y.clamp(s.min.y, s.max.y),
+        center.z.clamp(s.min.z, s.max.z),
+    );
+    if closest != *center {
+        return sphere_vs_point(center, radius, &closest, &Vector3::z());
+    }
+    // The centre is inside: push out through the nearest face.
+    let faces = [
+        (center.x - s.min.x, -Vector3::x()),
+        (s.max.x - center.x, Vector3::x()),
+        (center.y - s.min.y, -Vector3::y()),
+        (s.max.y - center.y, Vector3::y()),
+        (center.z - s.min.z, -Vector3::z()),
+        (s.max.z - center.z, Vector3::z()),
     ];
-
-    fn normal(self) -> Vector3<f64> {
-        match self {
-            Face::MinX => -Vector3::x(),
-            Face::MaxX => Vector3::x(),
-            Face::MinY => -Vector3::y(),
-            Face::MaxY => Vector3::y(),
-            Face::MinZ => -Vector3::z(),
-            Face::MaxZ => Vector3::z(),
-        }
-    }
-
-    /// How far a point lies outside this face's plane (negative: on the solid's side).
-    fn outside(self, p: &Vector3<f64>, s: &Solid) -> f64 {
-        match self {
-            Face::MinX => s.min.x - p.x,
-            Face::MaxX => p.x - s.max.x,
-            Face::MinY => s.min.y - p.y,
-            Face::MaxY => p.y - s.max.y,
-            Face::MinZ => s.min.z - p.z,
-            Face::MaxZ => p.z - s.max.z,
-        }
-    }
-}
-
-/// A sphere against a box, and the face its centre is (or would be) inside by. While the centre is outside, the
-/// closest point of the box (a face, an edge or a corner) gives the touch, and the face whose plane the centre
-/// is farthest beyond is the one it would cross last on its way in: that is the entry face. Once the centre is
-/// inside, it goes back out through `entry` (the nearest face when there is none).
-fn sphere_vs_box(
-    center: &Vector3<f64>,
-    radius: f64,
-    s: &Solid,
-    entry: Option<Face>,
-) -> (Touch, Face) {
-    let (beyond, outside) = Face::ALL
+    let (gap, normal) = faces
         .into_iter()
-        .map(|f| (f, f.outside(center, s)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
         .expect("six faces");
-    if outside > 0.0 {
-        let closest = Vector3::new(
-            center.x.clamp(s.min.x, s.max.x),
-            center.y.clamp(s.min.y, s.max.y),
-            center.z.clamp(s.min.z, s.max.z),
-        );
-        return (
-            sphere_vs_point(center, radius, &closest, &beyond.normal()),
-            beyond,
-        );
-    }
-    // Inside: `beyond` is the nearest face (the least negative distance).
-    let face = entry.unwrap_or(beyond);
-    (
-        Touch {
-            depth: radius - face.outside(center, s),
-            normal: face.normal(),
-        },
-        face,
-    )
-}
-
-/// The least translation that takes a sphere out of two overlaps at once, each taken as the half-space behind its
-/// surface: v with v·n₁ ≥ δ₁ and v·n₂ ≥ δ₂. The deeper alone when it also frees the other (surfaces near
-/// parallel, or the other barely touched); otherwise both bind, and at right angles v is the sum of the two.
-fn out_of_both(a: &Touch, b: &Touch) -> Touch {
-    let (deep, other) = if a.depth >= b.depth { (a, b) } else { (b, a) };
-    let c = deep.normal.dot(&other.normal);
-    if deep.depth * c >= other.depth || 1.0 - c * c < 1e-9 {
-        return *deep;
-    }
-    let det = 1.0 - c * c;
-    let v = deep.normal * ((deep.depth - c * other.depth) / det)
-        + other.normal * ((other.depth - c * deep.depth) / det);
     Touch {
-        depth: v.norm(),
-        normal: v.normalize(),
+        depth: radius + gap,
+        normal,
     }
 }
 
@@ -881,98 +775,6 @@ mod tests {
         );
         let top = t.touch(&Vector3::new(1.0, 0.0, 0.025), 0.01).unwrap();
         assert!((top.normal - Vector3::z()).norm() < 1e-12 && (top.depth - 0.005).abs() < 1e-12);
-    }
-
-    /// E2's box: 30 mm tall, standing on the ground, its front face at x = 0.35.
-    fn e2_box() -> Terrain {
-        terrain(vec![Feature::Box {
-            center: [0.375, 0.0, 0.015],
-            size: [0.05, 0.2, 0.03],
-        }])
-    }
-
-    /// Drives a sphere along a path, carrying the face from query to query as the plant does.
-    fn drive(t: &Terrain, path: &[Vector3<f64>], radius: f64) -> Vec<Option<Touch>> {
-        let mut entry = None;
-        path.iter()
-            .map(|c| {
-                let (touch, face) = t.touch_from(c, radius, entry);
-                entry = face;
-                touch
-            })
-            .collect()
-    }
-
-    #[test]
-    fn a_toe_driven_into_a_box_face_below_its_top_is_pushed_back_out_of_the_front() {
-        let t = e2_box();
-        // At mid-height and 12 mm above the ground (clear of it), from 5 mm before touching to 30 mm into the
-        // face: the centre ends 20 mm inside, where the top (15 mm) or the bottom (12 mm) is nearer than the front.
-        for z in [0.015, 0.012] {
-            let path: Vec<_> = (0..=35)
-                .map(|i| Vector3::new(0.335 + 0.001 * i as f64, 0.0, z))
-                .collect();
-            for (c, touch) in path.iter().zip(drive(&t, &path, 0.01)) {
-                let Some(touch) = touch else {
-                    assert!(c.x < 0.34, "touching from 0.34 on: {c}");
-                    continue;
-                };
-                assert!(
-                    (touch.normal + Vector3::x()).norm() < 1e-12,
-                    "out of the front at {c}: {touch:?}"
-                );
-                assert!((touch.depth - (c.x - 0.34)).abs() < 1e-12, "{touch:?}");
-            }
-        }
-        // Without a history (a sphere placed there), the same centre 2 mm above the bottom leaves downward: the
-        // nearest face, what the plant did before it kept the entry face.
-        let (placed, _) = t.touch_from(&Vector3::new(0.36, 0.0, 0.002), 0.01, None);
-        assert_eq!(placed.unwrap().normal, -Vector3::z());
-    }
-
-    #[test]
-    fn a_toe_coming_down_on_a_box_top_stays_on_top_even_when_deep() {
-        let t = e2_box();
-        // Straight down onto the middle of the top, to 25 mm below it: the centre passes the box's mid-height at
-        // 15 mm, where the bottom becomes the nearest face.
-        let path: Vec<_> = (0..=40)
-            .map(|i| Vector3::new(0.375, 0.0, 0.045 - 0.001 * i as f64))
-            .collect();
-        for (c, touch) in path.iter().zip(drive(&t, &path, 0.01)) {
-            let Some(touch) = touch else {
-                assert!(c.z > 0.04 - 1e-12, "touching from 40 mm down: {c}");
-                continue;
-            };
-            assert_eq!(touch.normal, Vector3::z(), "at {c}");
-            assert!((touch.depth - (0.04 - c.z)).abs() < 1e-12, "{touch:?}");
-        }
-    }
-
-    #[test]
-    fn a_toe_at_the_foot_of_a_box_is_held_by_ground_and_face_together() {
-        let t = e2_box();
-        // 3 mm into the face and 2 mm into the ground: out of both at once, as at a step's riser.
-        let (touch, face) = t.touch_from(&Vector3::new(0.343, 0.0, 0.008), 0.01, None);
-        let touch = touch.unwrap();
-        let way_out = Vector3::new(-0.003, 0.0, 0.002);
-        assert!(
-            (touch.normal - way_out.normalize()).norm() < 1e-12,
-            "{touch:?}"
-        );
-        assert!((touch.depth - way_out.norm()).abs() < 1e-12, "{touch:?}");
-        assert_eq!(face, Some(Face::MinX));
-        // Clear of the ground, the face alone; clear of the box, the ground alone (and no face to remember).
-        let (touch, _) = t.touch_from(&Vector3::new(0.343, 0.0, 0.012), 0.01, None);
-        assert!((touch.unwrap().normal + Vector3::x()).norm() < 1e-12);
-        let (touch, face) = t.touch_from(&Vector3::new(0.3, 0.0, 0.008), 0.01, None);
-        assert_eq!(touch.unwrap().normal, Vector3::z());
-        assert_eq!(face, None);
-        // On the top's front edge (a convex corner) nothing is added: one point, as before.
-        let (touch, _) = t.touch_from(&Vector3::new(0.345, 0.0, 0.035), 0.01, None);
-        let d = Vector3::new(-0.005, 0.0, 0.005);
-        let touch = touch.unwrap();
-        assert!((touch.normal - d.normalize()).norm() < 1e-12, "{touch:?}");
-        assert!((touch.depth - (0.01 - d.norm())).abs() < 1e-12);
     }
 
     #[test]
