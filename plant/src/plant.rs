@@ -157,6 +157,8 @@ pub struct GroundTruth {
     pub feet: [[f64; 3]; 4],
     /// A trunk contact sphere touches the ground.
     pub body_touches_ground: bool,
+    /// A knee contact sphere touches the ground: the robot kneels, which toe-contact figures cannot see.
+    pub knee_touches_ground: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -752,12 +754,13 @@ impl Plant {
                 slipping: f.slipping,
             })
             .collect();
-        let body_touches_ground = self
-            .robot
-            .contacts
-            .iter()
-            .zip(&self.contacts)
-            .any(|(c, f)| c.role == ContactRole::Body && f.active);
+        let touches = |role: ContactRole| {
+            self.robot
+                .contacts
+                .iter()
+                .zip(&self.contacts)
+                .any(|(c, f)| c.role == role && f.active)
+        };
         let mut feet = [[0.0; 3]; 4];
         for c in self
             .robot
@@ -780,7 +783,8 @@ impl Plant {
             potential_energy: gravitational_energy(model, &self.kin, &self.gravity) + springs,
             contacts,
             feet,
-            body_touches_ground,
+            body_touches_ground: touches(ContactRole::Body),
+            knee_touches_ground: touches(ContactRole::Knee),
         }
     }
 }

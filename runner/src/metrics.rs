@@ -363,6 +363,9 @@ pub struct RunMetrics {
     pub heave: Option<f64>,
     /// Toe switch closings (a toe meeting an obstacle) while not fallen.
     pub stumbles: usize,
+    /// Share of the periods before a fall with a knee contact sphere on the ground: a robot resting on its knees
+    /// still shows toe contacts, strides and flights, so the gait figures alone cannot tell it from one that runs.
+    pub knee_ground_share: f64,
     /// Mean horizontal speed of feet while their switch is closed, m/s.
     pub stance_slip: f64,
     /// Mean lag between the CPG's stance onset and the foot's touchdown, over the legs, s ([`stance_lag`]).
@@ -469,6 +472,9 @@ pub const FIGURES: &[(&str, ReadFigure)] = &[
     ("max_roll", |m| Figure::Number(Some(m.max_roll))),
     ("heave", |m| Figure::Number(m.heave)),
     ("stumbles", |m| Figure::Number(Some(m.stumbles as f64))),
+    ("knee_ground_share", |m| {
+        Figure::Number(Some(m.knee_ground_share))
+    }),
     ("stance_slip", |m| Figure::Number(Some(m.stance_slip))),
     ("stance_lag", |m| Figure::Number(m.stance_lag)),
     ("cpg_period", |m| Figure::Number(m.cpg_period)),
@@ -507,6 +513,8 @@ pub struct MetricsAccumulator {
     max_pitch: f64,
     max_roll: f64,
     stumbles: usize,
+    /// Periods before a fall with a knee on the ground, and all periods before a fall.
+    kneeling: (usize, usize),
     toes: [bool; 4],
     slip_distance: f64,
     slip_time: f64,
@@ -557,6 +565,7 @@ impl MetricsAccumulator {
             max_pitch: 0.0,
             max_roll: 0.0,
             stumbles: 0,
+            kneeling: (0, 0),
             toes: [false; 4],
             slip_distance: 0.0,
             slip_time: 0.0,
@@ -609,6 +618,8 @@ impl MetricsAccumulator {
             }
             let toes = p.sensors.legs.map(|l| l.toe_contact);
             self.stumbles += (0..4).filter(|&l| toes[l] && !self.toes[l]).count();
+            self.kneeling.0 += usize::from(p.truth.knee_touches_ground);
+            self.kneeling.1 += 1;
             self.toes = toes;
         }
         if let Some((before, was)) = self.previous_feet {
@@ -701,6 +712,7 @@ impl MetricsAccumulator {
             max_pitch: self.max_pitch,
             max_roll: self.max_roll,
             stumbles: self.stumbles,
+            knee_ground_share: self.kneeling.0 as f64 / self.kneeling.1.max(1) as f64,
             stance_slip: if self.slip_time > 0.0 {
                 self.slip_distance / self.slip_time
             } else {
@@ -905,6 +917,7 @@ mod tests {
                 contacts: vec![],
                 feet,
                 body_touches_ground: false,
+                knee_touches_ground: false,
             },
         }
     }
@@ -992,6 +1005,30 @@ mod tests {
             "{r:?}"
         );
         assert!((r.mean_wsm.unwrap() - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn kneeling_counts_the_periods_with_a_knee_down_until_the_fall() {
+        let feet = [
+            [0.2, 0.1, 0.0],
+            [-0.2, 0.1, 0.0],
+            [0.2, -0.1, 0.0],
+            [-0.2, -0.1, 0.0],
+        ];
+        let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
+        // Knees down in 2 of the first 4 periods; the trunk is down from the fifth, and what follows is not counted.
+        for (k, knee) in [true, false, false, true, true, true]
+            .into_iter()
+            .enumerate()
+        {
+            let mut p = period_at(k as f64 * 1e-3, 0.0, 0.0, feet, [true; 4]);
+            p.truth.knee_touches_ground = knee;
+            p.truth.body_touches_ground = k >= 4;
+            m.add(&p);
+        }
+        let r = m.finish();
+        assert_eq!(r.fell_at, Some(4e-3));
+        assert!((r.knee_ground_share - 0.5).abs() < 1e-12, "{r:?}");
     }
 
     #[test]
