@@ -6,7 +6,8 @@
 //! hip roll angles, a PD servo on each.
 //!
 //! The paper's leg is rigid (0.16 m, no knee); servo 1 swings it along the body axis, servo 2 across it (App. A.2).
-//! So the swing abducts the leg, lifting the foot by L − sqrt(L² − A²) = 0.028 m and carrying it 0.09 m outward,
+//! So the swing abducts the leg, lifting the foot by L − sqrt(L² − A²) and carrying it 0.09 m outward (L the reach
+//! from the hip axes to the foot pad's centre, 0.15 m: 0.030 m; the paper's point foot 0.16 m down would lift 0.028 m),
 //! and the stance draws the foot 0.03 m in under the body: a leg that presses its foot inward pushes the trunk
 //! toward its own side, which is how a leg's stance shifts load between the others (the physical interlimb
 //! communication the paper is about).
@@ -41,7 +42,9 @@ pub struct PhaseParams {
     pub stance_amplitude: f64,
     /// B: fore–aft amplitude, m.
     pub stride_amplitude: f64,
-    /// Nominal hip-to-foot length, m.
+    /// The rigid leg's reach from the hip axes to the centre of its round foot pad, m. The point of the pad on the
+    /// ground lies straight below that centre whatever the leg's tilt, so this, not the hip-to-sole length, puts
+    /// the foot at App. B's (X, Y).
     pub leg_length: f64,
     pub initial_phase: [f64; 4],
     /// Hip pitch servo (servo 1), N m/rad and N m s/rad.
@@ -71,7 +74,10 @@ impl PhaseParams {
             swing_amplitude: 0.09,
             stance_amplitude: 0.03,
             stride_amplitude: 0.04,
-            leg_length: 0.16,
+            // The paper's leg is 0.16 m (§2), hip to sole; robots/owaki puts the 0.01 m foot sphere's centre 0.15 m
+            // from the hip axes. With 0.16 here the feet reached only 15/16 of App. B's target (Y 0.084 m at A =
+            // 0.09 m, X 0.0375 m at B = 0.04 m) and the swing lifted the foot 25.9 mm, not the 30.0 mm of Y = A.
+            leg_length: 0.15,
             initial_phase: [0.0; 4],
             // KRS-HV position servos, stiff: a leg must carry its foot out and in against the load on it. At the
             // 4.5 N m/rad of the prismatic-leg model the rolled legs lagged their targets by 0.1 rad; the two
@@ -297,21 +303,22 @@ mod tests {
         assert!((ys - 0.09).abs() < 1e-12 && y0.abs() < 1e-12);
         assert!((yst + 0.03).abs() < 1e-12 && xst.abs() < 1e-12);
         assert!(xs.abs() < 1e-12);
-        // Mid-swing the leg abducts by asin(0.09 / 0.16): toe left for a left leg, right for a right one…
+        // Mid-swing the leg abducts by asin(A / L) (0.64 rad): toe left for a left leg, right for a right one…
         let (pitch, roll) = p.inverse_kinematics(Leg::LF, xs, ys);
         assert!(pitch.abs() < 1e-12);
-        assert!((roll - (0.09f64 / 0.16).asin()).abs() < 1e-12, "{roll}");
+        let l = p.leg_length;
+        assert!((roll - (0.09 / l).asin()).abs() < 1e-12, "{roll}");
         let (_, roll_right) = p.inverse_kinematics(Leg::RH, xs, ys);
         assert_eq!(roll_right, -roll);
         // …and mid-stance it adducts, the foot under the body.
         let (_, roll) = p.inverse_kinematics(Leg::LH, xst, yst);
-        assert!((roll + (0.03f64 / 0.16).asin()).abs() < 1e-12, "{roll}");
-        // Fore–aft the leg pitches: the foot 0.04 m ahead is asin(0.04 / 0.16) forward.
+        assert!((roll + (0.03 / l).asin()).abs() < 1e-12, "{roll}");
+        // Fore–aft the leg pitches: the foot 0.04 m ahead is asin(0.04 / L) forward.
         let (pitch, roll) = p.inverse_kinematics(Leg::RF, 0.04, 0.0);
-        assert!((pitch - 0.25f64.asin()).abs() < 1e-12 && roll == 0.0);
+        assert!((pitch - (0.04 / l).asin()).abs() < 1e-12 && roll == 0.0);
         let (pitch, _) = p.inverse_kinematics(Leg::LF, -0.04, 0.09);
         assert!(
-            pitch < -0.25f64.asin(),
+            pitch < -(0.04 / l).asin(),
             "an abducted leg pitches further for the same X"
         );
     }
@@ -337,7 +344,7 @@ mod tests {
                     (side * y - out).abs() < 1e-12,
                     "{leg:?} φ={phi}: y {y} vs {out}"
                 );
-                assert!(fz < -0.12, "the foot stays below the hip: {fz}");
+                assert!(fz < -0.1, "the foot stays below the hip: {fz}");
             }
         }
     }
