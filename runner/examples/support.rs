@@ -47,6 +47,13 @@ fn main() {
                 .expect("a key of the scenario or the controller");
         }
     }
+    // App. B's swing: Y = A sin φ at the leg's reach, for the commanded hip roll beside the achieved one.
+    let phase = scenario
+        .controller_params()
+        .expect("the scenario's controller")
+        .phase
+        .expect("a phase-oscillator preset (owaki-walk)");
+    let swing_roll = |phi: f64| (phase.swing_amplitude * phi.sin() / phase.leg_length).asin();
     let mut legs: [LegStats; 4] = Default::default();
     let mut feet_down = [0usize; 5];
     let mut pairs = std::collections::BTreeMap::<String, usize>::new();
@@ -242,7 +249,7 @@ fn main() {
         onsets[0], onsets[1], onsets[2], onsets[3]
     );
     println!(
-        "swing by sixths of φ: on the ground %, toe height mm, hip roll outward rad (owaki-walk's target, A = 0.09 m, L = 0.16 m), trunk roll dropping the hip rad, hip height mm"
+        "swing by sixths of φ: on the ground %, toe height mm, hip roll outward rad (App. B's target), trunk roll dropping the hip rad, hip height mm"
     );
     for (k, b) in swing_bins.iter().enumerate() {
         let n = b.0.max(1) as f64;
@@ -253,7 +260,7 @@ fn main() {
             pct(b.1, b.0),
             1e3 * b.2 / n,
             b.3 / n,
-            (0.09 * phi.sin() / 0.16).asin(),
+            swing_roll(phi),
             b.4 / n,
             1e3 * b.5 / n
         );

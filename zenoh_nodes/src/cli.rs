@@ -75,7 +75,7 @@ pub struct Common {
     /// The controller as one node (`controller`) instead of the vestibular, cpg and reflex nodes.
     #[arg(long)]
     pub combined: bool,
-    /// Real time: the plant's watchdog takes over when the newest commands are older than this, s.
+    /// Real time: the plant's watchdog takes over when the newest commands answer sensors older than this, s.
     #[arg(long, default_value_t = 0.1)]
     pub stale_after: f64,
     /// Real time: the safe posture's stiffness toward the standing pose, N m/rad. As stiff as tekken2-trot's stance

@@ -54,7 +54,9 @@ pub enum Mode {
 }
 
 /// The real-time plant's watchdog: when the newest commands are older than `stale_after`, or a controller-side
-/// node's liveliness token is gone, the joints are held by a damped PD at the robot's standing pose.
+/// node's liveliness token is gone, the joints are held by a damped PD at the robot's standing pose. Commands are
+/// as old as the sensors they answer (the start of their period), not as their arrival: a controller that keeps
+/// answering, but ever further behind, is as stale as one that stopped.
 #[derive(Clone, Copy, Debug)]
 pub struct Watchdog {
     pub stale_after: Duration,
@@ -995,8 +997,8 @@ fn plant_realtime(
     let w = setup.watchdog;
     let mut report = RealtimeReport::default();
     let mut latencies = Latencies::new();
-    // The newest commands: their period and when they arrived.
-    let mut newest: Option<(u64, Commands, Instant)> = None;
+    // The newest commands and the period they answer.
+    let mut newest: Option<(u64, Commands)> = None;
     let mut safe = false;
     let start = Instant::now();
     let (done, stopped) = 'run: {
@@ -1035,10 +1037,9 @@ fn plant_realtime(
                     Ok(Input::Sample(key, bytes)) => {
                         if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
                         {
-                            let arrived = Instant::now();
-                            latencies.received(e.seq, arrived);
-                            if newest.as_ref().is_none_or(|(seq, _, _)| e.seq >= *seq) {
-                                newest = Some((e.seq, e.data, arrived));
+                            latencies.received(e.seq, Instant::now());
+                            if newest.as_ref().is_none_or(|(seq, _)| e.seq >= *seq) {
+                                newest = Some((e.seq, e.data));
                             }
                         }
                     }
@@ -1050,11 +1051,13 @@ fn plant_realtime(
                 }
             }
             watch.update();
-            if newest.as_ref().is_none_or(|(seq, _, _)| *seq != k) {
+            if newest.as_ref().is_none_or(|(seq, _)| *seq != k) {
                 report.late_commands += 1;
             }
-            let age =
-                Instant::now().saturating_duration_since(newest.as_ref().map_or(start, |n| n.2));
+            let answered = newest
+                .as_ref()
+                .map_or(start, |n| start + period * n.0 as u32);
+            let age = Instant::now().saturating_duration_since(answered);
             let reason = if !watch.lost.is_empty() {
                 Some(format!(
                     "the liveliness of {} is lost",
@@ -1062,7 +1065,7 @@ fn plant_realtime(
                 ))
             } else if age > w.stale_after {
                 Some(format!(
-                    "the newest commands are {:.1} ms old (> {:.1} ms)",
+                    "the newest commands answer the sensors of {:.1} ms ago (> {:.1} ms)",
                     age.as_secs_f64() * 1e3,
                     w.stale_after.as_secs_f64() * 1e3
                 ))
@@ -1086,7 +1089,7 @@ fn plant_realtime(
                 put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
             }
             let commands = match (&newest, safe) {
-                (Some((_, c, _)), false) => *c,
+                (Some((_, c)), false) => *c,
                 _ => {
                     report.safe_periods += 1;
                     safe_posture(plant.robot(), &sensors, &w)
