@@ -1065,7 +1065,7 @@ fn plant_realtime(
                 ))
             } else if age > w.stale_after {
                 Some(format!(
-                    "the newest commands answer the sensors of {:.1} ms ago (> {:.1} ms)",
+                    "the newest commands are {:.1} ms old, from the sensors they answer (> {:.1} ms)",
                     age.as_secs_f64() * 1e3,
                     w.stale_after.as_secs_f64() * 1e3
                 ))

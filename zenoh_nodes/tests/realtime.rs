@@ -138,7 +138,9 @@ fn number_after(text: &str, label: &str) -> Option<f64> {
 /// (sensors to commands p50 0.7–1.8 ms, p99 3–13 ms) and walked 0.06, 1.93 and −0.39 m in 5 s; the combined one,
 /// 17–63 % late, 1.39, 0.49 and 0.20 m; idle, the split one 74.8 % late and 1.695 m. A delay of one period in many
 /// periods, in bursts of several, is a perturbation this trot survives or not by its
-/// margins (it falls at 11.4 s in process even without any). `examples/realtime_latency.rs` measures it.
+/// margins (it falls at 11.4 s in process even without any). `examples/realtime_latency.rs` measures it. Idle, this
+/// machine does not meet the 10 %: 4 runs at load 2 had 50–83 % late, p99 2.9–4.2 ms, and two of them fell (1.04,
+/// 1.90, 1.45, 0.66 m), so a gate on the tail would not hold either; the low-latency transport did no better.
 #[test]
 fn realtime_deployment_walks_and_reports_its_deadline_misses() {
     let _exclusive = exclusive();
@@ -470,7 +472,7 @@ fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
     };
     signal("-STOP");
     let stopped = Instant::now();
-    // The last commands may still be in flight: the age counts from the newest that arrived.
+    // The last commands may still be in flight: the age counts from the sensors the newest that arrived answer.
     let (safe_at, reason) = loop {
         match events.recv_timeout(wait).unwrap() {
             (t, RunEvent::SafePosture { reason, .. }) => break (t, reason),
