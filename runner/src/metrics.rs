@@ -979,14 +979,17 @@ mod tests {
         );
     }
 
+    /// Feet at the corners of a 0.4 × 0.2 rectangle around the origin (LF, LH, RF, RH).
+    const RECTANGLE: [[f64; 3]; 4] = [
+        [0.2, 0.1, 0.0],
+        [-0.2, 0.1, 0.0],
+        [0.2, -0.1, 0.0],
+        [-0.2, -0.1, 0.0],
+    ];
+
     #[test]
     fn stumbles_count_toe_closings_and_the_attitude_peaks_are_kept() {
-        let feet = [
-            [0.2, 0.1, 0.0],
-            [-0.2, 0.1, 0.0],
-            [0.2, -0.1, 0.0],
-            [-0.2, -0.1, 0.0],
-        ];
+        let feet = RECTANGLE;
         let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
         let toe = [false, true, true, false, true, false];
         for (k, closed) in toe.iter().enumerate() {
@@ -1009,12 +1012,7 @@ mod tests {
 
     #[test]
     fn kneeling_counts_the_periods_with_a_knee_down_until_the_fall() {
-        let feet = [
-            [0.2, 0.1, 0.0],
-            [-0.2, 0.1, 0.0],
-            [0.2, -0.1, 0.0],
-            [-0.2, -0.1, 0.0],
-        ];
+        let feet = RECTANGLE;
         let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
         // Knees down in 2 of the first 4 periods; the trunk is down from the fifth, and what follows is not counted.
         for (k, knee) in [true, false, false, true, true, true]
