@@ -1001,9 +1001,11 @@ fn plant_realtime(
     let mut newest: Option<(u64, Commands)> = None;
     let mut safe = false;
     let start = Instant::now();
+    // When period k begins on the wall clock: its sensors go out then, and commands answering it are that old.
+    let period_start = |k: u64| start + period * k as u32;
     let (done, stopped) = 'run: {
         for k in 0..steps {
-            let begin = start + period * k as u32;
+            let begin = period_start(k);
             let deadline = begin + period;
             let now = Instant::now();
             let lag = now.saturating_duration_since(begin).as_secs_f64();
@@ -1054,9 +1056,7 @@ fn plant_realtime(
             if newest.as_ref().is_none_or(|(seq, _)| *seq != k) {
                 report.late_commands += 1;
             }
-            let answered = newest
-                .as_ref()
-                .map_or(start, |n| start + period * n.0 as u32);
+            let answered = newest.as_ref().map_or(start, |n| period_start(n.0));
             let age = Instant::now().saturating_duration_since(answered);
             let reason = if !watch.lost.is_empty() {
                 Some(format!(
