@@ -5,7 +5,7 @@
 //! it reads as in the paper. Roll has the same sense in both (right side down +).
 
 use serde::{Deserialize, Serialize};
-use spinal_msgs::{Attitude, Leg};
+use spinal_msgs::{Attitude, Leg, elapsed};
 use spinal_params::{Key, ParamError};
 
 use crate::matsuoka::{LegDrive, OscillatorParams, TimeConstants};
@@ -286,13 +286,17 @@ impl CerebellumState {
             let mut lag = None;
             if stance_onset {
                 match self.pending_contact[i].take() {
-                    Some(tc) if time - tc <= p.pairing_window => lag = Some(tc - time),
+                    Some(tc) if elapsed::within(time - tc, p.pairing_window) => {
+                        lag = Some(tc - time)
+                    }
                     _ => self.pending_stance[i] = Some(time),
                 }
             }
             if contact_onset {
                 match self.pending_stance[i].take() {
-                    Some(ts) if time - ts <= p.pairing_window => lag = Some(time - ts),
+                    Some(ts) if elapsed::within(time - ts, p.pairing_window) => {
+                        lag = Some(time - ts)
+                    }
                     _ => self.pending_contact[i] = Some(time),
                 }
             }

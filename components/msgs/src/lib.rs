@@ -25,6 +25,26 @@ use serde::{Deserialize, Serialize};
 /// 3: every leg command carries its joints' servo laws (`laws`, [`ServoLaw`]) beside their torques.
 pub const SCHEMA_VERSION: u32 = 3;
 
+/// Durations measured on the schedule's clock. Time stamps are multiples of the control period h and held times are
+/// sums of it, so both carry float round-off (0.3 − 0.1 ≠ 0.2, and 300 periods of 1 ms add up to 0.3000000000000002):
+/// a comparison of an elapsed time with a duration made exactly would let an event due at exactly that duration fall
+/// one period early or late by chance. Every such comparison in the components goes through these, which allow
+/// [`TIME_EPS`].
+pub mod elapsed {
+    /// Round-off allowed in a time comparison, s: far below any control period, far above a sum's error.
+    pub const TIME_EPS: f64 = 1e-9;
+
+    /// `elapsed` has reached `duration` (elapsed ≥ duration, up to round-off).
+    pub fn reached(elapsed: f64, duration: f64) -> bool {
+        elapsed >= duration - TIME_EPS
+    }
+
+    /// `elapsed` is still within `window` (elapsed ≤ window, up to round-off); its negation is "longer than".
+    pub fn within(elapsed: f64, window: f64) -> bool {
+        elapsed <= window + TIME_EPS
+    }
+}
+
 /// A leg, in the papers' order 1..4.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Leg {
@@ -533,6 +553,17 @@ pub struct UpperLevel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn durations_summed_from_periods_reach_their_length_exactly_once() {
+        // 300 periods of 1 ms sum to just above 0.3 s, 0.7 − 0.4 lies just below 0.3: both are 0.3 s on the clock.
+        let summed: f64 = (0..300).map(|_| 0.001).sum();
+        assert!(summed != 0.3 && 0.7 - 0.4 != 0.3);
+        for held in [summed, 0.7 - 0.4] {
+            assert!(elapsed::reached(held, 0.3) && elapsed::within(held, 0.3));
+        }
+        assert!(!elapsed::reached(0.299, 0.3) && !elapsed::within(0.301, 0.3));
+    }
 
     #[test]
     fn leg_relations_are_involutions() {

@@ -3,6 +3,7 @@
 //! delay has also passed. Active time + delay is the non-responsive time, counted from the onset.
 
 use serde::{Deserialize, Serialize};
+use spinal_msgs::elapsed;
 use spinal_params::{Key, ParamError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,22 +41,19 @@ pub struct ReflexTimer {
     armed: bool,
 }
 
-/// Time comparisons allow this much float round-off, so that a time stamp k·h does not add a period.
-const TIME_EPS: f64 = 1e-9;
-
 impl ReflexTimer {
     /// Feeds the stimulus at `time`; returns whether the reflex is active in this period.
     pub fn update(&mut self, t: &ReflexTiming, time: f64, stimulus: f64) -> bool {
         if let Some(onset) = self.onset
             && self.active
-            && time - onset >= t.active_time - TIME_EPS
+            && elapsed::reached(time - onset, t.active_time)
         {
             self.active = false;
         }
         let above = stimulus > t.threshold;
         let responsive = self
             .onset
-            .is_none_or(|onset| time - onset >= t.non_responsive_time() - TIME_EPS);
+            .is_none_or(|onset| elapsed::reached(time - onset, t.non_responsive_time()));
         if !self.active && responsive && above && (!t.edge_triggered || self.armed) {
             self.onset = Some(time);
             self.active = true;

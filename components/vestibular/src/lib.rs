@@ -7,7 +7,7 @@
 //! the gyro bias so that the estimate does not drift even with a biased gyro.
 
 use serde::{Deserialize, Serialize};
-use spinal_msgs::{Attitude, Sensors};
+use spinal_msgs::{Attitude, Sensors, elapsed};
 use spinal_params::{Key, ParamError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -124,7 +124,8 @@ impl Vestibular {
         } else if self.vestibulospinal_active {
             self.vestibulospinal_active = incline >= c.release_threshold;
         } else {
-            self.vestibulospinal_active = self.beyond_threshold_for > c.min_duration;
+            self.vestibulospinal_active =
+                !elapsed::within(self.beyond_threshold_for, c.min_duration);
         }
     }
 }

@@ -128,6 +128,31 @@ fn the_vestibulospinal_reflex_engages_after_the_minimum_duration_and_releases_be
 }
 
 #[test]
+fn the_minimum_duration_is_counted_in_whole_periods_without_round_off() {
+    // 300 periods of 1 ms sum to just over 0.3 s: counted exactly, "longer than 0.3 s" is the 301st period beyond
+    // the threshold, not the 300th by the sum's round-off.
+    let p = params();
+    let mut v = Vestibular::default();
+    let s = Sensors {
+        inclinometer: Inclination {
+            pitch: 0.1,
+            roll: 0.0,
+        },
+        ..Default::default()
+    };
+    let attitudes: Vec<_> = (0..2000).map(|_| v.step(&p, &s, DT)).collect();
+    let beyond = attitudes
+        .iter()
+        .position(|a| a.pitch.abs() > p.coordination.threshold)
+        .expect("the estimate crosses the threshold");
+    let engaged = attitudes
+        .iter()
+        .position(|a| a.vestibulospinal_active)
+        .expect("engages");
+    assert_eq!(engaged - beyond, 300);
+}
+
+#[test]
 fn validation_names_the_key() {
     let mut p = params();
     p.filter.crossover = -1.0;
