@@ -18,7 +18,9 @@
 //! never for equality).
 //! A figure the run did not give (a stride period without strides) fails every criterion it is in.
 
-use crate::metrics::{Figure, Gait, Kind, RunMetrics, figure_kind};
+use crate::metrics::{
+    Figure, Gait, Kind, RunMetrics, SHOWN_DIGITS, digits_apart, figure_kind, significant,
+};
 
 /// Which run a figure is read from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -409,12 +411,16 @@ impl Criterion {
                 .figure(&r.name)
                 .expect("names are checked on parsing")
         };
-        let show = |o: &Operand| match o {
-            Operand::Figure(r) => format!("{}={}", r.text, read(r)),
+        let show_to = |o: &Operand, digits: usize| match o {
+            Operand::Figure(r) => match read(r) {
+                Figure::Number(Some(x)) => format!("{}={}", r.text, significant(x, digits)),
+                figure => format!("{}={figure}", r.text),
+            },
             Operand::Number(x) => x.to_string(),
             Operand::Flag(b) => b.to_string(),
             Operand::Gait(g) => format!("'{}'", g.name()),
         };
+        let show = |o: &Operand| show_to(o, SHOWN_DIGITS);
         let value = |o: &Operand| match o {
             Operand::Figure(r) => read(r),
             Operand::Number(x) => Figure::Number(Some(*x)),
@@ -426,13 +432,18 @@ impl Criterion {
             .iter()
             .map(|form| match form {
                 Form::Compare(a, op, b) => {
-                    let holds = match (value(a), value(b)) {
-                        (Figure::Number(Some(x)), Figure::Number(Some(y))) => op.holds(x, y),
-                        (Figure::Flag(x), Figure::Flag(y)) => op.holds(x, y),
-                        (Figure::Gait(x), Figure::Gait(y)) => op.holds(x.name(), y.name()),
-                        _ => false,
+                    let (holds, digits) = match (value(a), value(b)) {
+                        (Figure::Number(Some(x)), Figure::Number(Some(y))) => {
+                            (op.holds(x, y), digits_apart(x, y))
+                        }
+                        (Figure::Flag(x), Figure::Flag(y)) => (op.holds(x, y), SHOWN_DIGITS),
+                        (Figure::Gait(x), Figure::Gait(y)) => {
+                            (op.holds(x.name(), y.name()), SHOWN_DIGITS)
+                        }
+                        _ => (false, SHOWN_DIGITS),
                     };
-                    (holds, format!("{} {} {}", show(a), op.text(), show(b)))
+                    let (a, b) = (show_to(a, digits), show_to(b, digits));
+                    (holds, format!("{a} {} {b}", op.text()))
                 }
                 Form::Band(lo, o1, r, o2, hi) => {
                     let holds = match read(r) {
@@ -480,7 +491,8 @@ mod tests {
         Criterion::parse(text, None, 10.0)
     }
 
-    /// The runs: `with` walked 3 m in a trot without falling, `without` fell at 2 s after 0.5 m, and its control
+    /// The runs: `with` walked 3 m in a trot without falling, `without` fell at 2 s after 0.5 m (heaving a little
+    /// more), and its control
     /// walked 2 m; over [5, 10) s `with` did 1.2 m.
     fn runs(run: Run, window: Option<Window>) -> RunMetrics {
         match (run, window) {
@@ -488,6 +500,7 @@ mod tests {
                 distance: 3.0,
                 gait: Gait::Trot,
                 stance_slip: 0.02,
+                heave: Some(0.010031),
                 ..Default::default()
             },
             (Run::With, Some(w)) => {
@@ -508,6 +521,7 @@ mod tests {
                 fell: true,
                 fell_at: Some(2.0),
                 stance_slip: 0.05,
+                heave: Some(0.010042),
                 ..Default::default()
             },
             (Run::Control, _) => RunMetrics {
@@ -559,6 +573,11 @@ mod tests {
             v.shown,
             "with.stance_slip=0.0200 < without.stance_slip=0.0500"
         );
+        // Decided in the fourth digit, it shows the fourth digit.
+        let v = compare("with.heave < without.heave")
+            .unwrap()
+            .evaluate(&runs);
+        assert_eq!(v.shown, "with.heave=0.01003 < without.heave=0.01004");
         assert!(!holds(compare("with.distance < without.distance")));
         assert!(holds(compare("without.fell_at < 2.5")));
         assert!(holds(compare("with.fell == true or with.distance > 2")));

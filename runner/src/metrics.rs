@@ -422,7 +422,7 @@ impl Figure {
 impl std::fmt::Display for Figure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Figure::Number(Some(x)) => write!(f, "{}", significant(*x)),
+            Figure::Number(Some(x)) => write!(f, "{}", significant(*x, SHOWN_DIGITS)),
             Figure::Number(None) => write!(f, "-"),
             Figure::Flag(b) => write!(f, "{b}"),
             Figure::Gait(g) => write!(f, "{}", g.name()),
@@ -430,14 +430,26 @@ impl std::fmt::Display for Figure {
     }
 }
 
-/// A number shown with three significant digits (at most four decimals, at least none).
-fn significant(x: f64) -> String {
-    let digits = if x == 0.0 || !x.is_finite() {
+/// Significant digits a figure is shown with.
+pub const SHOWN_DIGITS: usize = 3;
+
+/// `x` with `digits` significant digits (no more decimals than the digits beyond the third, plus four).
+pub fn significant(x: f64, digits: usize) -> String {
+    let decimals = if x == 0.0 || !x.is_finite() {
         0
     } else {
-        (2 - x.abs().log10().floor() as i32).clamp(0, 4) as usize
+        let whole = x.abs().log10().floor() as i32;
+        (digits as i32 - 1 - whole).clamp(0, digits as i32 + 1) as usize
     };
-    format!("{x:.digits$}")
+    format!("{x:.decimals$}")
+}
+
+/// The significant digits that show two different numbers differently (from [`SHOWN_DIGITS`] up to 12), so that a
+/// comparison decided in the fourth digit does not read `0.0100 < 0.0100`.
+pub fn digits_apart(x: f64, y: f64) -> usize {
+    (SHOWN_DIGITS..12)
+        .find(|&d| x == y || significant(x, d) != significant(y, d))
+        .unwrap_or(12)
 }
 
 /// How a figure is read from a run's metrics.
