@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS]]]]... [--seconds S]
 //!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
-//!  [--speed-weight W] [--wsm-weight W] [--from T] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!  [--speed-weight W] [--wsm-weight W] [--from T] [--noise-draws N] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
 //!
@@ -17,7 +17,8 @@
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
-//! With several `--scenario`s, a sample scores its worst outcome over them. `--generations G [--elite K]` makes it
+//! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
+//! under N draws of sensor noise (those of `spinal experiments --noise-draws`) to them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
 //!
 //! This is how tekken2-trot's gains that differ from the papers were found; components/README.md lists them.
@@ -224,6 +225,16 @@ fn main() {
     if scenarios.is_empty() {
         scenarios.push((Scenario::default_scenario(), None, None, None));
     }
+    // `--noise-draws N`: each scenario is also run under noise draws 1..=N (`Scenario::noise_draw`, the draws of
+    // `spinal experiments --noise-draws`), so a sample's worst outcome is over the draws too.
+    let draws: u64 = args.number("--noise-draws", 0);
+    let drawn: Vec<_> = scenarios
+        .iter()
+        .flat_map(|(sc, gait, speed, own)| {
+            (1..=draws).map(move |seed| (sc.noise_draw(seed), *gait, *speed, *own))
+        })
+        .collect();
+    scenarios.extend(drawn);
     let seconds: f64 = args.number("--seconds", 6.0);
     let samples: usize = args.number("--samples", 200);
     let threads: usize = args.number("--threads", 2);

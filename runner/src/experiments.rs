@@ -661,27 +661,35 @@ pub const DRAW_NOISE: SensorNoise = SensorNoise {
     seed: 0,
 };
 
+impl Scenario {
+    /// The scenario under noise draw `seed`: run on that seed, with its own sensor noise where it has one (E19–E22's
+    /// foot-load noise) and [`DRAW_NOISE`] where it has none.
+    pub fn noise_draw(&self, seed: u64) -> Scenario {
+        let mut s = self.clone();
+        s.seed = Some(seed);
+        let noiseless = SensorNoise {
+            seed: s.plant.noise.seed,
+            ..SensorNoise::default()
+        };
+        if s.plant.noise == noiseless {
+            s.plant.noise = SensorNoise {
+                seed: s.plant.noise.seed,
+                ..DRAW_NOISE
+            };
+        }
+        s
+    }
+}
+
 impl Experiment {
-    /// The experiment under draw `seed`: both runs on that seed, with the scenario's own sensor noise where it has
-    /// one (E19–E22's foot-load noise) and [`DRAW_NOISE`] where it has none.
+    /// The experiment under draw `seed`: each of its runs under [`Scenario::noise_draw`].
     pub fn perturbed(&self, seed: u64) -> Experiment {
         let mut e = self.clone();
         for s in [&mut e.with, &mut e.without]
             .into_iter()
             .chain(e.control.as_mut())
         {
-            s.seed = Some(seed);
-            if s.plant.noise
-                == (SensorNoise {
-                    seed: s.plant.noise.seed,
-                    ..SensorNoise::default()
-                })
-            {
-                s.plant.noise = SensorNoise {
-                    seed: s.plant.noise.seed,
-                    ..DRAW_NOISE
-                };
-            }
+            *s = s.noise_draw(seed);
         }
         e
     }
