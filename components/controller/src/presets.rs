@@ -745,17 +745,26 @@ fn tekken2_walk() -> ControllerParams {
 fn tekken2_trot() -> ControllerParams {
     let mut p = tekken2_walk();
     p.preset = "tekken2-trot".into();
-    p.upper.speed = 3.1211; // G5, tuned (paper 1.5–3.0)
+    p.upper.speed = 3.2749; // G5, tuned (paper 1.5–3.0)
     let cpg = p.cpg.as_mut().expect("tekken2-walk has a CPG");
     cpg.weights = Weights::girdle(-2.0, -0.57, -0.6726, 0.5491); // tuned: hind → fore and diagonal weights added
     cpg.oscillator.tau = 0.04; // tuned
-    cpg.oscillator.tau_prime = 0.4083; // tuned
-    cpg.responses.tonic_stretch.gain = 4.0; // tuned
-    // tuned: 11.29 with the feet under the trunk's sides; on the hip brackets' 175 mm stance (issue 7) half of that.
-    cpg.responses.tonic_labyrinthine_roll.gain = 5.2786;
+    cpg.oscillator.tau_prime = 0.3715; // tuned
+    cpg.responses.tonic_stretch.gain = 4.4629; // tuned
+    // tuned: 11.29 with the feet under the trunk's sides; on the hip brackets' 175 mm stance (issue 7) 5.28, and
+    // 6.66 since the search of session 12 scored the trot on flat ground without corrective stepping as well
+    // (components/README.md, "Why tekken2-trot lands late").
+    cpg.responses.tonic_labyrinthine_roll.gain = 6.66;
     let reflex = p.reflex.as_mut().expect("tekken2-walk has reflexes");
-    reflex.vestibulospinal_reflex.hip_gain = 0.8951; // tuned
-    reflex.sideways_stepping.gain = 0.5; // tuned
+    reflex.vestibulospinal_reflex.hip_gain = 0.8906; // tuned
+    reflex.sideways_stepping.gain = 0.5002; // tuned
+    // The corrective stepping references are a normal landing's posture (seed 001 eq. 8). Every landing of this
+    // trot comes after its CPG has entered stance (the toe ≈ 9 cm up, the knee extending in C); without the reflex
+    // on flat ground they touch down at the hip −0.83 ± 0.09, the knee 0.54 ± 0.12. The hip reference sits about a
+    // standard deviation behind that (the knee's within it), so the reflex answers a leg swept back past a normal landing without finding
+    // the ground, not every landing the trunk's roll delays (tuned with the gains above, session 12).
+    reflex.corrective_stepping.hip_reference = -0.9434; // tuned
+    reflex.corrective_stepping.knee_reference = 0.5958; // tuned
     // Seed 001 eq. 6 as the paper runs it, released when the toe escapes; and (tuned) its 0.7 rad added to the swing
     // knee target where this gait's knee still lags it just after lift-off (E13). tekken2-walk keeps the literal
     // φ_stmbl for a fixed active time: released on escape it falls at 4.5 s of the default course (0.2 ms plant step).
@@ -766,7 +775,7 @@ fn tekken2_trot() -> ControllerParams {
         .as_mut()
         .expect("tekken2-walk has a spring-damper");
     sd.d_gain = 0.28; // tuned
-    sd.swing_height = 0.1562; // tuned
+    sd.swing_height = 0.1514; // tuned; paper 0.155 m
     for (girdle, knee_c_target, knee_c_gain, hip_c_target) in [
         (&mut sd.fore, 0.466, 11.3328, -1.064),
         (&mut sd.hind, 0.3761, 29.926, -1.2006),
