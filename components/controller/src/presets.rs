@@ -478,38 +478,34 @@ fn tekken_oscillator(tau: f64) -> OscillatorParams {
 /// numbers marked "tuned" differ from Tables 1–2: the paper's joint gains cannot carry this plant (the same finding
 /// as for Tekken2), so they started from tekken2-walk's searched gains scaled to Tekken's weight and legs (×0.63,
 /// m g l) and were then searched with `runner/examples/tune.rs` on E10 and E11 (components/README.md, "Closed loop
-/// on the plant"); in session 12 also on E11's control, flat ground without the roll response ("Why E11's control
-/// fell").
+/// on the plant").
 fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
     let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 4.3784; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 4.0034; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
         // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11);
         // searched at 3.0–5.0 (components/README.md).
-        gain: 4.2218,
+        gain: 3.8957,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
     let fore = GirdleSpringDamper {
-        // tuned; paper 1.2. Session 12: from 0.816, so that the walk stands without the roll response (E11's
-        // control): the A target lies ahead of the lift-off angle and the swing reaches forward in A, where at
-        // 0.816 the legs of the low side swing while the body rolls onto them (components/README.md).
-        hip_a_factor: 0.5802,
-        hip_a_gain: 9.9012,  // tuned; paper 7.0
-        hip_b_target: -0.17, // paper (it was tuned to −0.1715)
+        hip_a_factor: 0.8162, // tuned; paper 1.2
+        hip_a_gain: 9.0338,   // tuned; paper 7.0
+        hip_b_target: -0.17,  // paper (it was tuned to −0.1715)
         hip_b_gain: SpeedGain {
             constant: 0.4,
             per_speed: 0.5,
         },
         hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
         hip_c_gain: SpeedGain {
-            constant: 1.9405, // tuned; paper 0.83
+            constant: 2.1329, // tuned; paper 0.83
             per_speed: 0.38,
         },
         knee_ab_gain: 2.7228, // tuned; paper 1.0
@@ -528,8 +524,8 @@ fn tekken_walk() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
-    sd.d_gain = 0.2619; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.8253; // tuned; paper 1.0
+    sd.d_gain = 0.2409; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.8599; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -540,12 +536,12 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.4581, // tuned; paper 0.6
+                tau_prime: 0.4942, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
             // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight the roll
             // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/README.md).
-            Weights::girdle(-2.0, -1.1614, 0.0, 0.0),
+            Weights::girdle(-2.0, -1.1599, 0.0, 0.0),
             staggered(),
             responses,
         )),
