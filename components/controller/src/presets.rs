@@ -761,8 +761,9 @@ fn tekken2_trot() -> ControllerParams {
     // The corrective stepping references are a normal landing's posture (seed 001 eq. 8). Every landing of this
     // trot comes after its CPG has entered stance (the toe ≈ 9 cm up, the knee extending in C); without the reflex
     // on flat ground they touch down at the hip −0.83 ± 0.09, the knee 0.54 ± 0.12. The hip reference sits about a
-    // standard deviation behind that (the knee's within it), so the reflex answers a leg swept back past a normal landing without finding
-    // the ground, not every landing the trunk's roll delays (tuned with the gains above, session 12).
+    // standard deviation behind that (the knee's within it), so the reflex answers a leg swept back past a normal
+    // landing without finding the ground, not every landing the trunk's roll delays (tuned with the gains above,
+    // session 12).
     reflex.corrective_stepping.hip_reference = -0.9434; // tuned
     reflex.corrective_stepping.knee_reference = 0.5958; // tuned
     // Seed 001 eq. 6 as the paper runs it, released when the toe escapes; and (tuned) its 0.7 rad added to the swing
