@@ -114,12 +114,7 @@ fn main() {
             )
         })
         .collect();
-    let hip_offset = lp
-        .controller
-        .params()
-        .reflex
-        .as_ref()
-        .map_or(0.0, |r| r.geometry.hip_offset);
+    let hip_offset = probe_args::hip_offset(&lp.controller);
     let mut log = StrideLog {
         samples: Vec::new(),
         d_gain: lp

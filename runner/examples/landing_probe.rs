@@ -58,12 +58,7 @@ fn main() {
         (f[0] as usize, f[1], f[2])
     });
     let mut lp = scenario.build().expect("build");
-    let hip_offset = lp
-        .controller
-        .params()
-        .reflex
-        .as_ref()
-        .map_or(0.0, |r| r.geometry.hip_offset);
+    let hip_offset = probe_args::hip_offset(&lp.controller);
     let steps = (seconds / lp.period).round() as usize;
 
     let mut was_swing = [false; 4];

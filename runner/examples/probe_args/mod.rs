@@ -96,3 +96,13 @@ pub fn phase_oscillators(scenario: &Scenario) -> spinal_controller::PhaseParams 
         .phase
         .unwrap_or_else(|| fail("a phase-oscillator preset (owaki-walk)"))
 }
+
+/// The hip angle's zero in the papers' frame against the encoder's (`reflex.geometry.hip_offset`; 0 without a
+/// reflex layer): the probes print hips as the papers give them, θ = encoder + offset.
+pub fn hip_offset(controller: &spinal_controller::Controller) -> f64 {
+    controller
+        .params()
+        .reflex
+        .as_ref()
+        .map_or(0.0, |r| r.geometry.hip_offset)
+}
