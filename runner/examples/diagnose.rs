@@ -127,12 +127,8 @@ fn main() {
     };
     let mut fell = None;
     for k in 0..steps {
-        let p = match lp.step() {
-            Ok(p) => p,
-            Err(e) => {
-                println!("stopped: {e}");
-                break;
-            }
+        let Some(p) = probe_args::step(&mut lp) else {
+            break;
         };
         if fell.is_none() && fallen(&p.truth) {
             fell = Some(p.truth.time);

@@ -61,12 +61,8 @@ fn main() {
     let mut phases: Vec<Phase> = Vec::new();
     let mut cur: Option<Phase> = None;
     for _ in 0..steps {
-        let p = match lp.step() {
-            Ok(p) => p,
-            Err(e) => {
-                println!("stopped: {e}");
-                break;
-            }
+        let Some(p) = probe_args::step(&mut lp) else {
+            break;
         };
         let t = p.truth.time;
         heights.push((t, p.truth.position[2]));

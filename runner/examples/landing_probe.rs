@@ -74,12 +74,8 @@ fn main() {
     let (mut roll_sq, mut roll_n, mut roll_peak, mut roll_crossings, mut roll_prev, mut roll_span) =
         (0.0, 0usize, 0.0f64, 0usize, 0.0f64, 0.0);
     for _ in 0..steps {
-        let p = match lp.step() {
-            Ok(p) => p,
-            Err(e) => {
-                println!("stopped: {e}");
-                break;
-            }
+        let Some(p) = probe_args::step(&mut lp) else {
+            break;
         };
         let t = p.truth.time;
         if fallen(&p.truth) {

@@ -7,7 +7,7 @@
 // Each probe uses the part of this it needs.
 #![allow(dead_code)]
 
-use spinal_runner::{Override, Scenario};
+use spinal_runner::{ClosedLoop, Override, Period, Scenario};
 use std::str::FromStr;
 
 pub struct ProbeArgs {
@@ -105,4 +105,9 @@ pub fn hip_offset(controller: &spinal_controller::Controller) -> f64 {
         .reflex
         .as_ref()
         .map_or(0.0, |r| r.geometry.hip_offset)
+}
+
+/// One period of the loop; where the run stops on an error, a line says why and there is no period.
+pub fn step(lp: &mut ClosedLoop) -> Option<Period> {
+    lp.step().map_err(|e| println!("stopped: {e}")).ok()
 }
