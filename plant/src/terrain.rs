@@ -605,6 +605,43 @@ impl Terrain {
         best
     }
 
+    /// The feature a contact rests on: the first whose extent holds `point`, the deepest point of a touching
+    /// sphere (inside the solid it touches). A step holds everything from its riser on, a slope from its start, a
+    /// box its solid, and a field of pebbles, tiles or heights its whole region, the ground between them included.
+    /// `None` is the plain ground: a run whose contacts never leave it never met its course.
+    pub fn feature_at(&self, point: &Vector3<f64>) -> Option<usize> {
+        let within = |v: f64, range: [f64; 2]| range[0] <= v && v <= range[1];
+        self.spec.features.iter().position(|f| match f {
+            Feature::Step { at, .. } => point.x >= *at,
+            Feature::Slope { start, .. } => point.x > *start,
+            Feature::Bump { at, length, .. } => (point.x - at).abs() < length / 2.0,
+            Feature::Box { center, size } => (0..3).all(|i| {
+                within(
+                    point[i],
+                    [center[i] - size[i] / 2.0, center[i] + size[i] / 2.0],
+                )
+            }),
+            Feature::Pebbles { x, y, .. } | Feature::Hc { x, y, .. } => {
+                within(point.x, *x) && within(point.y, *y)
+            }
+            Feature::Heightfield {
+                origin,
+                spacing,
+                rows,
+                cols,
+                ..
+            } => {
+                within(
+                    point.x,
+                    [origin[0], origin[0] + spacing * (*cols - 1) as f64],
+                ) && within(
+                    point.y,
+                    [origin[1], origin[1] + spacing * (*rows - 1) as f64],
+                )
+            }
+        })
+    }
+
     fn nearby_solids<'a>(
         &'a self,
         center: &'a Vector3<f64>,
@@ -781,6 +818,33 @@ mod tests {
         );
         let top = t.touch(&Vector3::new(1.0, 0.0, 0.025), 0.01).unwrap();
         assert!((top.normal - Vector3::z()).norm() < 1e-12 && (top.depth - 0.005).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_contact_is_on_the_feature_whose_solid_holds_its_deepest_point() {
+        let t = terrain(vec![
+            Feature::Step {
+                at: 2.0,
+                height: 0.03,
+            },
+            Feature::Box {
+                center: [1.0, 0.1, 0.01],
+                size: [0.04, 0.2, 0.02],
+            },
+        ]);
+        // The deepest point of a sphere, as the contact model applies its force there.
+        let on = |x: f64, y: f64, z: f64| {
+            let (c, r) = (Vector3::new(x, y, z), 0.01);
+            let touch = t.touch(&c, r).expect("the sphere touches");
+            t.feature_at(&(c - touch.normal * r))
+        };
+        assert_eq!(on(1.0, 0.1, 0.025), Some(1), "on the box top");
+        assert_eq!(on(0.975, 0.1, 0.01), Some(1), "against the box's face");
+        // A foot 5 mm beside the box, on the ground around it, never met it.
+        assert_eq!(on(1.0, -0.015, 0.005), None);
+        assert_eq!(on(0.5, 0.0, 0.005), None);
+        assert_eq!(on(1.995, 0.0, 0.01), Some(0), "against the riser");
+        assert_eq!(on(2.5, 0.0, 0.035), Some(0), "on the upper level");
     }
 
     #[test]

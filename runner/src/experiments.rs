@@ -550,6 +550,16 @@ impl Row {
                         .unwrap_or_default(),
                 };
                 row.verdicts = e.criteria().map(|c| c.evaluate(&metrics)).collect();
+                // On a course with features both runs must meet one: a run that went beside its obstacle ran on
+                // plain ground, and its outcome says nothing of the mechanism (session 12: E11 passed for an hour
+                // on a box its walk went beside).
+                let course = &e.with.terrain;
+                if !course.features.is_empty() {
+                    for (run, o) in [(Run::With, &runs.with), (Run::Without, &runs.without)] {
+                        row.verdicts
+                            .push(met_its_course(run, &o.summary.metrics, course));
+                    }
+                }
                 let complete = [Some(&runs.with), Some(&runs.without), runs.control.as_ref()]
                     .into_iter()
                     .flatten()
@@ -716,9 +726,55 @@ pub fn noise_draws(
     }
 }
 
+/// The check every run on a course with features gets: it touched one of them.
+fn met_its_course(run: Run, m: &RunMetrics, course: &TerrainSpec) -> Verdict {
+    let name = run.name();
+    let (holds, shown) = match (m.feature_met, m.feature_met_at) {
+        (Some(f), Some(t)) => (
+            true,
+            format!(
+                "{name} met the {} at {t:.2} s",
+                describe_feature(&course.features[f])
+            ),
+        ),
+        _ => (
+            false,
+            format!("{name} never touched a terrain feature: it ran on plain ground"),
+        ),
+    };
+    Verdict {
+        criterion: format!("{name} meets its course"),
+        holds,
+        shown,
+    }
+}
+
+/// One feature in a few words: `box 20 mm × 40 mm at 0.98 m`, `step up 30 mm at 0.25 m`, …
+pub fn describe_feature(f: &Feature) -> String {
+    let mm = |m: f64| format!("{:.0} mm", m * 1000.0);
+    match f {
+        Feature::Step { at, height } if *height >= 0.0 => {
+            format!("step up {} at {at:.2} m", mm(*height))
+        }
+        Feature::Step { at, height } => format!("step down {} at {at:.2} m", mm(-height)),
+        Feature::Slope {
+            start, pitch_deg, ..
+        } => format!("slope {pitch_deg}° from {start:.2} m"),
+        Feature::Bump { at, height, .. } => format!("bump {} at {at:.2} m", mm(*height)),
+        Feature::Box { center, size } => format!(
+            "box {} × {} at {:.2} m",
+            mm(size[2]),
+            mm(size[0]),
+            center[0] - size[0] / 2.0
+        ),
+        Feature::Pebbles { max_size, .. } => format!("pebbles to {}", mm(*max_size)),
+        Feature::Hc { max_height, .. } => format!("HC terrain to {}", mm(*max_height)),
+        Feature::Heightfield { .. } => "heightfield".to_string(),
+    }
+}
+
 /// The terrain in a few words: `flat`, `box 30 mm at 1.00 m`, `slope 12° from 0.50 m`, …
 pub fn describe_terrain(t: &TerrainSpec) -> String {
-    let mm = |m: f64| format!("{:.0} mm", m * 1000.0);
     let mut parts = Vec::new();
     if t.ground.pitch_deg != 0.0 {
         parts.push(format!("ground pitch {}°", t.ground.pitch_deg));
@@ -726,27 +782,7 @@ pub fn describe_terrain(t: &TerrainSpec) -> String {
     if t.ground.roll_deg != 0.0 {
         parts.push(format!("side slope {}° (right down)", t.ground.roll_deg));
     }
-    for f in &t.features {
-        parts.push(match f {
-            Feature::Step { at, height } if *height >= 0.0 => {
-                format!("step up {} at {at:.2} m", mm(*height))
-            }
-            Feature::Step { at, height } => format!("step down {} at {at:.2} m", mm(-height)),
-            Feature::Slope {
-                start, pitch_deg, ..
-            } => format!("slope {pitch_deg}° from {start:.2} m"),
-            Feature::Bump { at, height, .. } => format!("bump {} at {at:.2} m", mm(*height)),
-            Feature::Box { center, size } => format!(
-                "box {} × {} at {:.2} m",
-                mm(size[2]),
-                mm(size[0]),
-                center[0] - size[0] / 2.0
-            ),
-            Feature::Pebbles { max_size, .. } => format!("pebbles to {}", mm(*max_size)),
-            Feature::Hc { max_height, .. } => format!("HC terrain to {}", mm(*max_height)),
-            Feature::Heightfield { .. } => "heightfield".to_string(),
-        });
-    }
+    parts.extend(t.features.iter().map(describe_feature));
     if parts.is_empty() {
         "flat".into()
     } else {
@@ -987,6 +1023,48 @@ compare = ["with.stumbles <= without.stumbles"]
             Experiment::parse(&orphan, "x.toml").unwrap_err().key,
             "experiment.expect"
         );
+    }
+
+    #[test]
+    fn a_run_that_never_touches_its_course_does_not_reproduce() {
+        let on = |feature: &str| {
+            let text = GOOD.replacen("[experiment]", &format!("{feature}\n\n[experiment]"), 1);
+            let e = Experiment::parse(&text, "x.toml").unwrap();
+            run_all(std::slice::from_ref(&e), || {}).remove(0)
+        };
+        let checks = |row: &Row| -> Vec<Verdict> {
+            row.verdicts
+                .iter()
+                .filter(|v| v.criterion.ends_with("meets its course"))
+                .cloned()
+                .collect()
+        };
+        // Standing for 0.3 s, 5 m short of a box: its own criteria hold, the course's check does not.
+        let beside = on(
+            "[[terrain.feature]]\nkind = \"box\"\ncenter = [5.0, 0.0, 0.01]\nsize = [0.04, 1.0, 0.02]",
+        );
+        let [with, without] = &checks(&beside)[..] else {
+            panic!("one check per run: {:?}", beside.verdicts)
+        };
+        assert!(!with.holds && !without.holds, "{with:?} {without:?}");
+        assert_eq!(
+            with.shown,
+            "with never touched a terrain feature: it ran on plain ground"
+        );
+        assert!(!beside.reproduced, "{:?}", beside.verdicts);
+        // On a step down 1 mm behind it, every foot stands on the feature from the start.
+        let on_it = on("[[terrain.feature]]\nkind = \"step\"\nat = -10.0\nheight = -0.001");
+        let met = checks(&on_it);
+        assert!(met.iter().all(|v| v.holds), "{met:?}");
+        assert!(
+            met[0]
+                .shown
+                .starts_with("with met the step down 1 mm at -10.00 m at 0.0"),
+            "{met:?}"
+        );
+        assert!(on_it.reproduced, "{:?}", on_it.verdicts);
+        // Flat ground has no course to meet.
+        assert!(checks(&on("")).is_empty());
     }
 
     #[test]

@@ -11,7 +11,7 @@
 
 use serde::Serialize;
 use spinal_msgs::{Leg, LegJoint};
-use spinal_plant::Plant;
+use spinal_plant::{Plant, terrain::Terrain};
 
 use crate::Period;
 
@@ -380,6 +380,11 @@ pub struct RunMetrics {
     pub fell_at: Option<f64>,
     /// The run fell (`fell_at` is set).
     pub fell: bool,
+    /// When a contact sphere first rested on a terrain feature (a step, a box, a slope…; `Terrain::feature_at`),
+    /// s, and which (its index in the scenario's `terrain.feature`): `None` for a run that only ever touched the
+    /// plain ground, so that its obstacle showed nothing.
+    pub feature_met_at: Option<f64>,
+    pub feature_met: Option<usize>,
 }
 
 /// What kind of value a figure is, for checking a criterion before any run.
@@ -492,6 +497,7 @@ pub const FIGURES: &[(&str, ReadFigure)] = &[
     ("cpg_period", |m| Figure::Number(m.cpg_period)),
     ("flight_time", |m| Figure::Number(m.flight_time)),
     ("cost_of_transport", |m| Figure::Number(m.cost_of_transport)),
+    ("feature_met_at", |m| Figure::Number(m.feature_met_at)),
 ];
 
 impl RunMetrics {
@@ -533,6 +539,9 @@ pub struct MetricsAccumulator {
     previous_feet: Option<([[f64; 3]; 4], [bool; 4])>,
     work: f64,
     fell_at: Option<f64>,
+    /// The course, for which feature a contact rests on (flat ground without a plant).
+    terrain: Terrain,
+    feature_met: Option<(f64, usize)>,
     body_width: f64,
     weight: f64,
     period: f64,
@@ -555,12 +564,15 @@ pub fn pitch_roll(q: [f64; 4]) -> (f64, f64) {
 
 impl MetricsAccumulator {
     pub fn new(plant: &Plant, period: f64) -> MetricsAccumulator {
-        MetricsAccumulator::for_body(
-            body_width(plant),
-            plant.robot().model.total_mass()
-                * nalgebra::Vector3::from(plant.config().gravity).norm(),
-            period,
-        )
+        MetricsAccumulator {
+            terrain: plant.terrain().clone(),
+            ..MetricsAccumulator::for_body(
+                body_width(plant),
+                plant.robot().model.total_mass()
+                    * nalgebra::Vector3::from(plant.config().gravity).norm(),
+                period,
+            )
+        }
     }
 
     /// For a body of this width (m) and weight (N), without a plant at hand.
@@ -584,6 +596,8 @@ impl MetricsAccumulator {
             previous_feet: None,
             work: 0.0,
             fell_at: None,
+            terrain: Terrain::default(),
+            feature_met: None,
             body_width,
             weight,
             period,
@@ -644,6 +658,15 @@ impl MetricsAccumulator {
             }
         }
         self.previous_feet = Some((p.truth.feet, contact));
+        if self.feature_met.is_none() {
+            self.feature_met = p
+                .truth
+                .contacts
+                .iter()
+                .filter(|c| c.active)
+                .find_map(|c| self.terrain.feature_at(&c.point.into()))
+                .map(|f| (t, f));
+        }
         for (leg, s) in p.sensors.legs.iter().enumerate() {
             let c = &p.commands.legs[leg];
             let power = LegJoint::ALL
@@ -732,6 +755,8 @@ impl MetricsAccumulator {
             },
             cost_of_transport: (distance > 0.01).then(|| self.work / (self.weight * distance)),
             fell_at: self.fell_at,
+            feature_met_at: self.feature_met.map(|(t, _)| t),
+            feature_met: self.feature_met.map(|(_, f)| f),
         }
     }
 }
