@@ -660,8 +660,8 @@ pub fn run_all(experiments: &[Experiment], done: impl Fn() + Sync) -> Vec<Row> {
 /// The sensor noise a row's robustness is read under (standard deviations: joint angles, rad; gyro, rad/s), well
 /// below a real robot's: a quarter of a 4096-count encoder's quantization noise (its step 1.5e-3 rad / √12), about
 /// a fifth of a MEMS gyro's over a 1 kHz band (≈ 3e-3 rad/s). A row that reproduces in its one exact run but not
-/// under this holds by that run's draw, not by its mechanism. Measured in session 11: with it,
-/// E3, E5 and E13 reproduce in 6, 2 and 3 of 10 draws, E1, E7 and E21 in all (README.md, "Paper experiments").
+/// under this holds by that run's draw, not by its mechanism: README.md ("Paper experiments") keeps how many draws
+/// each row holds in.
 pub const DRAW_NOISE: SensorNoise = SensorNoise {
     joint_angle: 1e-4,
     joint_rate: 0.0,
