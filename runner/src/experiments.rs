@@ -304,12 +304,16 @@ impl Experiment {
         number_of(&self.id).expect("ids are checked on loading")
     }
 
-    fn criteria(&self) -> impl Iterator<Item = &Criterion> {
-        self.expect_with
-            .iter()
-            .chain(&self.expect_without)
-            .chain(&self.expect_control)
-            .chain(&self.compare)
+    /// Every criterion with the list it is in (`with`, `without`, `control`, `compare`), in the file's order.
+    fn criteria(&self) -> impl Iterator<Item = (&'static str, &Criterion)> + '_ {
+        [
+            ("with", &self.expect_with),
+            ("without", &self.expect_without),
+            ("control", &self.expect_control),
+            ("compare", &self.compare),
+        ]
+        .into_iter()
+        .flat_map(|(list, criteria)| criteria.iter().map(move |c| (list, c)))
     }
 
     /// The runs the experiment has: with, without and, when the file has one, the control run.
@@ -324,7 +328,7 @@ impl Experiment {
     /// The windows each run's criteria read (without repeats).
     fn windows(&self, of: Run) -> Vec<Window> {
         let mut out: Vec<Window> = Vec::new();
-        for r in self.criteria().flat_map(|c| c.references()) {
+        for r in self.criteria().flat_map(|(_, c)| c.references()) {
             if let Some(w) = r.window
                 && r.run == of
                 && !out.contains(&w)
@@ -501,11 +505,40 @@ pub struct Row {
     pub plots: Vec<String>,
 }
 
-/// Of `draws` runs of a row under [`DRAW_NOISE`] (each pair with and without on its own seed), how many reproduce.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+/// Of `draws` runs of a row under [`DRAW_NOISE`] (each pair with and without on its own seed), how many reproduce,
+/// and what happened in each.
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct NoiseDraws {
     pub reproduced: usize,
     pub draws: usize,
+    pub each: Vec<Draw>,
+}
+
+/// One noise draw of a row: its seed, the runs in a few words and what failed (`list: criterion` → as shown).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Draw {
+    pub seed: u64,
+    pub reproduced: bool,
+    pub with: String,
+    pub without: String,
+    pub failed: Vec<String>,
+}
+
+impl NoiseDraws {
+    /// The criteria that failed in the draws, most often first, as `(list: criterion, draws)`; a run that stopped
+    /// counts as `a run stopped`.
+    pub fn failures(&self) -> Vec<(String, usize)> {
+        let mut counts: Vec<(String, usize)> = Vec::new();
+        for f in self.each.iter().flat_map(|d| &d.failed) {
+            let key = f.split(" → ").next().unwrap_or(f).to_string();
+            match counts.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, n)) => *n += 1,
+                None => counts.push((key, 1)),
+            }
+        }
+        counts.sort_by(|a, b| b.1.cmp(&a.1));
+        counts
+    }
 }
 
 impl Row {
@@ -549,7 +582,13 @@ impl Row {
                         .map(|c| c.metrics(window))
                         .unwrap_or_default(),
                 };
-                row.verdicts = e.criteria().map(|c| c.evaluate(&metrics)).collect();
+                row.verdicts = e
+                    .criteria()
+                    .map(|(list, c)| Verdict {
+                        criterion: format!("{list}: {}", c.text),
+                        ..c.evaluate(&metrics)
+                    })
+                    .collect();
                 // On a course with features both runs must meet one: a run that went beside its obstacle ran on
                 // plain ground, and its outcome says nothing of the mechanism (session 12: E11 passed for an hour
                 // on a box its walk went beside).
@@ -580,6 +619,28 @@ impl Row {
             }
         }
         row
+    }
+
+    /// What keeps the row from reproducing, one entry per failed criterion (`list: criterion → as shown`), or the
+    /// reason a run could not start or stopped early.
+    pub fn failures(&self) -> Vec<String> {
+        if let Some(e) = &self.error {
+            return vec![format!("a run could not start → {e}")];
+        }
+        let mut out: Vec<String> = self
+            .verdicts
+            .iter()
+            .filter(|v| !v.holds)
+            .map(|v| format!("{} → {}", v.criterion, v.shown))
+            .collect();
+        let stopped = self.runs.iter().flat_map(|r| {
+            [Some(&r.with), Some(&r.without), r.control.as_ref()]
+                .into_iter()
+                .flatten()
+                .filter_map(|o| o.summary.stopped.clone())
+        });
+        out.extend(stopped.map(|why| format!("a run stopped → {why}")));
+        out
     }
 
     /// The row's plots, as (file stem, figure): the gait diagram of each run, and the Hildebrand diagram of the
@@ -719,9 +780,21 @@ pub fn noise_draws(
         .collect();
     let drawn = run_all(&perturbed, done);
     for (row, of_row) in rows.iter_mut().zip(drawn.chunks(draws.max(1) as usize)) {
+        let each: Vec<Draw> = of_row
+            .iter()
+            .zip(1..)
+            .map(|(r, seed)| Draw {
+                seed,
+                reproduced: r.reproduced,
+                with: r.with.clone(),
+                without: r.without.clone(),
+                failed: r.failures(),
+            })
+            .collect();
         row.noise_draws = Some(NoiseDraws {
-            reproduced: of_row.iter().filter(|r| r.reproduced).count(),
+            reproduced: each.iter().filter(|d| d.reproduced).count(),
             draws: draws as usize,
+            each,
         });
     }
 }
@@ -743,7 +816,7 @@ fn met_its_course(run: Run, m: &RunMetrics, course: &TerrainSpec) -> Verdict {
         ),
     };
     Verdict {
-        criterion: format!("{name} meets its course"),
+        criterion: format!("{name}: meets its course"),
         holds,
         shown,
     }
@@ -836,13 +909,25 @@ pub fn table(rows: &[Row]) -> String {
 /// The rows' results under sensor noise ([`noise_draws`]), one Markdown line per row that has them.
 pub fn noise_table(rows: &[Row]) -> String {
     let mut out = format!(
-        "| id | reproduced | under sensor noise ({:e} rad, {:e} rad/s) |\n|---|---|---|\n",
+        "| id | reproduced | under sensor noise ({:e} rad, {:e} rad/s) | what fails in the draws (in how many) |\n\
+         |---|---|---|---|\n",
         DRAW_NOISE.joint_angle, DRAW_NOISE.gyro
     );
     for r in rows {
-        if let Some(d) = r.noise_draws {
+        if let Some(d) = &r.noise_draws {
             let exact = if r.reproduced { "yes" } else { "no" };
-            out += &format!("| {} | {exact} | {} of {} |\n", r.id, d.reproduced, d.draws);
+            let fails: Vec<String> = d
+                .failures()
+                .iter()
+                .map(|(what, n)| format!("{what} ({n})"))
+                .collect();
+            out += &format!(
+                "| {} | {exact} | {} of {} | {} |\n",
+                r.id,
+                d.reproduced,
+                d.draws,
+                fails.join("; ").replace('|', "\\|")
+            );
         }
     }
     out
@@ -1035,7 +1120,7 @@ compare = ["with.stumbles <= without.stumbles"]
         let checks = |row: &Row| -> Vec<Verdict> {
             row.verdicts
                 .iter()
-                .filter(|v| v.criterion.ends_with("meets its course"))
+                .filter(|v| v.criterion.ends_with(": meets its course"))
                 .cloned()
                 .collect()
         };
@@ -1098,10 +1183,47 @@ compare = ["with.stumbles <= without.stumbles"]
         // And the draws are counted per row.
         let mut rows = run_all(std::slice::from_ref(&e), || {});
         noise_draws(std::slice::from_ref(&e), &mut rows, 2, || {});
-        let counted = rows[0].noise_draws.unwrap();
+        let counted = rows[0].noise_draws.clone().unwrap();
         assert_eq!(counted.draws, 2);
-        assert!(counted.reproduced <= 2);
+        assert_eq!((counted.each[0].seed, counted.each[1].seed), (1, 2));
+        assert_eq!(
+            counted.reproduced,
+            counted.each.iter().filter(|d| d.reproduced).count()
+        );
+        // A draw that fails says what failed, and the table tallies it.
+        for d in &counted.each {
+            assert_eq!(d.reproduced, d.failed.is_empty(), "{d:?}");
+        }
+        let tallied: usize = counted.failures().iter().map(|(_, n)| n).sum();
+        assert_eq!(
+            tallied,
+            counted.each.iter().map(|d| d.failed.len()).sum::<usize>()
+        );
         assert!(noise_table(&rows).contains("| E13 |"));
+        // A criterion that fails in every draw is named with its list and counted once per draw.
+        let standing_falls = GOOD.replacen(
+            "without = [\"fell == false\"]",
+            "without = [\"fell == true\"]",
+            1,
+        );
+        let e = Experiment::parse(&standing_falls, "x.toml").unwrap();
+        let mut rows = run_all(std::slice::from_ref(&e), || {});
+        noise_draws(std::slice::from_ref(&e), &mut rows, 2, || {});
+        let counted = rows[0].noise_draws.clone().unwrap();
+        assert_eq!(counted.reproduced, 0);
+        assert_eq!(
+            counted.each[0].failed,
+            ["without: fell == true → fell=false == true"]
+        );
+        assert_eq!(
+            counted.failures(),
+            [("without: fell == true".to_string(), 2)]
+        );
+        assert!(
+            noise_table(&rows).contains("| 0 of 2 | without: fell == true (2) |"),
+            "{}",
+            noise_table(&rows)
+        );
     }
 
     #[test]
