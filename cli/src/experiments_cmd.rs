@@ -28,7 +28,8 @@ pub struct ExperimentsArgs {
     #[arg(long, value_name = "DIR")]
     dir: Option<PathBuf>,
     /// Also runs each experiment N more times under a small sensor noise, each draw on its own seed, and prints
-    /// in how many it reproduces (how robust the exact run's outcome is; `--json` rows get `noise_draws`).
+    /// in how many it reproduces and which criteria fail in the others (how robust the exact run's outcome is;
+    /// `--json` rows get `noise_draws`, with each draw's seed, runs and failures).
     #[arg(long, value_name = "N", default_value_t = 0)]
     noise_draws: u64,
 }

@@ -514,14 +514,22 @@ pub struct NoiseDraws {
     pub each: Vec<Draw>,
 }
 
-/// One noise draw of a row: its seed, the runs in a few words and what failed (`list: criterion` → as shown).
+/// One noise draw of a row: its seed, the runs in a few words and what failed.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Draw {
     pub seed: u64,
     pub reproduced: bool,
     pub with: String,
     pub without: String,
-    pub failed: Vec<String>,
+    pub failed: Vec<Failure>,
+}
+
+/// Something that keeps a row from reproducing: a criterion (`list: criterion`, as `without: fell == true`) with
+/// the figures it read, or a run that could not start or stopped early.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Failure {
+    pub what: String,
+    pub shown: String,
 }
 
 impl NoiseDraws {
@@ -530,10 +538,9 @@ impl NoiseDraws {
     pub fn failures(&self) -> Vec<(String, usize)> {
         let mut counts: Vec<(String, usize)> = Vec::new();
         for f in self.each.iter().flat_map(|d| &d.failed) {
-            let key = f.split(" → ").next().unwrap_or(f).to_string();
-            match counts.iter_mut().find(|(k, _)| *k == key) {
+            match counts.iter_mut().find(|(what, _)| *what == f.what) {
                 Some((_, n)) => *n += 1,
-                None => counts.push((key, 1)),
+                None => counts.push((f.what.clone(), 1)),
             }
         }
         counts.sort_by(|a, b| b.1.cmp(&a.1));
@@ -621,25 +628,31 @@ impl Row {
         row
     }
 
-    /// What keeps the row from reproducing, one entry per failed criterion (`list: criterion → as shown`), or the
-    /// reason a run could not start or stopped early.
-    pub fn failures(&self) -> Vec<String> {
+    /// What keeps the row from reproducing: each failed criterion, and each run that could not start or stopped.
+    pub fn failures(&self) -> Vec<Failure> {
+        let failure = |what: &str, shown: &str| Failure {
+            what: what.into(),
+            shown: shown.into(),
+        };
         if let Some(e) = &self.error {
-            return vec![format!("a run could not start → {e}")];
+            return vec![failure("a run could not start", e)];
         }
-        let mut out: Vec<String> = self
+        let mut out: Vec<Failure> = self
             .verdicts
             .iter()
             .filter(|v| !v.holds)
-            .map(|v| format!("{} → {}", v.criterion, v.shown))
+            .map(|v| failure(&v.criterion, &v.shown))
             .collect();
-        let stopped = self.runs.iter().flat_map(|r| {
-            [Some(&r.with), Some(&r.without), r.control.as_ref()]
+        for r in &self.runs {
+            let runs = [Some(&r.with), Some(&r.without), r.control.as_ref()];
+            for why in runs
                 .into_iter()
                 .flatten()
-                .filter_map(|o| o.summary.stopped.clone())
-        });
-        out.extend(stopped.map(|why| format!("a run stopped → {why}")));
+                .filter_map(|o| o.summary.stopped.as_ref())
+            {
+                out.push(failure("a run stopped", why));
+            }
+        }
         out
     }
 
@@ -863,9 +876,13 @@ pub fn describe_terrain(t: &TerrainSpec) -> String {
     }
 }
 
+/// Text as one Markdown table cell.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|").replace('\n', " ")
+}
+
 /// The reproduction table as Markdown: one row per experiment.
 pub fn table(rows: &[Row]) -> String {
-    let cell = |s: &str| s.replace('|', "\\|").replace('\n', " ");
     let mut out = String::from(
         "| id | seed | robot | terrain | mechanism (off: overrides) | with | without | figures | reproduced |\n\
          |---|---|---|---|---|---|---|---|---|\n",
@@ -926,7 +943,7 @@ pub fn noise_table(rows: &[Row]) -> String {
                 r.id,
                 d.reproduced,
                 d.draws,
-                fails.join("; ").replace('|', "\\|")
+                cell(&fails.join("; "))
             );
         }
     }
@@ -1213,7 +1230,10 @@ compare = ["with.stumbles <= without.stumbles"]
         assert_eq!(counted.reproduced, 0);
         assert_eq!(
             counted.each[0].failed,
-            ["without: fell == true → fell=false == true"]
+            [Failure {
+                what: "without: fell == true".into(),
+                shown: "fell=false == true".into()
+            }]
         );
         assert_eq!(
             counted.failures(),
