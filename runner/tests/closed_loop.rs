@@ -239,7 +239,11 @@ fn preset_torque_limits_match_the_robot_description() {
 /// θ0 on the robot's standing pose.
 #[test]
 fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
-    for (preset, robot) in [("tekken2-trot", "tekken2"), ("tekken-walk", "tekken")] {
+    for (preset, robot) in [
+        ("tekken2-trot", "tekken2"),
+        ("tekken-walk", "tekken"),
+        ("patrush-trot", "patrush"),
+    ] {
         let params = spinal_controller::preset(preset).unwrap();
         let geometry = params.reflex.unwrap().geometry;
         let theta0 = params.cpg.unwrap().responses.tonic_stretch.theta0;

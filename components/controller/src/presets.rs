@@ -226,13 +226,16 @@ fn staggered() -> [NeuronState; 4] {
 const PATRUSH_LEG: LegGeometry = LegGeometry {
     thigh: 0.13,
     shank: 0.16,
-    // Seed 000 gives no standing hip angle (θ0 = 0 in its tonic stretch response): the encoder zero.
+    // Seed 000 gives no standing hip angle: θ is the encoder's (0 with the thigh vertical), θ0 the standing pose's.
     hip_offset: 0.0,
 };
+/// The standing hip angle of plant/robots/patrush/patrush.toml: the toes straight under the hip axes, the knees at
+/// 0.052 rad; a runner test checks it against the description.
+pub const PATRUSH_STANDING_HIP: f64 = -0.0286902549151;
 /// The standing hip angle of plant/robots/patrush_running/patrush_running.toml: with the knees at 90° the thigh leans
 /// back so that the toe stands under the hip; a runner test checks it against the description.
 pub const PATRUSH_RUNNING_STANDING_HIP: f64 = -0.88847977192;
-// Seed 000 feeds the N.O. "a joint angle" and, as for walking, we read its zero as the standing pose (θ0 = 0). The
+// Seed 000 feeds the N.O. "a joint angle" and, as for walking, we read its θ0 as the standing pose (here θ0 = 0). The
 // running robot stands with the knees at 90°, so its θ is the encoder's less that standing hip. Read from the
 // encoder zero instead (the thigh vertical), Feed pulled every hip 0.89 rad forward of standing, where the shank
 // is horizontal: the robot pronked on its knees, its toes on the ground 2–10 % of the time.
@@ -265,10 +268,14 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
 /// within ±6 % on the rows E1, E3, E7, E9 at hip gears 78, 80 and 82, so the rows do not hang on the gear alone.
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
+    // Feed = gain (θ − θ0) centres the hips on the standing pose, where the toes stand under them, as the running
+    // and Tekken presets do: from the encoder zero (θ0 = 0) the hind stroke sat 0.03 rad further forward, and up
+    // E6's 7° slope the stance, ended by the oscillator's rhythm, lifted off ever further ahead until the robot fell
+    // backward (components/README.md, session 12 and 13).
     responses.tonic_stretch = TonicStretch {
         enabled: true,
         gain: 2.3212, // tuned
-        theta0: 0.0,
+        theta0: PATRUSH_STANDING_HIP,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
