@@ -295,7 +295,9 @@ fn patrush_trot() -> ControllerParams {
     // Seed 002 Fig. 5: the stiffness is the nominal one at x*, the extensor's stretch on landing on a flat floor,
     // and falls as a bump or a slope bends the knee further. patrush-trot's fore knees land on flat ground at
     // 0.50 rad (0.28–0.73; hind 0.17–0.37), still flexed from the swing, so the curve starts there (with the
-    // 0.45 rad fall to 0.3× kept): from 0.15 rad it softened every flat landing of the fore legs.
+    // 0.45 rad fall to 0.3× kept): from 0.15 rad it softened every flat landing of the fore legs. Those landings
+    // were measured at θ0 = 0; at the standing θ0 the fore knees land at 0.36 rad (0.15–0.49), the hind at 0.14.
+    // Re-anchoring there (0.36–0.40) was tried and not kept: it costs E9's heave contrast (E06.toml's why).
     reflex.muscle_stiffness.full_until = 0.5;
     reflex.muscle_stiffness.min_from = 0.95;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {
