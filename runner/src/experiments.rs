@@ -643,7 +643,7 @@ impl Row {
             .filter(|v| !v.holds)
             .map(|v| failure(&v.criterion, &v.shown))
             .collect();
-        for r in &self.runs {
+        if let Some(r) = &self.runs {
             let runs = [Some(&r.with), Some(&r.without), r.control.as_ref()];
             for why in runs
                 .into_iter()
