@@ -7,7 +7,9 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use common::{SensorProbe, launch, ports, probe_session, short_scenario, temp_dir};
+use common::{
+    EPHEMERAL_START, SensorProbe, launch, ports, probe_session, short_scenario, temp_dir,
+};
 use spinal_runner::{RunRecorder, Scenario, run};
 use spinal_trace::compare::{Tolerance, compare};
 use spinal_trace::read_trace;
@@ -25,6 +27,14 @@ fn in_process(scenario: &Path, out: &Path) {
 
 const PEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/peer.json5");
 const CLIENT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../zenoh_config/client.json5");
+
+/// Every node port of every slot (8 per slot) stays clear of the kernel's ephemeral ports.
+#[test]
+fn test_ports_lie_below_the_ephemeral_range() {
+    let highest = ports(15) + 7;
+    assert!(highest < EPHEMERAL_START, "port {highest}");
+    assert!(ports(0) >= 20000 && ports(1) == ports(0) + 8);
+}
 
 #[test]
 fn lockstep_trace_equals_in_process_exactly() {

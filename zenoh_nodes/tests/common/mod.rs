@@ -13,11 +13,19 @@ pub fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// A loopback port range of this test's own (tests of other runs may be listening too), `slot` apart per test:
-/// 16 slots per test process, room for 8 nodes each.
+/// 16 slots per test process, room for 8 nodes each. All of it lies below Linux's ephemeral range (32768 and up),
+/// where the kernel hands out the local ports of outgoing connections: a node that listened up there once found
+/// its port taken by another test's connection ("Address already in use").
 pub fn ports(slot: u16) -> u16 {
     assert!(slot < 16, "port slot {slot} is past this process's range");
-    20000 + ((std::process::id() % 300) as u16 * 128 + slot * 8) % 40000
+    const FIRST: u16 = 20000;
+    const PER_PROCESS: u16 = 128;
+    const PROCESSES: u16 = (EPHEMERAL_START - FIRST) / PER_PROCESS;
+    FIRST + (std::process::id() % PROCESSES as u32) as u16 * PER_PROCESS + slot * 8
 }
+
+/// Linux's default `net.ipv4.ip_local_port_range` begins here.
+pub const EPHEMERAL_START: u16 = 32768;
 
 /// The default scenario cut to `duration` seconds, written to `dir/<name>.toml`; everything else as embedded.
 pub fn short_scenario(dir: &Path, name: &str, duration: f64) -> PathBuf {
