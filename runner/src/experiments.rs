@@ -505,12 +505,10 @@ pub struct Row {
     pub plots: Vec<String>,
 }
 
-/// Of `draws` runs of a row under [`DRAW_NOISE`] (each pair with and without on its own seed), how many reproduce,
-/// and what happened in each.
+/// A row run again under draws of [`DRAW_NOISE`] (each pair with and without on its own seed): what happened in
+/// each draw, and so how many reproduce.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct NoiseDraws {
-    pub reproduced: usize,
-    pub draws: usize,
     pub each: Vec<Draw>,
 }
 
@@ -533,6 +531,11 @@ pub struct Failure {
 }
 
 impl NoiseDraws {
+    /// How many draws reproduce the row.
+    pub fn reproduced(&self) -> usize {
+        self.each.iter().filter(|d| d.reproduced).count()
+    }
+
     /// The criteria that failed in the draws, most often first, as `(list: criterion, draws)`; a run that stopped
     /// counts as `a run stopped`.
     pub fn failures(&self) -> Vec<(String, usize)> {
@@ -804,11 +807,7 @@ pub fn noise_draws(
                 failed: r.failures(),
             })
             .collect();
-        row.noise_draws = Some(NoiseDraws {
-            reproduced: each.iter().filter(|d| d.reproduced).count(),
-            draws: draws as usize,
-            each,
-        });
+        row.noise_draws = Some(NoiseDraws { each });
     }
 }
 
@@ -941,8 +940,8 @@ pub fn noise_table(rows: &[Row]) -> String {
             out += &format!(
                 "| {} | {exact} | {} of {} | {} |\n",
                 r.id,
-                d.reproduced,
-                d.draws,
+                d.reproduced(),
+                d.each.len(),
                 cell(&fails.join("; "))
             );
         }
@@ -1201,12 +1200,8 @@ compare = ["with.stumbles <= without.stumbles"]
         let mut rows = run_all(std::slice::from_ref(&e), || {});
         noise_draws(std::slice::from_ref(&e), &mut rows, 2, || {});
         let counted = rows[0].noise_draws.clone().unwrap();
-        assert_eq!(counted.draws, 2);
+        assert_eq!(counted.each.len(), 2);
         assert_eq!((counted.each[0].seed, counted.each[1].seed), (1, 2));
-        assert_eq!(
-            counted.reproduced,
-            counted.each.iter().filter(|d| d.reproduced).count()
-        );
         // A draw that fails says what failed, and the table tallies it.
         for d in &counted.each {
             assert_eq!(d.reproduced, d.failed.is_empty(), "{d:?}");
@@ -1227,7 +1222,7 @@ compare = ["with.stumbles <= without.stumbles"]
         let mut rows = run_all(std::slice::from_ref(&e), || {});
         noise_draws(std::slice::from_ref(&e), &mut rows, 2, || {});
         let counted = rows[0].noise_draws.clone().unwrap();
-        assert_eq!(counted.reproduced, 0);
+        assert_eq!(counted.reproduced(), 0);
         assert_eq!(
             counted.each[0].failed,
             [Failure {
