@@ -103,17 +103,7 @@ fn main() {
         SpringDamperState::B => 'B',
         SpringDamperState::C => 'C',
     };
-    let windows: Vec<(f64, f64)> = args
-        .all("--strides")
-        .into_iter()
-        .map(|w| {
-            let (a, b) = w.split_once("..").expect("--strides START..END");
-            (
-                a.parse().expect("--strides START"),
-                b.parse().expect("--strides END"),
-            )
-        })
-        .collect();
+    let windows = args.windows("--strides");
     let hip_offset = probe_args::hip_offset(&lp.controller);
     let mut log = StrideLog {
         samples: Vec::new(),

@@ -24,12 +24,10 @@ fn main() {
     let args = probe_args::ProbeArgs::from_env();
     let scenario = args.scenario();
     let seconds: f64 = args.number("--seconds", scenario.duration);
-    let bump: (f64, f64) = args
-        .value("--bump")
-        .map(|w| {
-            let (a, b) = w.split_once("..").expect("--bump A..B");
-            (a.parse().unwrap(), b.parse().unwrap())
-        })
+    let bump = args
+        .windows("--bump")
+        .first()
+        .copied()
         .unwrap_or((0.3, 0.9));
     let slope: f64 = args.number("--slope", 1.0);
     let mut lp = scenario.build().expect("build");
@@ -72,12 +70,9 @@ fn main() {
         }
         let x = p.truth.position[0];
         let r = region(x);
-        let stance_z: Vec<f64> = (0..4)
-            .filter(|&l| p.sensors.legs[l].foot_contact)
-            .map(|l| p.truth.feet[l][2])
-            .collect();
-        if !stance_z.is_empty() && p.truth.time > 1.0 {
-            let a = p.truth.position[2] - stance_z.iter().sum::<f64>() / stance_z.len() as f64;
+        if let Some(a) = spinal_runner::metrics::height_above_stance_feet(&p)
+            && p.truth.time > 1.0
+        {
             heave[r].0 += a;
             heave[r].1 += a * a;
             heave[r].2 += 1;

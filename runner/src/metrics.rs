@@ -562,6 +562,17 @@ pub fn pitch_roll(q: [f64; 4]) -> (f64, f64) {
     (r20.clamp(-1.0, 1.0).asin(), r21.atan2(r22))
 }
 
+/// The trunk's height above the mean height of its feet in contact, m (what [`RunMetrics::heave`] spreads); `None`
+/// with no foot down.
+pub fn height_above_stance_feet(p: &Period) -> Option<f64> {
+    let stance_z: Vec<f64> = (0..4)
+        .filter(|&l| p.sensors.legs[l].foot_contact)
+        .map(|l| p.truth.feet[l][2])
+        .collect();
+    (!stance_z.is_empty())
+        .then(|| p.truth.position[2] - stance_z.iter().sum::<f64>() / stance_z.len() as f64)
+}
+
 impl MetricsAccumulator {
     pub fn new(plant: &Plant, period: f64) -> MetricsAccumulator {
         MetricsAccumulator {
@@ -631,13 +642,7 @@ impl MetricsAccumulator {
             let (pitch, roll) = pitch_roll(p.truth.orientation);
             self.max_pitch = self.max_pitch.max(pitch.abs());
             self.max_roll = self.max_roll.max(roll.abs());
-            let stance_z: Vec<f64> = (0..4)
-                .filter(|&l| contact[l])
-                .map(|l| p.truth.feet[l][2])
-                .collect();
-            if !stance_z.is_empty() {
-                let above =
-                    p.truth.position[2] - stance_z.iter().sum::<f64>() / stance_z.len() as f64;
+            if let Some(above) = height_above_stance_feet(p) {
                 self.heave.0 += above;
                 self.heave.1 += above * above;
                 self.heave.2 += 1;

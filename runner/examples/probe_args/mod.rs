@@ -43,6 +43,21 @@ impl ProbeArgs {
         })
     }
 
+    /// Every `START..END` time or distance window given after `name` (a repeatable option).
+    pub fn windows(&self, name: &str) -> Vec<(f64, f64)> {
+        let bound = |w: &str, x: &str| {
+            x.parse()
+                .unwrap_or_else(|_| fail(&format!("{name} {w}: '{x}' is not a number")))
+        };
+        self.all(name)
+            .into_iter()
+            .map(|w| match w.split_once("..") {
+                Some((a, b)) => (bound(w, a), bound(w, b)),
+                None => fail(&format!("{name} {w}: expected START..END")),
+            })
+            .collect()
+    }
+
     pub fn flag(&self, name: &str) -> bool {
         self.args.iter().any(|a| a == name)
     }
