@@ -207,9 +207,14 @@ fn print_summary(s: &Summary) {
         opt(m.heave, 4)
     );
     outln!(out, "CoT        {}", opt(m.cost_of_transport, 2));
-    match (m.feature_met, m.feature_met_at) {
-        (Some(f), Some(t)) => outln!(out, "course     met terrain.feature[{f}] at {t:.3} s"),
-        _ => outln!(out, "course     plain ground only"),
+    match m.feature_met {
+        Some(met) => outln!(
+            out,
+            "course     met terrain.feature[{}] at {:.3} s",
+            met.feature,
+            met.at
+        ),
+        None => outln!(out, "course     plain ground only"),
     }
     match m.fell_at {
         Some(t) => outln!(out, "fall       at {t:.3} s"),

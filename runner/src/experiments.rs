@@ -814,15 +814,16 @@ pub fn noise_draws(
 /// The check every run on a course with features gets: it touched one of them.
 fn met_its_course(run: Run, m: &RunMetrics, course: &TerrainSpec) -> Verdict {
     let name = run.name();
-    let (holds, shown) = match (m.feature_met, m.feature_met_at) {
-        (Some(f), Some(t)) => (
+    let (holds, shown) = match m.feature_met {
+        Some(met) => (
             true,
             format!(
-                "{name} met the {} at {t:.2} s",
-                describe_feature(&course.features[f])
+                "{name} met the {} at {:.2} s",
+                describe_feature(&course.features[met.feature]),
+                met.at
             ),
         ),
-        _ => (
+        None => (
             false,
             format!("{name} never touched a terrain feature: it ran on plain ground"),
         ),

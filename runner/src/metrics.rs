@@ -380,11 +380,18 @@ pub struct RunMetrics {
     pub fell_at: Option<f64>,
     /// The run fell (`fell_at` is set).
     pub fell: bool,
-    /// When a contact sphere first rested on a terrain feature (a step, a box, a slope…; `Terrain::feature_at`),
-    /// s, and which (its index in the scenario's `terrain.feature`): `None` for a run that only ever touched the
-    /// plain ground, so that its obstacle showed nothing.
-    pub feature_met_at: Option<f64>,
-    pub feature_met: Option<usize>,
+    /// When and which terrain feature a contact sphere first rested on: `None` for a run that only ever touched
+    /// the plain ground, so that its obstacle showed nothing.
+    pub feature_met: Option<FeatureMet>,
+}
+
+/// The first touch of a terrain feature (a step, a box, a slope…; `Terrain::feature_at`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FeatureMet {
+    /// s.
+    pub at: f64,
+    /// Its index in the scenario's `terrain.feature`.
+    pub feature: usize,
 }
 
 /// What kind of value a figure is, for checking a criterion before any run.
@@ -497,7 +504,9 @@ pub const FIGURES: &[(&str, ReadFigure)] = &[
     ("cpg_period", |m| Figure::Number(m.cpg_period)),
     ("flight_time", |m| Figure::Number(m.flight_time)),
     ("cost_of_transport", |m| Figure::Number(m.cost_of_transport)),
-    ("feature_met_at", |m| Figure::Number(m.feature_met_at)),
+    ("feature_met_at", |m| {
+        Figure::Number(m.feature_met.map(|f| f.at))
+    }),
 ];
 
 impl RunMetrics {
@@ -541,7 +550,7 @@ pub struct MetricsAccumulator {
     fell_at: Option<f64>,
     /// The course, for which feature a contact rests on (flat ground without a plant).
     terrain: Terrain,
-    feature_met: Option<(f64, usize)>,
+    feature_met: Option<FeatureMet>,
     body_width: f64,
     weight: f64,
     period: f64,
@@ -670,7 +679,7 @@ impl MetricsAccumulator {
                 .iter()
                 .filter(|c| c.active)
                 .find_map(|c| self.terrain.feature_at(&c.point.into()))
-                .map(|f| (t, f));
+                .map(|feature| FeatureMet { at: t, feature });
         }
         for (leg, s) in p.sensors.legs.iter().enumerate() {
             let c = &p.commands.legs[leg];
@@ -760,8 +769,7 @@ impl MetricsAccumulator {
             },
             cost_of_transport: (distance > 0.01).then(|| self.work / (self.weight * distance)),
             fell_at: self.fell_at,
-            feature_met_at: self.feature_met.map(|(t, _)| t),
-            feature_met: self.feature_met.map(|(_, f)| f),
+            feature_met: self.feature_met,
         }
     }
 }
