@@ -181,10 +181,15 @@ pub fn apply(
     overrides: &[Override],
 ) -> Result<ControllerParams, OverrideError> {
     let params = apply_to(base, overrides)?;
-    params.validate().map_err(|e| OverrideError {
+    let refused = |e: spinal_controller::ParamError| OverrideError {
         key: e.key,
         reason: e.message,
-    })?;
+    };
+    // Checked on the result, so a list that also changes the speed command is judged by the command it sets.
+    for o in overrides {
+        params.refuse_replaced_key(&o.key).map_err(refused)?;
+    }
+    params.validate().map_err(refused)?;
     Ok(params)
 }
 
@@ -281,6 +286,30 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.reason.contains("no 'reflex'"), "{e}");
+    }
+
+    /// tekken-walk's θ_stance comes from `upper.speed` every period: its girdle target given as a key would be
+    /// accepted and do nothing, so it is refused as `ControllerParams::set` refuses it; with the speed command
+    /// switched off in the same list, the key counts again.
+    #[test]
+    fn a_key_the_speed_command_replaces_is_refused() {
+        let walk = spinal_controller::preset("tekken-walk").unwrap();
+        let key = "reflex.spring_damper.fore.hip_c_target";
+        let e = apply(&walk, &[Override::parse(&format!("{key}=-0.9")).unwrap()]).unwrap_err();
+        assert_eq!(e.key, key);
+        assert!(e.reason.contains("upper.speed"), "{e}");
+        let p = apply(
+            &walk,
+            &[
+                Override::parse("reflex.spring_damper.speed_command=none").unwrap(),
+                Override::parse(&format!("{key}=-0.9")).unwrap(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            p.reflex.unwrap().spring_damper.unwrap().fore.hip_c_target,
+            -0.9
+        );
     }
 
     #[test]

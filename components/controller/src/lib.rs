@@ -33,13 +33,13 @@ pub mod presets;
 use serde::{Deserialize, Serialize};
 use spinal_cpg::{CerebellumState, MatsuokaNetwork, WsmTauState};
 use spinal_msgs::{Attitude, Commands, CpgState, Leg, Reflex, Sensors, UpperLevel};
-use spinal_params::ParamError;
 use spinal_phase::PhaseOscillators;
 use spinal_reflex::ReflexLayer;
 use spinal_vestibular::Vestibular;
 
 pub use params::{ControllerParams, CpgParams, MECHANISMS, UpperLevelParams};
 pub use presets::{PRESETS, preset};
+pub use spinal_params::ParamError;
 /// The phase oscillators' parameters, the type of [`ControllerParams::phase`].
 pub use spinal_phase::PhaseParams;
 

@@ -171,21 +171,7 @@ impl ControllerParams {
     /// A key the preset's speed command overwrites every period is refused, naming `upper.speed` instead: a
     /// search that varied it would vary nothing.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
-        if let Some(sd) = self.reflex.as_ref().and_then(|r| r.spring_damper.as_ref())
-            && let Some(field) = sd.speed_command.replaced_key()
-            && ["fore", "hind"]
-                .iter()
-                .any(|g| key == format!("reflex.spring_damper.{g}.{field}"))
-        {
-            return Err(ParamError::new(
-                key,
-                format!(
-                    "replaced every period by upper.speed (reflex.spring_damper.speed_command = {}); set upper.speed",
-                    toml::Value::try_from(sd.speed_command)
-                        .map_or_else(|_| "?".into(), |v| v.to_string())
-                ),
-            ));
-        }
+        self.refuse_replaced_key(key)?;
         let new = toml::from_str::<toml::Table>(&format!("value = {value}"))
             .ok()
             .and_then(|mut t| t.remove("value"))
@@ -217,6 +203,33 @@ impl ControllerParams {
             .map_err(|e: toml::de::Error| ParamError::new(key, e.message().to_string()))?;
         params.validate()?;
         *self = params;
+        Ok(())
+    }
+
+    /// Refuses a key that the speed command overwrites every period (under these parameters' own
+    /// `reflex.spring_damper.speed_command`), naming `upper.speed` instead: a change there would be accepted and
+    /// do nothing, and a search that varied it would vary nothing. Every way of setting a parameter by its key
+    /// asks this.
+    pub fn refuse_replaced_key(&self, key: &str) -> Result<(), ParamError> {
+        let Some(sd) = self.reflex.as_ref().and_then(|r| r.spring_damper.as_ref()) else {
+            return Ok(());
+        };
+        let Some(field) = sd.speed_command.replaced_key() else {
+            return Ok(());
+        };
+        if ["fore", "hind"]
+            .iter()
+            .any(|g| key == format!("reflex.spring_damper.{g}.{field}"))
+        {
+            return Err(ParamError::new(
+                key,
+                format!(
+                    "replaced every period by upper.speed (reflex.spring_damper.speed_command = {}); set upper.speed",
+                    toml::Value::try_from(sd.speed_command)
+                        .map_or_else(|_| "?".into(), |v| v.to_string())
+                ),
+            ));
+        }
         Ok(())
     }
 
