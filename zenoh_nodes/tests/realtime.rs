@@ -296,7 +296,8 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
     // Running: commands of period 300 have come back.
     while commands.recv_timeout(wait).unwrap().1 < 300 {}
 
-    // kill -9 the cpg node; the plant must be in the safe posture within 50 ms of its liveliness loss.
+    // kill -9 the cpg node; the plant's watchdog must put it in the safe posture for that loss. How soon is a
+    // timing (the `realtime_latency` example's business); what is asserted is the cause the watchdog names.
     let cpg = nodes.iter().position(|(r, _)| *r == Role::Cpg).unwrap();
     nodes[cpg].1.kill().unwrap();
     nodes[cpg].1.wait().unwrap();
@@ -307,18 +308,20 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
             break t;
         }
     };
-    let (safe_at, safe_period) = loop {
+    let (safe_at, safe_period, reason) = loop {
         match events.recv_timeout(wait).unwrap() {
-            (t, RunEvent::SafePosture { period, reason, .. }) => {
-                eprintln!("safe posture at period {period}: {reason}");
-                break (t, period);
-            }
+            (t, RunEvent::SafePosture { period, reason, .. }) => break (t, period, reason),
             (_, e) => eprintln!("event {e:?}"),
         }
     };
-    let latency = safe_at.saturating_duration_since(lost);
-    eprintln!("safe posture reported {latency:?} after the liveliness loss");
-    assert!(latency < Duration::from_millis(50), "{latency:?}");
+    eprintln!(
+        "safe posture at period {safe_period}, {:?} after the liveliness loss: {reason}",
+        safe_at.saturating_duration_since(lost)
+    );
+    assert_eq!(
+        reason, "the liveliness of cpg is lost",
+        "the watchdog must answer the lost node, not wait for its commands to go stale"
+    );
 
     // The posture is reached: the joints settle at the standing pose.
     let mut first = None;
