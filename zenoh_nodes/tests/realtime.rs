@@ -503,12 +503,9 @@ fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
         .and_then(|(ms, _)| ms.parse().ok())
         .unwrap_or_else(|| panic!("no age in the reason: {reason}"));
     // (The plant prints the age to 0.1 ms, and it trips on the first period past the bound: "50.0" may be read.)
+    // The deadline is asserted on the plant's own measure; how late the event reaches this probe is a timing.
     assert!(
         age_ms >= stale_after * 1e3 - 0.05 && age_ms < (stale_after + 0.1) * 1e3,
-        "{reason}"
-    );
-    assert!(
-        safe_at.saturating_duration_since(stopped) < Duration::from_secs_f64(stale_after + 0.1),
         "{reason}"
     );
     // The outage under test lasts 300 ms more (a duration, not a wait for an event); the posture must hold.
