@@ -3,14 +3,15 @@
 //!
 //! The four robots of the papers (and Patrush's running variant with leg springs) are embedded in the binary; a user's own description is loaded from a path.
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::dynamics::{Kinematics, State, column_of_joint, mass_matrix};
 use crate::error::DescriptionError;
 use crate::model::{Base, JointKind, Model};
-use crate::spatial::Transform;
+use crate::spatial::{Motion, Transform};
 use spinal_msgs::{Leg, LegJoint};
 
 /// The built-in robots: name, URDF text, extras text.
@@ -325,6 +326,12 @@ impl Robot {
         {
             return Err(bad(format!("wsm_width: must be > 0, got {w}")));
         }
+        if let Some(what) = massless_motion(&model, &standing_pose) {
+            return Err(DescriptionError::Invalid {
+                file: urdf_source.to_string(),
+                what,
+            });
+        }
         Ok(Robot {
             name: extras.name,
             model,
@@ -343,6 +350,49 @@ impl Robot {
     pub fn leg_joint(&self, leg: Leg, joint: LegJoint) -> Option<usize> {
         self.leg_joints[leg.index()][joint.index()]
     }
+}
+
+/// What of the model moves no mass at the standing pose, if anything: a free base with no mass, or a joint whose
+/// links below carry neither mass nor rotor inertia. Its row of the mass matrix is zero, so no forward dynamics can
+/// be solved; refused where the description is read, the file is named instead of the plant failing at its first
+/// step.
+fn massless_motion(model: &Model, standing_pose: &[f64]) -> Option<String> {
+    let state = State {
+        position: Vector3::zeros(),
+        orientation: UnitQuaternion::identity(),
+        twist: Motion::zeros(),
+        q: standing_pose.to_vec(),
+        qd: vec![0.0; standing_pose.len()],
+    };
+    let mut kin = Kinematics::new(model);
+    kin.update(model, &state);
+    let h = mass_matrix(model, &kin);
+    if h.clone().cholesky().is_some() {
+        return None;
+    }
+    let scale = h.diagonal().amax();
+    let massless = |c: usize| !(h[(c, c)] > 1e-12 * scale.max(f64::MIN_POSITIVE));
+    if model.is_floating() && (0..6).any(massless) {
+        return Some(
+            "the floating base and its links carry no mass: give the links <inertial> masses"
+                .into(),
+        );
+    }
+    (0..model.joint_count())
+        .find(|&j| massless(column_of_joint(model, j)))
+        .map(|j| {
+            format!(
+                "joint '{}' moves no mass: the links below it have neither mass nor inertia (nor the joint an \
+                 armature)",
+                model.joint(j).name
+            )
+        })
+        .or_else(|| {
+            Some(
+                "the mass matrix at the standing pose is not positive definite: check the links' inertia tensors"
+                    .into(),
+            )
+        })
 }
 
 fn toml_error(source: &str, e: toml::de::Error) -> DescriptionError {

@@ -610,6 +610,32 @@ fn wheel(friction: f64) -> Plant {
     Plant::new(robot, Terrain::default(), config).unwrap()
 }
 
+/// A joint whose link carries no mass leaves a zero row in the mass matrix: the description is refused, naming the
+/// joint and the file, instead of the first step failing inside the solver; with a rotor inertia it moves again.
+#[test]
+fn a_joint_that_moves_no_mass_is_refused_by_name() {
+    let urdf = r#"<robot name="wheel"><link name="hub"><inertial><mass value="1.0"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="ghost"/>
+  <joint name="spin" type="continuous"><parent link="hub"/><child link="ghost"/><axis xyz="0 0 1"/>
+  <limit effort="10" velocity="100"/></joint></robot>"#;
+    let extras = |armature: f64| {
+        format!(
+            "name = \"wheel\"\nurdf = \"wheel.urdf\"\nbase = \"floating\"\nstanding_height = 1.0\n[imu]\n\
+             link = \"hub\"\n[[joint]]\nname = \"spin\"\narmature = {armature}\n"
+        )
+    };
+    let e = Robot::from_description(urdf, "ghost.urdf", &extras(0.0), "ghost.toml", None)
+        .expect_err("a massless joint");
+    let text = e.to_string();
+    assert!(
+        text.contains("ghost.urdf") && text.contains("joint 'spin' moves no mass"),
+        "{text}"
+    );
+    Robot::from_description(urdf, "ghost.urdf", &extras(1e-4), "ghost.toml", None)
+        .expect("a rotor inertia moves");
+}
+
 fn wheel_rate_after(friction: f64, torque: f64, seconds: f64) -> f64 {
     let mut plant = wheel(friction);
     plant.hold_joint_forces(&[torque]).unwrap();

@@ -313,14 +313,38 @@ pub fn body_width(plant: &Plant) -> f64 {
         .unwrap_or_else(|| hip_distance(plant))
 }
 
+/// Why [`body_width`] cannot be read from this robot, if it cannot: no `wsm_width` and a fore leg without a hip
+/// joint to measure from. Asked when a closed loop is built, so a robot file without either is refused by name.
+pub fn body_width_unreadable(robot: &spinal_plant::robot::Robot) -> Option<String> {
+    if robot.wsm_width.is_some() {
+        return None;
+    }
+    [Leg::LF, Leg::RF]
+        .into_iter()
+        .find(|&leg| hip_joint(robot, leg).is_none())
+        .map(|leg| {
+            let p = leg.prefix();
+            format!(
+                "no wsm_width, so the stability margin is normalized by the fore hips' distance, but leg {p} has no \
+                 hip joint ({p}_{}, {p}_{})",
+                LegJoint::HipYaw.suffix(),
+                LegJoint::HipPitch.suffix()
+            )
+        })
+}
+
+fn hip_joint(robot: &spinal_plant::robot::Robot, leg: Leg) -> Option<usize> {
+    robot
+        .leg_joint(leg, LegJoint::HipYaw)
+        .or_else(|| robot.leg_joint(leg, LegJoint::HipPitch))
+}
+
 /// Lateral distance between the left and right fore hips, m.
 pub fn hip_distance(plant: &Plant) -> f64 {
     let robot = plant.robot();
     let hip_y = |leg: Leg| {
-        let j = robot
-            .leg_joint(leg, LegJoint::HipYaw)
-            .or_else(|| robot.leg_joint(leg, LegJoint::HipPitch))
-            .expect("every leg has a hip");
+        let j = hip_joint(robot, leg)
+            .expect("a closed loop's robot has fore hips (checked by body_width_unreadable)");
         let model = &robot.model;
         // The first joint of the leg sits on the trunk: its tree offset is the hip's position in the trunk frame.
         model.bodies[model.joint_body[j]].tree.trans.y
@@ -933,7 +957,21 @@ mod tests {
             assert_eq!(p.robot().wsm_width, None, "{name}");
             assert!(hip_distance(&p) > 0.1, "{name}: {}", hip_distance(&p));
             assert_eq!(body_width(&p), hip_distance(&p), "{name}");
+            assert_eq!(body_width_unreadable(p.robot()), None, "{name}");
         }
+        // A robot file with neither a width nor fore hips is refused by name, where it would have panicked.
+        let urdf = r#"<robot name="block"><link name="body"><inertial><mass value="2.0"/>
+  <inertia ixx="0.007" iyy="0.007" izz="0.013" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>"#;
+        let extras = "name = \"block\"\nurdf = \"block.urdf\"\nbase = \"floating\"\nstanding_height = 0.03\n\
+                      [imu]\nlink = \"body\"\n";
+        let block =
+            Robot::from_description(urdf, "block.urdf", extras, "block.toml", None).unwrap();
+        let why = body_width_unreadable(&block).expect("no width to read");
+        assert!(why.contains("leg lf has no hip joint"), "{why}");
+        let with_width = format!("wsm_width = 0.1\n{extras}");
+        let block =
+            Robot::from_description(urdf, "block.urdf", &with_width, "block.toml", None).unwrap();
+        assert_eq!(body_width_unreadable(&block), None);
     }
 
     fn period_at(t: f64, x: f64, yaw: f64, feet: [[f64; 3]; 4], contact: [bool; 4]) -> Period {

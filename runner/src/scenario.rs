@@ -296,6 +296,12 @@ impl Scenario {
     pub fn build(&self) -> Result<ClosedLoop, RunError> {
         let robot = Robot::load(&self.robot, None)
             .map_err(|e| RunError::Setup(format!("{}: robot: {e}", self.source)))?;
+        if let Some(why) = crate::metrics::body_width_unreadable(&robot) {
+            return Err(RunError::Setup(format!(
+                "{}: robot '{}': {why}",
+                self.source, self.robot
+            )));
+        }
         let terrain = build_terrain(&self.terrain(), &self.source)?;
         let plant = Plant::new(robot, terrain, self.plant_config())
             .map_err(|e| RunError::Setup(format!("{}: {e}", self.source)))?;

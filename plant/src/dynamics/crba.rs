@@ -17,6 +17,11 @@ pub(super) fn columns(model: &Model, i: usize) -> std::ops::Range<usize> {
     }
 }
 
+/// The velocity column of model joint `j` (after the free base's six, if there is one).
+pub fn column_of_joint(model: &Model, j: usize) -> usize {
+    columns(model, model.joint_body[j]).start
+}
+
 /// Motion subspace of body `i`: six unit twists for the free base, the joint's axis otherwise.
 pub(super) fn subspace(model: &Model, kin: &Kinematics, i: usize) -> impl Iterator<Item = Motion> {
     let free = model.bodies[i].joint.is_none();

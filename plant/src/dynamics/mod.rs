@@ -10,7 +10,7 @@ mod damping;
 mod kinematics;
 
 pub use aba::{Acceleration, ArticulatedBodies};
-pub use crba::{bias_forces, forward_dynamics_crba, mass_matrix};
+pub use crba::{bias_forces, column_of_joint, forward_dynamics_crba, mass_matrix};
 pub use damping::ImplicitDamping;
 pub use kinematics::{Kinematics, Pose};
 
