@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use spinal_controller::{Controller, PRESETS};
 use spinal_cpg::analysis::{mean_period, relative_phase, upward_crossings};
-use spinal_trace::{TraceMeta, TraceWriter};
+use spinal_trace::{TraceMeta, TraceWriter, topics};
 
 #[derive(clap::Args)]
 pub struct CpgArgs {
@@ -59,7 +59,7 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
         // The state after the step belongs to its end time.
         let stamp = t + args.dt;
         trace
-            .write("/cpg", "spinal.CpgState", None, stamp, &state)
+            .write(topics::CPG.0, topics::CPG.1, None, stamp, &state)
             .map_err(|e| e.to_string())?;
         for (leg, samples) in y.iter_mut().enumerate() {
             samples.push((

@@ -13,14 +13,16 @@ use serde::{Deserialize, Serialize};
 
 pub const SCHEMA_VERSION: u32 = spinal_msgs::SCHEMA_VERSION;
 
-/// Schema names (the trace's, `spinal_runner::record::topics`, for the messages it records).
+/// Schema names: the trace's own (`spinal_trace::topics`) for the messages a trace records, the wire's only ones
+/// here.
 pub mod schema {
-    pub const SENSORS: &str = "spinal.Sensors";
-    pub const ATTITUDE: &str = "spinal.Attitude";
+    use spinal_trace::topics;
+    pub const SENSORS: &str = topics::SENSORS.1;
+    pub const ATTITUDE: &str = topics::ATTITUDE.1;
     /// `spinal_controller::CpgOutput`: the trace's `spinal.CpgState` and what the reflex stage needs besides.
     pub const CPG: &str = "spinal.CpgOutput";
     pub const FEEDBACK: &str = "spinal.ReflexFeedback";
-    pub const COMMANDS: &str = "spinal.Commands";
+    pub const COMMANDS: &str = topics::COMMANDS.1;
     pub const PLANT_STATE: &str = "spinal.PlantSnapshot";
     pub const EVENT: &str = "spinal.RunEvent";
     pub const PARAMETER_CHANGE: &str = "spinal.ParameterChange";
