@@ -78,54 +78,35 @@ pub fn duty_factor(stances: &[Stance]) -> Option<f64> {
     Some(stance / (stances[stances.len() - 1].touchdown - stances[0].touchdown))
 }
 
-/// When, as a share of `period`, `other` touches down after `reference` (in [0, 1)): the circular mean over every
-/// stride of `reference` of the first touchdown of `other` in the period after it. One stride alone would let a
-/// single late or skipped step decide the gait.
+/// When, as a share of `period`, `other` touches down after `reference` (in [0, 1)): the CPG analysis's relative
+/// phase over the touchdowns, a circular mean over every stride of `reference`.
 pub fn relative_phase(reference: &[Stance], other: &[Stance], period: f64) -> Option<f64> {
-    circular_mean(
-        reference
-            .iter()
-            .filter_map(|r| phase_after(r.touchdown, other, period)),
-    )
+    analysis::relative_phase(&touchdowns(reference), &touchdowns(other), period)
 }
 
-/// The first touchdown of `other` in [t, t + period), as a share of `period` after t.
-fn phase_after(t: f64, other: &[Stance], period: f64) -> Option<f64> {
-    other
-        .iter()
-        .find(|s| s.touchdown >= t && s.touchdown < t + period)
-        .map(|s| (s.touchdown - t) / period)
-}
-
-/// The mean of phases on the unit circle, cycles in [0, 1); `None` for none.
-pub fn circular_mean(phases: impl IntoIterator<Item = f64>) -> Option<f64> {
-    let (mut sin, mut cos, mut n) = (0.0, 0.0, 0usize);
-    for p in phases {
-        let angle = std::f64::consts::TAU * p;
-        sin += angle.sin();
-        cos += angle.cos();
-        n += 1;
-    }
-    (n > 0).then(|| (sin.atan2(cos) / std::f64::consts::TAU).rem_euclid(1.0))
+fn touchdowns(stances: &[Stance]) -> Vec<f64> {
+    stances.iter().map(|s| s.touchdown).collect()
 }
 
 /// Per stride of LF (its touchdown time), when LH, RF and RH land after it, cycles of `period`: the gait as it
 /// goes. Strides in which a leg does not land are left out.
 pub fn phase_history(stances: &[Vec<Stance>; 4], period: f64) -> Vec<(f64, [f64; 3])> {
-    stances[0]
+    let touchdowns = stances.each_ref().map(|s| touchdowns(s));
+    touchdowns[0]
         .iter()
-        .filter_map(|r| {
-            let p = |l: usize| phase_after(r.touchdown, &stances[l], period);
-            Some((r.touchdown, [p(1)?, p(2)?, p(3)?]))
+        .filter_map(|&t| {
+            let p = |l: usize| analysis::phase_after(t, &touchdowns[l], period);
+            Some((t, [p(1)?, p(2)?, p(3)?]))
         })
         .collect()
 }
 
-/// How far a stride's phases may stray from the settled gait's and still be in it, cycles.
-pub const SETTLED_PHASE_TOLERANCE: f64 = 0.1;
+/// How far a leg's phase may stray from a pattern and still be in it, cycles: a stride's from the settled gait's,
+/// and the feet's from a named gait's (`gait_label`), so a gait settles and has its name by one measure.
+pub const PHASE_TOLERANCE: f64 = 0.1;
 
 /// When the gait settled: the LF touchdown from which every later stride's phases stay within
-/// [`SETTLED_PHASE_TOLERANCE`] of the final gait's (the circular mean of the last three strides). `None` with
+/// [`PHASE_TOLERANCE`] of the final gait's (the circular mean of the last three strides). `None` with
 /// fewer than four strides, or when even the last strides disagree (no steady gait).
 pub fn settle_time(history: &[(f64, [f64; 3])]) -> Option<f64> {
     if history.len() < 4 {
@@ -135,8 +116,7 @@ pub fn settle_time(history: &[(f64, [f64; 3])]) -> Option<f64> {
     let fin: Vec<f64> = (0..3)
         .map(|l| circular_mean(last.iter().map(|(_, p)| p[l])))
         .collect::<Option<_>>()?;
-    let in_gait =
-        |p: &[f64; 3]| (0..3).all(|l| phase_distance(p[l], fin[l]) <= SETTLED_PHASE_TOLERANCE);
+    let in_gait = |p: &[f64; 3]| (0..3).all(|l| phase_distance(p[l], fin[l]) <= PHASE_TOLERANCE);
     // The settled stretch is the longest tail of strides all in the final gait.
     let first = history
         .iter()
@@ -265,7 +245,7 @@ pub fn gait_label(phases: Option<[f64; 3]>, duty: Option<f64>) -> Gait {
     let (Some([lh, rf, rh]), Some(duty)) = (phases, duty) else {
         return Gait::Unknown;
     };
-    let near = |a: f64, b: f64| phase_distance(a, b) < 0.1;
+    let near = |a: f64, b: f64| phase_distance(a, b) < PHASE_TOLERANCE;
     if near(lh, 0.0) && near(rf, 0.0) && near(rh, 0.0) {
         Gait::Pronk
     } else if near(rf, 0.0) && near(lh, 0.5) && near(rh, 0.5) {
@@ -288,9 +268,10 @@ pub fn gait_label(phases: Option<[f64; 3]>, duty: Option<f64>) -> Gait {
     }
 }
 
+use spinal_cpg::analysis;
 /// Distance between two phases on the unit circle, cycles (0..0.5): one definition for the CPG's phases and the
 /// feet's.
-pub use spinal_cpg::analysis::phase_distance;
+pub use spinal_cpg::analysis::{circular_mean, phase_distance};
 
 /// Kimura's wide stability margin (seed 001 §2.2), here of the ground truth: its one home is `spinal-wsm`, which
 /// the controller's own estimate shares.

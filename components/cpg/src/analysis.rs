@@ -41,13 +41,36 @@ pub fn mean_period(crossings: &[f64], n: usize) -> Option<f64> {
     Some((tail[n] - tail[0]) / n as f64)
 }
 
-/// Phase of `other` relative to `reference` in cycles, in [0, 1): how long after the reference's last crossing the
-/// other leg crosses, divided by the period.
+/// When, as a share of `period`, `other`'s events come after `reference`'s, in [0, 1): the circular mean over every
+/// event of `reference` of the first event of `other` in the period after it. One cycle alone would let a single
+/// late or skipped event decide. The events are times in order: a CPG's crossings, or a foot's touchdowns; the
+/// caller picks the window (a settled tail, a metric's interval).
 pub fn relative_phase(reference: &[f64], other: &[f64], period: f64) -> Option<f64> {
-    let t_ref = *reference.last()?;
-    // The other leg's crossing at or after the reference's previous one.
-    let t_other = other.iter().rev().find(|&&t| t <= t_ref + 0.999 * period)?;
-    Some(((t_other - t_ref) / period).rem_euclid(1.0))
+    circular_mean(
+        reference
+            .iter()
+            .filter_map(|&t| phase_after(t, other, period)),
+    )
+}
+
+/// The first of `events` in [t, t + period), as a share of `period` after t.
+pub fn phase_after(t: f64, events: &[f64], period: f64) -> Option<f64> {
+    events
+        .iter()
+        .find(|&&e| e >= t && e < t + period)
+        .map(|&e| (e - t) / period)
+}
+
+/// The mean of phases on the unit circle, cycles in [0, 1); `None` for none.
+pub fn circular_mean(phases: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (mut sin, mut cos, mut n) = (0.0, 0.0, 0usize);
+    for p in phases {
+        let angle = std::f64::consts::TAU * p;
+        sin += angle.sin();
+        cos += angle.cos();
+        n += 1;
+    }
+    (n > 0).then(|| (sin.atan2(cos) / std::f64::consts::TAU).rem_euclid(1.0))
 }
 
 /// Shortest distance between two phases on the unit circle, in cycles (0..0.5).
