@@ -492,9 +492,8 @@ impl Plant {
             }
             .into());
         }
-        let n = (duration / self.config.internal_step - 1e-9)
-            .ceil()
-            .max(1.0) as usize;
+        let n = spinal_msgs::elapsed::steps_to_cover(duration, self.config.internal_step).max(1)
+            as usize;
         let h = duration / n as f64;
         let start = self.now.time;
         for k in 0..n {

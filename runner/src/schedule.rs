@@ -80,8 +80,7 @@ pub type EventError = (String, String);
 
 /// The control period index of the first communication point at or after `t`.
 pub fn period_index(t: f64, period: f64) -> u64 {
-    // Within a part in 10⁹ of a boundary counts as on it: `at = 0.3` with h = 0.001 is period 300, not 301.
-    (t / period - 1e-9).ceil().max(0.0) as u64
+    spinal_msgs::elapsed::steps_to_cover(t, period)
 }
 
 impl Event {

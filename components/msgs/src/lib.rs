@@ -43,6 +43,14 @@ pub mod elapsed {
     pub fn within(elapsed: f64, window: f64) -> bool {
         elapsed <= window + TIME_EPS
     }
+
+    /// How many steps of `step` cover `duration`: the index of the first step boundary at or after it. Within a
+    /// part in 10⁹ of a step of a boundary counts as on it: 0.3 s of 1 ms steps is 300, not 301, whatever the
+    /// rounding of 0.3 / 0.001. The one rule for the schedule's periods, the plant's internal steps and an FMU's
+    /// communication step.
+    pub fn steps_to_cover(duration: f64, step: f64) -> u64 {
+        (duration / step - 1e-9).ceil().max(0.0) as u64
+    }
 }
 
 /// A leg, in the papers' order 1..4.
@@ -553,6 +561,16 @@ pub struct UpperLevel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn steps_cover_a_duration_that_lies_on_a_boundary_by_round_off() {
+        use super::elapsed::steps_to_cover;
+        // 0.3 / 0.001 is 299.99999999999994 in floats; 300 periods of 1 ms summed are 0.3000000000000002.
+        assert_eq!(steps_to_cover(0.3, 0.001), 300);
+        assert_eq!(steps_to_cover((0..300).map(|_| 0.001).sum(), 0.001), 300);
+        assert_eq!(steps_to_cover(0.3005, 0.001), 301, "a real half step more is one step more");
+        assert_eq!(steps_to_cover(0.0, 0.001), 0);
+    }
 
     #[test]
     fn durations_summed_from_periods_reach_their_length_exactly_once() {

@@ -755,7 +755,7 @@ impl FmuModel for NeuralController {
             log(Category::Events, &format!("parameters changed at t = {t}"));
         }
         let upper = self.upper_level();
-        let n = ((h / self.control_period) - 1e-9).ceil().max(1.0) as usize;
+        let n = spinal_msgs::elapsed::steps_to_cover(h, self.control_period).max(1) as usize;
         let dt = h / n as f64;
         let before = self.commands.events;
         for i in 0..n {
