@@ -15,8 +15,9 @@
 //! the toe slid per stance. Stances are the footfall figures' (`metrics::stances`: bounces under 50 ms merged).
 
 use spinal_msgs::{Leg, SpringDamperState};
+use spinal_runner::Scenario;
+use spinal_runner::metrics::fallen;
 use spinal_runner::metrics::pitch_roll;
-use spinal_runner::{Scenario, fallen};
 
 mod probe_args;
 

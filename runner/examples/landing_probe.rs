@@ -13,7 +13,7 @@
 //! one line per control period of leg LEG (0–3: LF LH RF RH) between T0 and T1 s.
 
 use spinal_msgs::{Leg, Reflex};
-use spinal_runner::fallen;
+use spinal_runner::metrics::fallen;
 use spinal_runner::metrics::pitch_roll;
 
 mod probe_args;

@@ -64,7 +64,7 @@ fn main() {
         let Some(p) = probe_args::step(&mut lp) else {
             break;
         };
-        if spinal_runner::fallen(&p.truth) {
+        if spinal_runner::metrics::fallen(&p.truth) {
             println!("fell at {:.2}", p.truth.time);
             break;
         }

@@ -23,7 +23,8 @@
 //!
 //! This is how tekken2-trot's gains that differ from the papers were found; components/README.md lists them.
 
-use spinal_runner::{Scenario, fallen};
+use spinal_runner::Scenario;
+use spinal_runner::metrics::fallen;
 
 mod probe_args;
 

@@ -156,11 +156,3 @@ pub fn run(
         stopped,
     })
 }
-
-/// The trunk touches the ground, or tips past 60° in roll or pitch.
-pub fn fallen(truth: &GroundTruth) -> bool {
-    let [x, y, _, _] = truth.orientation;
-    // The vertical component of the trunk's z axis: the cosine of its tilt from upright.
-    let up = 1.0 - 2.0 * (x * x + y * y);
-    truth.body_touches_ground || up < 0.5
-}

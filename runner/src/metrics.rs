@@ -101,6 +101,18 @@ pub fn phase_history(stances: &[Vec<Stance>; 4], period: f64) -> Vec<(f64, [f64;
         .collect()
 }
 
+/// The tilt from upright past which a trunk has fallen, degrees: beyond it no gait here recovers, and a robot on its
+/// side (90°) reads as fallen whatever its height.
+pub const FALL_TILT_DEG: f64 = 60.0;
+
+/// The trunk touches the ground, or tips past [`FALL_TILT_DEG`] in roll or pitch.
+pub fn fallen(truth: &spinal_plant::GroundTruth) -> bool {
+    let [x, y, _, _] = truth.orientation;
+    // The vertical component of the trunk's z axis: the cosine of its tilt from upright.
+    let up = 1.0 - 2.0 * (x * x + y * y);
+    truth.body_touches_ground || up < FALL_TILT_DEG.to_radians().cos()
+}
+
 /// How far a leg's phase may stray from a pattern and still be in it, cycles: a stride's from the settled gait's,
 /// and the feet's from a named gait's (`gait_label`), so a gait settles and has its name by one measure.
 pub const PHASE_TOLERANCE: f64 = 0.1;
@@ -643,7 +655,7 @@ impl MetricsAccumulator {
         self.start
             .get_or_insert((p.truth.position, yaw_of(p.truth.orientation), t));
         self.last = Some((p.truth.position, yaw_of(p.truth.orientation), t));
-        if self.fell_at.is_none() && crate::fallen(&p.truth) {
+        if self.fell_at.is_none() && fallen(&p.truth) {
             self.fell_at = Some(t);
         }
         if self.fell_at.is_none() {

@@ -568,7 +568,11 @@ mod tests {
         // 0.3 / 0.001 is 299.99999999999994 in floats; 300 periods of 1 ms summed are 0.3000000000000002.
         assert_eq!(steps_to_cover(0.3, 0.001), 300);
         assert_eq!(steps_to_cover((0..300).map(|_| 0.001).sum(), 0.001), 300);
-        assert_eq!(steps_to_cover(0.3005, 0.001), 301, "a real half step more is one step more");
+        assert_eq!(
+            steps_to_cover(0.3005, 0.001),
+            301,
+            "a real half step more is one step more"
+        );
         assert_eq!(steps_to_cover(0.0, 0.001), 0);
     }
 
