@@ -587,7 +587,7 @@ impl Terrain {
         }
         offer(ground);
         for s in self.nearby_solids(center) {
-            offer(sphere_vs_box(center, radius, s, h));
+            offer(sphere_vs_box(center, radius, s));
         }
         for b in &self.pebble_buckets {
             for id in b.near(center.x, center.y) {
@@ -686,12 +686,7 @@ fn sphere_vs_point(
     }
 }
 
-/// `ground` is the surface's height under the centre: a box standing on (or sunk into) the ground has its bottom
-/// face buried, so that face is no way out. Without this rule a loaded toe sunk into the soft ground beside a 1 cm
-/// strip, its centre slipped under the strip's face, was pushed down through the ground by the bottom face (a few
-/// hundred N, more than the ground's push up) and held there: on the default course under sensor noise a fore or
-/// hind toe of tekken2-trot was pinned beside a strip until the trunk fell over it (session 14).
-fn sphere_vs_box(center: &Vector3<f64>, radius: f64, s: &Solid, ground: f64) -> Touch {
+fn sphere_vs_box(center: &Vector3<f64>, radius: f64, s: &Solid) -> Touch {
     let closest = Vector3::new(
         center.x.clamp(s.min.x, s.max.x),
         center.y.clamp(s.min.y, s.max.y),
@@ -700,18 +695,13 @@ fn sphere_vs_box(center: &Vector3<f64>, radius: f64, s: &Solid, ground: f64) -> 
     if closest != *center {
         return sphere_vs_point(center, radius, &closest, &Vector3::z());
     }
-    // The centre is inside: push out through the nearest face that is not buried.
-    let bottom = if s.min.z > ground + 1e-9 {
-        center.z - s.min.z
-    } else {
-        f64::INFINITY
-    };
+    // The centre is inside: push out through the nearest face.
     let faces = [
         (center.x - s.min.x, -Vector3::x()),
         (s.max.x - center.x, Vector3::x()),
         (center.y - s.min.y, -Vector3::y()),
         (s.max.y - center.y, Vector3::y()),
-        (bottom, -Vector3::z()),
+        (center.z - s.min.z, -Vector3::z()),
         (s.max.z - center.z, Vector3::z()),
     ];
     let (gap, normal) = faces
@@ -828,31 +818,6 @@ mod tests {
         );
         let top = t.touch(&Vector3::new(1.0, 0.0, 0.025), 0.01).unwrap();
         assert!((top.normal - Vector3::z()).norm() < 1e-12 && (top.depth - 0.005).abs() < 1e-12);
-    }
-
-    #[test]
-    fn a_centre_sunk_into_a_strip_beside_its_face_leaves_through_the_face_not_the_buried_bottom() {
-        // The default course's 1 cm strip on the ground. A loaded toe sinks 9–10 mm into the soft ground beside its
-        // far face and its centre slips 3 mm under it, at the ground's level: the bottom face is nearest but lies
-        // on the ground, so the way out is the far face (and the ground under the strip pushes up, as before).
-        let t = terrain(vec![Feature::Box {
-            center: [2.0, 0.0, 0.005],
-            size: [0.03, 1.0, 0.01],
-        }]);
-        let touch = t.touch(&Vector3::new(2.012, 0.0, 0.0002), 0.01).unwrap();
-        assert!(
-            touch.normal.z > -1e-12,
-            "pushed down through the ground: {touch:?}"
-        );
-        assert!((touch.normal - Vector3::x()).norm() < 1e-12, "{touch:?}");
-        assert!((touch.depth - 0.013).abs() < 1e-9, "{touch:?}");
-        // A box held above the ground (its bottom free) still has a bottom face.
-        let raised = terrain(vec![Feature::Box {
-            center: [2.0, 0.0, 0.105],
-            size: [0.03, 1.0, 0.01],
-        }]);
-        let under = raised.touch(&Vector3::new(2.0, 0.0, 0.1002), 0.01).unwrap();
-        assert!((under.normal + Vector3::z()).norm() < 1e-12, "{under:?}");
     }
 
     #[test]
