@@ -155,7 +155,15 @@ impl ControllerParams {
 
     /// Parses and validates a parameter file. Unknown keys and out-of-range values name their dotted key.
     pub fn from_toml(text: &str) -> Result<Self, ParamError> {
-        let params: ControllerParams = toml::from_str(text).map_err(|e| toml_error(text, &e))?;
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| ParamError::new("", e.message().to_string()))?;
+        let params: ControllerParams = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            ParamError::new(
+                if key == "." { "" } else { &key },
+                e.into_inner().message().to_string(),
+            )
+        })?;
         params.validate()?;
         Ok(params)
     }
@@ -246,45 +254,6 @@ impl ControllerParams {
         })?;
         self.set(key, if on { "true" } else { "false" })
     }
-}
-
-/// A TOML error as a [`ParamError`] keyed by the table header and key at the error's position.
-fn toml_error(text: &str, e: &toml::de::Error) -> ParamError {
-    let message = e.message().to_string();
-    let Some(span) = e.span() else {
-        return ParamError::new("", message);
-    };
-    let before = &text[..span.start.min(text.len())];
-    let header = before
-        .lines()
-        .rev()
-        .find_map(|l| {
-            let l = l.trim();
-            (l.starts_with('[') && l.ends_with(']'))
-                .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
-        })
-        .unwrap_or_default();
-    let at = text[span.start.min(text.len())..span.end.min(text.len())].trim();
-    // For an unknown field the span covers the key; for a bad value, the value (then the key precedes it).
-    let key = if at.chars().all(|c| c.is_alphanumeric() || c == '_')
-        && !at.is_empty()
-        && !at.chars().all(|c| c.is_ascii_digit())
-    {
-        at.to_string()
-    } else {
-        before
-            .lines()
-            .last()
-            .and_then(|l| l.split('=').next())
-            .map(|k| k.trim().to_string())
-            .unwrap_or_default()
-    };
-    let full = match (header.is_empty(), key.is_empty()) {
-        (true, _) => key,
-        (false, true) => header,
-        (false, false) => format!("{header}.{key}"),
-    };
-    ParamError::new(full, message)
 }
 
 /// The value at a dotted key, each part a table key with optional `[i]` indices.
