@@ -603,16 +603,10 @@ impl Parameters {
                 &format!("parameters: cannot publish the change: {e}"),
             );
         }
-        let now = serde_json::to_value(controller.params()).expect("parameters serialize");
-        // The key was just set, so every part and index exists.
-        let mut at = &now;
-        for part in key.split('.') {
-            let mut pieces = part.split('[');
-            at = &at[pieces.next().unwrap_or(part)];
-            for index in pieces {
-                at = &at[index.trim_end_matches(']').parse::<usize>().unwrap_or(0)];
-            }
-        }
+        // Read back through the key the set just accepted: the value as it now stands.
+        let at = controller.params().get(key).map_err(
+            |e| serde_json::json!({"key": e.key, "reason": e.message, "error": e.to_string()}),
+        )?;
         Ok(
             serde_json::to_vec(&serde_json::json!({"key": key, "value": at}))
                 .expect("JSON serializes"),

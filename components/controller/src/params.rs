@@ -214,6 +214,13 @@ impl ControllerParams {
         Ok(())
     }
 
+    /// The parameter at a dotted key, as [`Self::set`] reads keys, in the TOML dump's form.
+    pub fn get(&self, key: &str) -> Result<toml::Value, ParamError> {
+        let mut root =
+            toml::Value::try_from(self).map_err(|e| ParamError::new(key, e.to_string()))?;
+        lookup(&mut root, key).map(|v| v.clone())
+    }
+
     /// Refuses a key that the speed command overwrites every period (under these parameters' own
     /// `reflex.spring_damper.speed_command`), naming `upper.speed` instead: a change there would be accepted and
     /// do nothing, and a search that varied it would vary nothing. Every way of setting a parameter by its key
