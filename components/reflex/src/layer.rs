@@ -7,11 +7,14 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::{
-    Attitude, Commands, CpgState, Events, Leg, LegCommand, LegJoint, Reflex, Sensors, ServoLaw,
-    SpringDamperState, UpperLevel,
+    Attitude, Commands, CpgState, Events, Leg, LegCommand, LegJoint, LegSensors, OscillatorState,
+    Reflex, ReflexFlags, Sensors, ServoLaw, SpringDamperState, UpperLevel,
 };
 
-use crate::params::{GirdleSpringDamper, ReflexParams, SpeedCommand, SpringDamperParams};
+use crate::params::{
+    CorrectiveStepping, GirdleSpringDamper, OscillatorTorqueParams, ReflexParams, SpeedCommand,
+    SpringDamperParams,
+};
 use crate::timing::ReflexTimer;
 
 /// The papers' body pitch angle (nose down +) from ours (nose up +); see `spinal-cpg`'s responses.
@@ -85,6 +88,31 @@ struct Active {
     crossed_flexor: bool,
 }
 
+/// One period's inputs, and what every stage of [`ReflexLayer::step`] reads of them.
+struct Period<'a> {
+    p: &'a ReflexParams,
+    s: &'a Sensors,
+    a: &'a Attitude,
+    /// The estimated forward speed v, not below 0.
+    v: f64,
+    /// The leg's CPG swings: y > 0.
+    swing: [bool; 4],
+    vestibulospinal: bool,
+}
+
+/// One leg's share of a period, for its servo laws.
+struct LegPeriod<'a> {
+    leg: Leg,
+    ls: &'a LegSensors,
+    st: &'a LegReflexState,
+    act: Active,
+    swing: bool,
+    /// The vestibulospinal reflex's change to the stance knee target.
+    stance_knee_offset: f64,
+    /// The muscle stiffness model's factor on the stance knee stiffness.
+    knee_stiffness: f64,
+}
+
 impl ReflexLayer {
     /// True while the corrective stepping reflex holds a leg: the CPG's corrective stepping response reads it.
     pub fn corrective_stepping_active(&self, leg: Leg) -> bool {
@@ -117,36 +145,67 @@ impl ReflexLayer {
         upper: &UpperLevel,
         dt: f64,
     ) -> Commands {
-        let time = s.time;
         self.estimate_speed(p, s, a, dt);
-        let v = self.speed.max(0.0);
-        let swing: [bool; 4] = std::array::from_fn(|i| cpg.legs[i].y > 0.0);
-        let touchdown: [bool; 4] =
-            std::array::from_fn(|i| s.legs[i].foot_contact && !self.legs[i].was_contact);
+        let k = Period {
+            p,
+            s,
+            a,
+            v: self.speed.max(0.0),
+            swing: std::array::from_fn(|i| cpg.legs[i].y > 0.0),
+            vestibulospinal: p.vestibulospinal_reflex.enabled && a.vestibulospinal_active,
+        };
+        let touchdown = self.touchdowns(s);
+        let swing_ended = self.advance_states(&k);
+        let active = self.fire_reflexes(&k, &touchdown, &swing_ended);
+        let (mut legs, mut events) = self.servo_laws(&k, cpg, upper, &active);
+        add_torque_reflexes(&k, &active, &mut legs, &mut events);
+        for (cmd, ls) in legs.iter_mut().zip(&s.legs) {
+            cmd.evaluate(ls);
+        }
+        Commands {
+            time: s.time,
+            legs,
+            events,
+        }
+    }
 
+    /// The feet that touch the ground this period and did not the last.
+    fn touchdowns(&mut self, s: &Sensors) -> [bool; 4] {
+        std::array::from_fn(|i| {
+            let st = &mut self.legs[i];
+            let touchdown = s.legs[i].foot_contact && !st.was_contact;
+            st.was_contact = s.legs[i].foot_contact;
+            touchdown
+        })
+    }
+
+    /// The spring–damper's state machine; true for the legs whose swing ended this period.
+    fn advance_states(&mut self, k: &Period) -> [bool; 4] {
+        let p = k.p;
         // State machine (seed 003 §3.4): C→A on y > 0, A→B when the hip reaches its A target, A/B→C on y ≤ 0;
         // with `touchdown_stance` also B→C at foot contact, and that stance lasts until the extensor has turned
         // on and off again, or until the foot leaves the ground while the flexor still holds.
         let mut swing_ended = [false; 4];
         for leg in Leg::ALL {
             let i = leg.index();
-            let ls = &s.legs[i];
+            let ls = &k.s.legs[i];
+            let swing = k.swing[i];
             let st = &mut self.legs[i];
             let girdle = p.spring_damper.as_ref().map(|sd| girdle_of(sd, leg));
             let lands = p
                 .spring_damper
                 .is_some_and(|sd| sd.touchdown_stance.applies(leg.is_fore()))
                 && ls.foot_contact;
-            if !swing[i] {
+            if !swing {
                 st.touchdown_stance = false;
             }
             match st.state {
-                SpringDamperState::C if swing[i] && !(st.touchdown_stance && ls.foot_contact) => {
+                SpringDamperState::C if swing && !(st.touchdown_stance && ls.foot_contact) => {
                     st.state = SpringDamperState::A;
                     st.theta_lift_off = ls.hip_pitch.angle;
                     st.touchdown_stance = false;
                 }
-                SpringDamperState::A | SpringDamperState::B if !swing[i] => {
+                SpringDamperState::A | SpringDamperState::B if !swing => {
                     st.state = SpringDamperState::C;
                     st.contact_since_stance = false;
                     swing_ended[i] = true;
@@ -173,13 +232,24 @@ impl ReflexLayer {
                 st.contact_since_stance = true;
             }
         }
+        swing_ended
+    }
 
-        // Discrete reflexes.
+    /// The discrete reflexes, each on its timer.
+    fn fire_reflexes(
+        &mut self,
+        k: &Period,
+        touchdown: &[bool; 4],
+        swing_ended: &[bool; 4],
+    ) -> [Active; 4] {
+        let (p, s, a) = (k.p, k.s, k.a);
+        let time = s.time;
         let mut active = [Active::default(); 4];
         for leg in Leg::ALL {
             let i = leg.index();
             let ls = &s.legs[i];
-            let stumble_stimulus = if ls.toe_contact && swing[i] { 1.0 } else { 0.0 };
+            let swing = k.swing[i];
+            let stumble_stimulus = if ls.toe_contact && swing { 1.0 } else { 0.0 };
             let contra = leg.contralateral().index();
             let st = &mut self.legs[i];
             let act = &mut active[i];
@@ -187,12 +257,8 @@ impl ReflexLayer {
                 // Seed 000 §3.2: the reflex supports the body at the start of a supporting phase, the load taken
                 // over from a swing. A foot that touches the ground while its oscillator still swings (a scuff, or
                 // an early landing) is not that yet; if it stays down, the reflex fires when the stance begins.
-                let landing = if ls.foot_contact && !swing[i] {
-                    1.0
-                } else {
-                    0.0
-                };
-                if swing[i] {
+                let landing = if ls.foot_contact && !swing { 1.0 } else { 0.0 };
+                if swing {
                     st.stretch.release();
                 }
                 act.stretch = st.stretch.update(&p.stretch_reflex.timing, time, landing);
@@ -230,10 +296,9 @@ impl ReflexLayer {
                 if ls.foot_contact {
                     st.corrective.release();
                 }
-                let theta_csr = p.corrective_stepping.hip_reference + paper_pitch(a);
                 let lost = st.state == SpringDamperState::C
                     && !st.contact_since_stance
-                    && ls.hip_pitch.angle <= theta_csr
+                    && ls.hip_pitch.angle <= theta_csr(&p.corrective_stepping, a)
                     && ls.knee.angle <= p.corrective_stepping.knee_reference;
                 act.corrective = st.corrective.update(
                     &p.corrective_stepping.timing,
@@ -265,10 +330,19 @@ impl ReflexLayer {
                 }
             }
         }
-        for (i, ls) in s.legs.iter().enumerate() {
-            self.legs[i].was_contact = ls.foot_contact;
-        }
+        active
+    }
 
+    /// Each joint's servo law: the torque limit, and the spring–damper's (or the oscillator torque's) target,
+    /// stiffness, damping and feedforward; with the flags of the reflexes that shape them.
+    fn servo_laws(
+        &self,
+        k: &Period,
+        cpg: &CpgState,
+        upper: &UpperLevel,
+        active: &[Active; 4],
+    ) -> ([LegCommand; 4], Events) {
+        let p = k.p;
         let lim = &p.torque_limits;
         // The ankle is passive, and these robots have no prismatic leg and no hip roll: those keep the passive
         // law (no torque).
@@ -278,196 +352,229 @@ impl ReflexLayer {
         };
         let mut legs = [LegCommand::default(); 4];
         let mut events = Events::default();
-        let vsr_on = p.vestibulospinal_reflex.enabled && a.vestibulospinal_active;
         for leg in Leg::ALL {
             let i = leg.index();
-            let ls = &s.legs[i];
-            let st = &self.legs[i];
-            let act = active[i];
+            let ls = &k.s.legs[i];
+            let l = LegPeriod {
+                leg,
+                ls,
+                st: &self.legs[i],
+                act: active[i],
+                swing: k.swing[i],
+                stance_knee_offset: if k.vestibulospinal && leg.is_fore() {
+                    p.vestibulospinal_reflex.fore_knee_gain * k.a.pitch
+                } else {
+                    0.0
+                },
+                knee_stiffness: p.muscle_stiffness.factor(ls.knee.angle),
+            };
             let flags = &mut events.legs[i];
             let mut cmd = LegCommand {
-                state: st.state,
+                state: l.st.state,
                 ..Default::default()
             };
             cmd.laws[LegJoint::HipYaw.index()] = limited(lim.hip_yaw);
             cmd.laws[LegJoint::HipPitch.index()] = limited(lim.hip_pitch);
             cmd.laws[LegJoint::Knee.index()] = limited(lim.knee);
-            let stance_knee_offset = if vsr_on && leg.is_fore() {
-                p.vestibulospinal_reflex.fore_knee_gain * a.pitch
-            } else {
-                0.0
-            };
-            if vsr_on {
+            if k.vestibulospinal {
                 flags.insert(Reflex::VestibulospinalReflex);
             }
             if let Some(sd) = &p.spring_damper {
-                let g = speed_commanded(girdle_of(sd, leg), sd.speed_command, upper);
-                let spring = |law: &mut ServoLaw, target: f64, stiffness: f64| {
-                    law.target = target;
-                    law.stiffness = stiffness;
-                    law.damping = sd.d_gain;
-                };
-                let stepping = if p.stepping_reflex.enabled {
-                    g.hip_b_gain.per_speed * v
-                } else {
-                    0.0
-                };
-                if p.stepping_reflex.enabled && st.state == SpringDamperState::B && stepping != 0.0
-                {
-                    flags.insert(Reflex::SteppingReflex);
-                }
-                let mut swing_height = sd.swing_height;
-                if act.crossed_flexor && st.crossed_flexor_height < swing_height {
-                    swing_height = st.crossed_flexor_height;
-                    flags.insert(Reflex::CrossedFlexor);
-                }
-                let (hip_target, hip_gain, knee_target, knee_gain) = match st.state {
-                    SpringDamperState::A | SpringDamperState::B => {
-                        let knee = if act.stumble {
-                            flags.insert(Reflex::StumbleFlexorReflex);
-                            st.stumble_knee + p.stumble_flexor_reflex.knee_lift
-                        } else {
-                            p.geometry.knee_for_height(ls.hip_pitch.angle, swing_height)
-                        };
-                        if st.state == SpringDamperState::A {
-                            (
-                                g.hip_a_factor * st.theta_lift_off,
-                                g.hip_a_gain,
-                                knee,
-                                g.knee_ab_gain,
-                            )
-                        } else {
-                            (
-                                g.hip_b_target,
-                                g.hip_b_gain.constant + stepping,
-                                knee,
-                                g.knee_ab_gain,
-                            )
-                        }
-                    }
-                    SpringDamperState::C => {
-                        let gain = g.hip_c_gain.constant + g.hip_c_gain.per_speed * v;
-                        let knee_gain = g.knee_c_gain * p.muscle_stiffness.factor(ls.knee.angle);
-                        if act.corrective {
-                            flags.insert(Reflex::CorrectiveStepping);
-                            let theta_csr = p.corrective_stepping.hip_reference + paper_pitch(a);
-                            (
-                                theta_csr,
-                                gain,
-                                p.corrective_stepping.knee_reference,
-                                knee_gain,
-                            )
-                        } else {
-                            let vsr = if vsr_on {
-                                p.vestibulospinal_reflex.hip_gain * paper_pitch(a)
-                            } else {
-                                0.0
-                            };
-                            (
-                                g.hip_c_target + vsr,
-                                gain,
-                                g.knee_c_target + stance_knee_offset,
-                                knee_gain,
-                            )
-                        }
-                    }
-                };
-                spring(
-                    &mut cmd.laws[LegJoint::HipPitch.index()],
-                    hip_target,
-                    hip_gain,
-                );
-                spring(
-                    &mut cmd.laws[LegJoint::Knee.index()],
-                    knee_target,
-                    knee_gain,
-                );
-                let turn = if leg.is_fore() {
-                    upper.turn
-                } else {
-                    -upper.turn
-                };
-                let mut yaw_target = g.yaw_target + turn;
-                if act.sideways && st.state != SpringDamperState::C {
-                    // Seed 001 eq. 7 moves each foot outward by δ(leg)·k·roll; outward is −ψ for a right leg and
-                    // +ψ for a left one, so every foot steps toward the low side: ψ = −k·roll.
-                    yaw_target += -p.sideways_stepping.gain * a.roll;
-                    flags.insert(Reflex::SidewaysStepping);
-                }
-                spring(
-                    &mut cmd.laws[LegJoint::HipYaw.index()],
-                    yaw_target,
-                    g.yaw_gain,
-                );
+                spring_damper_laws(k, sd, upper, &l, &mut cmd, flags);
             } else if let Some(ot) = &p.oscillator_torque {
-                let o = &cpg.legs[i];
-                cmd.state = if swing[i] {
-                    SpringDamperState::A
-                } else {
-                    SpringDamperState::C
-                };
-                // Seed 000 §2.1: the hip torque is the oscillator's, open loop (a feedforward without spring).
-                cmd.laws[LegJoint::HipPitch.index()].feedforward = ot.hip_gain * (o.u_f - o.u_e);
-                let (target, gain) = if swing[i] {
-                    (ot.knee_swing_target, ot.knee_swing_gain)
-                } else {
-                    (
-                        ot.knee_stance_target + stance_knee_offset,
-                        ot.knee_stance_gain * p.muscle_stiffness.factor(ls.knee.angle),
-                    )
-                };
-                let knee = &mut cmd.laws[LegJoint::Knee.index()];
-                knee.target = target;
-                knee.stiffness = gain;
-                knee.damping = ot.knee_d_gain;
+                oscillator_torque_laws(ot, &cpg.legs[i], &l, &mut cmd);
             }
-            if p.muscle_stiffness.enabled
-                && !swing[i]
-                && p.muscle_stiffness.factor(ls.knee.angle) < 1.0
-            {
+            if p.muscle_stiffness.enabled && !l.swing && l.knee_stiffness < 1.0 {
                 flags.insert(Reflex::MuscleStiffness);
             }
             legs[i] = cmd;
         }
+        (legs, events)
+    }
+}
 
-        // Torque reflexes, with their transmission through the reflex network (seed 000 Fig. 6): feedforward.
-        let hip = LegJoint::HipPitch.index();
-        let knee = LegJoint::Knee.index();
-        for leg in Leg::ALL {
-            let i = leg.index();
-            let act = active[i];
-            if act.stretch {
-                legs[i].laws[hip].feedforward -= p.stretch_reflex.hip_torque;
-                events.legs[i].insert(Reflex::StretchReflex);
-                let d = leg.diagonal().index();
-                // Transmitted to the synchronized diagonal leg (Fig. 6a), to support with it: not to a diagonal
-                // leg that is swinging, whose swing an extensor torque would only brake.
-                if p.stretch_reflex.transmission != 0.0 && !swing[d] {
-                    legs[d].laws[hip].feedforward -=
-                        p.stretch_reflex.transmission * p.stretch_reflex.hip_torque;
-                    events.legs[d].insert(Reflex::StretchReflex);
-                }
+/// θ̂_csr, the hip angle the corrective stepping reflex holds (seed 001 eq. 8).
+fn theta_csr(cs: &CorrectiveStepping, a: &Attitude) -> f64 {
+    cs.hip_reference + paper_pitch(a)
+}
+
+/// The virtual spring–damper's springs on the hip pitch, the knee and the hip yaw, by the leg's state.
+fn spring_damper_laws(
+    k: &Period,
+    sd: &SpringDamperParams,
+    upper: &UpperLevel,
+    l: &LegPeriod,
+    cmd: &mut LegCommand,
+    flags: &mut ReflexFlags,
+) {
+    let (p, a, v) = (k.p, k.a, k.v);
+    let (leg, st, act) = (l.leg, l.st, l.act);
+    let g = speed_commanded(girdle_of(sd, leg), sd.speed_command, upper);
+    let spring = |law: &mut ServoLaw, target: f64, stiffness: f64| {
+        law.target = target;
+        law.stiffness = stiffness;
+        law.damping = sd.d_gain;
+    };
+    let stepping = if p.stepping_reflex.enabled {
+        g.hip_b_gain.per_speed * v
+    } else {
+        0.0
+    };
+    if p.stepping_reflex.enabled && st.state == SpringDamperState::B && stepping != 0.0 {
+        flags.insert(Reflex::SteppingReflex);
+    }
+    let mut swing_height = sd.swing_height;
+    if act.crossed_flexor && st.crossed_flexor_height < swing_height {
+        swing_height = st.crossed_flexor_height;
+        flags.insert(Reflex::CrossedFlexor);
+    }
+    let (hip_target, hip_gain, knee_target, knee_gain) = match st.state {
+        SpringDamperState::A | SpringDamperState::B => {
+            let knee = if act.stumble {
+                flags.insert(Reflex::StumbleFlexorReflex);
+                st.stumble_knee + p.stumble_flexor_reflex.knee_lift
+            } else {
+                p.geometry
+                    .knee_for_height(l.ls.hip_pitch.angle, swing_height)
+            };
+            if st.state == SpringDamperState::A {
+                (
+                    g.hip_a_factor * st.theta_lift_off,
+                    g.hip_a_gain,
+                    knee,
+                    g.knee_ab_gain,
+                )
+            } else {
+                (
+                    g.hip_b_target,
+                    g.hip_b_gain.constant + stepping,
+                    knee,
+                    g.knee_ab_gain,
+                )
             }
-            if act.flexor {
-                legs[i].laws[hip].feedforward += p.flexor_reflex.hip_torque;
-                legs[i].laws[knee].feedforward += p.flexor_reflex.knee_torque;
-                events.legs[i].insert(Reflex::FlexorReflex);
-                if p.crossed_extension.enabled {
-                    for other in Leg::ALL {
-                        if other != leg && s.legs[other.index()].foot_contact {
-                            legs[other.index()].laws[hip].feedforward -=
-                                p.crossed_extension.weight * p.flexor_reflex.hip_torque;
-                            events.legs[other.index()].insert(Reflex::CrossedExtension);
-                        }
+        }
+        SpringDamperState::C => {
+            let gain = g.hip_c_gain.constant + g.hip_c_gain.per_speed * v;
+            let knee_gain = g.knee_c_gain * l.knee_stiffness;
+            if act.corrective {
+                flags.insert(Reflex::CorrectiveStepping);
+                (
+                    theta_csr(&p.corrective_stepping, a),
+                    gain,
+                    p.corrective_stepping.knee_reference,
+                    knee_gain,
+                )
+            } else {
+                let vsr = if k.vestibulospinal {
+                    p.vestibulospinal_reflex.hip_gain * paper_pitch(a)
+                } else {
+                    0.0
+                };
+                (
+                    g.hip_c_target + vsr,
+                    gain,
+                    g.knee_c_target + l.stance_knee_offset,
+                    knee_gain,
+                )
+            }
+        }
+    };
+    spring(
+        &mut cmd.laws[LegJoint::HipPitch.index()],
+        hip_target,
+        hip_gain,
+    );
+    spring(
+        &mut cmd.laws[LegJoint::Knee.index()],
+        knee_target,
+        knee_gain,
+    );
+    let turn = if leg.is_fore() {
+        upper.turn
+    } else {
+        -upper.turn
+    };
+    let mut yaw_target = g.yaw_target + turn;
+    if act.sideways && st.state != SpringDamperState::C {
+        // Seed 001 eq. 7 moves each foot outward by δ(leg)·k·roll; outward is −ψ for a right leg and
+        // +ψ for a left one, so every foot steps toward the low side: ψ = −k·roll.
+        yaw_target += -p.sideways_stepping.gain * a.roll;
+        flags.insert(Reflex::SidewaysStepping);
+    }
+    spring(
+        &mut cmd.laws[LegJoint::HipYaw.index()],
+        yaw_target,
+        g.yaw_gain,
+    );
+}
+
+/// Patrush's laws (seed 000): the oscillator's hip torque, and a knee spring switched by its phase.
+fn oscillator_torque_laws(
+    ot: &OscillatorTorqueParams,
+    o: &OscillatorState,
+    l: &LegPeriod,
+    cmd: &mut LegCommand,
+) {
+    cmd.state = if l.swing {
+        SpringDamperState::A
+    } else {
+        SpringDamperState::C
+    };
+    // Seed 000 §2.1: the hip torque is the oscillator's, open loop (a feedforward without spring).
+    cmd.laws[LegJoint::HipPitch.index()].feedforward = ot.hip_gain * (o.u_f - o.u_e);
+    let (target, gain) = if l.swing {
+        (ot.knee_swing_target, ot.knee_swing_gain)
+    } else {
+        (
+            ot.knee_stance_target + l.stance_knee_offset,
+            ot.knee_stance_gain * l.knee_stiffness,
+        )
+    };
+    let knee = &mut cmd.laws[LegJoint::Knee.index()];
+    knee.target = target;
+    knee.stiffness = gain;
+    knee.damping = ot.knee_d_gain;
+}
+
+/// The torque reflexes, with their transmission through the reflex network (seed 000 Fig. 6): feedforward.
+fn add_torque_reflexes(
+    k: &Period,
+    active: &[Active; 4],
+    legs: &mut [LegCommand; 4],
+    events: &mut Events,
+) {
+    let p = k.p;
+    let hip = LegJoint::HipPitch.index();
+    let knee = LegJoint::Knee.index();
+    for leg in Leg::ALL {
+        let i = leg.index();
+        let act = active[i];
+        if act.stretch {
+            legs[i].laws[hip].feedforward -= p.stretch_reflex.hip_torque;
+            events.legs[i].insert(Reflex::StretchReflex);
+            let d = leg.diagonal().index();
+            // Transmitted to the synchronized diagonal leg (Fig. 6a), to support with it: not to a diagonal
+            // leg that is swinging, whose swing an extensor torque would only brake.
+            if p.stretch_reflex.transmission != 0.0 && !k.swing[d] {
+                legs[d].laws[hip].feedforward -=
+                    p.stretch_reflex.transmission * p.stretch_reflex.hip_torque;
+                events.legs[d].insert(Reflex::StretchReflex);
+            }
+        }
+        if act.flexor {
+            legs[i].laws[hip].feedforward += p.flexor_reflex.hip_torque;
+            legs[i].laws[knee].feedforward += p.flexor_reflex.knee_torque;
+            events.legs[i].insert(Reflex::FlexorReflex);
+            if p.crossed_extension.enabled {
+                for other in Leg::ALL {
+                    if other != leg && k.s.legs[other.index()].foot_contact {
+                        legs[other.index()].laws[hip].feedforward -=
+                            p.crossed_extension.weight * p.flexor_reflex.hip_torque;
+                        events.legs[other.index()].insert(Reflex::CrossedExtension);
                     }
                 }
             }
         }
-
-        for (cmd, ls) in legs.iter_mut().zip(&s.legs) {
-            cmd.evaluate(ls);
-        }
-        Commands { time, legs, events }
     }
 }
 
