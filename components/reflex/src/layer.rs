@@ -489,23 +489,35 @@ fn spring_damper_laws(
         knee_target,
         knee_gain,
     );
-    let turn = if leg.is_fore() {
-        upper.turn
-    } else {
-        -upper.turn
-    };
-    let mut yaw_target = g.yaw_target + turn;
-    if act.sideways && st.state != SpringDamperState::C {
-        // Seed 001 eq. 7 moves each foot outward by δ(leg)·k·roll; outward is −ψ for a right leg and
-        // +ψ for a left one, so every foot steps toward the low side: ψ = −k·roll.
-        yaw_target += -p.sideways_stepping.gain * a.roll;
-        flags.insert(Reflex::SidewaysStepping);
-    }
+    let yaw_target = yaw_target(k, &g, upper, l, flags);
     spring(
         &mut cmd.laws[LegJoint::HipYaw.index()],
         yaw_target,
         g.yaw_gain,
     );
+}
+
+/// The hip yaw's target: the upper level's turn, and the sideways stepping reflex in swing.
+fn yaw_target(
+    k: &Period,
+    g: &GirdleSpringDamper,
+    upper: &UpperLevel,
+    l: &LegPeriod,
+    flags: &mut ReflexFlags,
+) -> f64 {
+    let turn = if l.leg.is_fore() {
+        upper.turn
+    } else {
+        -upper.turn
+    };
+    let mut yaw_target = g.yaw_target + turn;
+    if l.act.sideways && l.st.state != SpringDamperState::C {
+        // Seed 001 eq. 7 moves each foot outward by δ(leg)·k·roll; outward is −ψ for a right leg and
+        // +ψ for a left one, so every foot steps toward the low side: ψ = −k·roll.
+        yaw_target += -k.p.sideways_stepping.gain * k.a.roll;
+        flags.insert(Reflex::SidewaysStepping);
+    }
+    yaw_target
 }
 
 /// Patrush's laws (seed 000): the oscillator's hip torque, and a knee spring switched by its phase.
