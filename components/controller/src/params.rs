@@ -173,7 +173,7 @@ impl ControllerParams {
     }
 
     /// Sets one parameter by its dotted key as the TOML dump names it (`reflex.spring_damper.fore.knee_c_gain`,
-    /// `cpg.initial[0].u_e`, `cpg.weights.w[1][0]`) to `value`, a TOML value (`20`, `-0.7`, `true`, `"text"`).
+    /// `cpg.initial[0].u_e`, `cpg.weights[1][0]`) to `value`, a TOML value (`20`, `-0.7`, `true`, `"text"`).
     /// The value must have the parameter's type (an integer is taken for a float); the whole table is validated
     /// as a loaded file is. On error nothing changes.
     /// A key the preset's speed command overwrites every period is refused, naming `upper.speed` instead: a

@@ -115,3 +115,17 @@ fn every_mechanism_is_switched_by_its_name_at_its_key() {
         "no_such_reflex"
     );
 }
+
+#[test]
+fn get_reads_a_key_as_set_writes_it() {
+    let mut p = preset("tekken2-trot").unwrap();
+    p.set("cpg.weights[1][0]", "-0.25")
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        p.get("cpg.weights[1][0]").unwrap(),
+        toml::Value::Float(-0.25)
+    );
+    let e = p.get("cpg.weights[9][0]").unwrap_err();
+    assert_eq!(e.key, "cpg.weights[9][0]");
+    assert!(e.message.contains("index 9"), "{e}");
+}
