@@ -201,6 +201,180 @@ pub struct Terrain {
     tile_buckets: Vec<(usize, Buckets)>,
 }
 
+impl Material {
+    fn check(&self) -> Result<(), (String, String)> {
+        for (key, v) in [
+            ("material.stiffness", self.stiffness),
+            ("material.tangential_stiffness", self.tangential_stiffness),
+            ("material.max_penetration", self.max_penetration),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err((key.into(), format!("must be > 0, got {v}")));
+            }
+        }
+        for (key, v) in [
+            ("material.damping", self.damping),
+            ("material.friction", self.friction),
+            ("material.tangential_damping", self.tangential_damping),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err((key.into(), format!("must be ≥ 0, got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Ground {
+    fn check(&self) -> Result<(), (String, String)> {
+        for (key, v) in [
+            ("ground.pitch_deg", self.pitch_deg),
+            ("ground.roll_deg", self.roll_deg),
+        ] {
+            if !(v.abs() < 60.0) {
+                return Err((key.into(), format!("must be within ±60°, got {v}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Feature {
+    /// The feature's fields checked; the error's key names it as `terrain.feature[k]`.
+    fn check(&self, k: usize) -> Result<(), (String, String)> {
+        let key = |field: &str| format!("terrain.feature[{k}].{field}");
+        let finite = |field: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err((key(field), format!("must be finite, got {v}")))
+            }
+        };
+        let region = |x: [f64; 2], y: [f64; 2]| {
+            if !(x[0] < x[1]) || !(y[0] < y[1]) {
+                return Err((
+                    key("x"),
+                    "the region needs x[0] < x[1] and y[0] < y[1]".to_string(),
+                ));
+            }
+            if (x[1] - x[0]) * (y[1] - y[0]) > 1e4 {
+                return Err((key("x"), "the region is larger than 10 000 m²".to_string()));
+            }
+            Ok(())
+        };
+        match self {
+            Feature::Step { at, height } => {
+                finite("at", *at)?;
+                finite("height", *height)?;
+            }
+            Feature::Slope {
+                start,
+                end,
+                pitch_deg,
+            } => {
+                finite("start", *start)?;
+                if !(pitch_deg.abs() < 60.0) {
+                    return Err((
+                        key("pitch_deg"),
+                        format!("must be within ±60°, got {pitch_deg}"),
+                    ));
+                }
+                if let Some(e) = end
+                    && !(*e > *start)
+                {
+                    return Err((
+                        key("end"),
+                        format!("must be after start ({start}), got {e}"),
+                    ));
+                }
+            }
+            Feature::Bump { at, height, length } => {
+                finite("at", *at)?;
+                finite("height", *height)?;
+                if !(*length > 0.0) {
+                    return Err((key("length"), format!("must be > 0, got {length}")));
+                }
+            }
+            Feature::Box { center, size } => {
+                if size.iter().any(|s| !(*s > 0.0 && s.is_finite())) {
+                    return Err((key("size"), format!("every side must be > 0, got {size:?}")));
+                }
+                if center.iter().any(|c| !c.is_finite()) {
+                    return Err((key("center"), "must be finite".into()));
+                }
+            }
+            Feature::Pebbles {
+                x,
+                y,
+                density,
+                min_size,
+                max_size,
+                ..
+            } => {
+                region(*x, *y)?;
+                if !(*min_size > 0.0 && min_size <= max_size && *max_size < 0.5) {
+                    return Err((
+                        key("max_size"),
+                        format!("need 0 < min_size ≤ max_size < 0.5 m, got {min_size}..{max_size}"),
+                    ));
+                }
+                if !(*density >= 0.0 && *density <= 1e4) {
+                    return Err((
+                        key("density"),
+                        format!("must be in [0, 10000] per m², got {density}"),
+                    ));
+                }
+            }
+            Feature::Hc {
+                x,
+                y,
+                cell,
+                max_height,
+                ..
+            } => {
+                region(*x, *y)?;
+                if !(*cell >= 0.02) {
+                    return Err((key("cell"), format!("must be ≥ 0.02 m, got {cell}")));
+                }
+                if !(*max_height >= 0.0 && *max_height < 1.0) {
+                    return Err((
+                        key("max_height"),
+                        format!("must be in [0, 1) m, got {max_height}"),
+                    ));
+                }
+            }
+            Feature::Heightfield {
+                origin,
+                spacing,
+                rows,
+                cols,
+                heights,
+            } => {
+                if *rows < 2 || *cols < 2 || heights.len() != rows * cols {
+                    return Err((
+                        key("heights"),
+                        format!(
+                            "need rows, cols ≥ 2 and rows × cols = {} heights, got {}",
+                            rows * cols,
+                            heights.len()
+                        ),
+                    ));
+                }
+                if !(*spacing > 0.0)
+                    || origin.iter().any(|o| !o.is_finite())
+                    || heights.iter().any(|h| !h.is_finite())
+                {
+                    return Err((
+                        key("spacing"),
+                        "spacing must be > 0 and all values finite".into(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for Terrain {
     fn default() -> Self {
         Terrain::new(TerrainSpec::default()).expect("flat ground is valid")
@@ -213,35 +387,12 @@ pub fn surface_normal(gradient: [f64; 2]) -> Vector3<f64> {
 }
 
 impl Terrain {
-    /// Builds the terrain; `Err((key, reason))` names the offending feature field.
+    /// Builds the terrain; `Err((key, reason))` names the offending field.
     pub fn new(spec: TerrainSpec) -> Result<Terrain, (String, String)> {
-        let m = &spec.material;
-        let positive = [
-            ("material.stiffness", m.stiffness),
-            ("material.tangential_stiffness", m.tangential_stiffness),
-            ("material.max_penetration", m.max_penetration),
-        ];
-        for (key, v) in positive {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err((key.into(), format!("must be > 0, got {v}")));
-            }
-        }
-        for (key, v) in [
-            ("material.damping", m.damping),
-            ("material.friction", m.friction),
-            ("material.tangential_damping", m.tangential_damping),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err((key.into(), format!("must be ≥ 0, got {v}")));
-            }
-        }
-        for (key, v) in [
-            ("ground.pitch_deg", spec.ground.pitch_deg),
-            ("ground.roll_deg", spec.ground.roll_deg),
-        ] {
-            if !(v.abs() < 60.0) {
-                return Err((key.into(), format!("must be within ±60°, got {v}")));
-            }
+        spec.material.check()?;
+        spec.ground.check()?;
+        for (k, f) in spec.features.iter().enumerate() {
+            f.check(k)?;
         }
         let mut terrain = Terrain {
             spec: spec.clone(),
@@ -252,196 +403,94 @@ impl Terrain {
             pebble_buckets: Vec::new(),
             tile_buckets: Vec::new(),
         };
-        for (k, f) in spec.features.iter().enumerate() {
-            let key = |field: &str| format!("terrain.feature[{k}].{field}");
-            let finite = |field: &str, v: f64| {
-                if v.is_finite() {
-                    Ok(())
-                } else {
-                    Err((key(field), format!("must be finite, got {v}")))
-                }
-            };
-            let region = |x: [f64; 2], y: [f64; 2]| {
-                if !(x[0] < x[1]) || !(y[0] < y[1]) {
-                    return Err((
-                        key("x"),
-                        "the region needs x[0] < x[1] and y[0] < y[1]".to_string(),
-                    ));
-                }
-                if (x[1] - x[0]) * (y[1] - y[0]) > 1e4 {
-                    return Err((key("x"), "the region is larger than 10 000 m²".to_string()));
-                }
-                Ok(())
-            };
-            match f {
-                Feature::Step { at, height } => {
-                    finite("at", *at)?;
-                    finite("height", *height)?;
-                    terrain.steps.push((*at, *height));
-                }
-                Feature::Slope {
-                    start,
-                    end,
-                    pitch_deg,
-                } => {
-                    finite("start", *start)?;
-                    if !(pitch_deg.abs() < 60.0) {
-                        return Err((
-                            key("pitch_deg"),
-                            format!("must be within ±60°, got {pitch_deg}"),
-                        ));
-                    }
-                    if let Some(e) = end
-                        && !(*e > *start)
-                    {
-                        return Err((
-                            key("end"),
-                            format!("must be after start ({start}), got {e}"),
-                        ));
-                    }
-                }
-                Feature::Bump { at, height, length } => {
-                    finite("at", *at)?;
-                    finite("height", *height)?;
-                    if !(*length > 0.0) {
-                        return Err((key("length"), format!("must be > 0, got {length}")));
-                    }
-                }
-                Feature::Box { center, size } => {
-                    if size.iter().any(|s| !(*s > 0.0 && s.is_finite())) {
-                        return Err((key("size"), format!("every side must be > 0, got {size:?}")));
-                    }
-                    if center.iter().any(|c| !c.is_finite()) {
-                        return Err((key("center"), "must be finite".into()));
-                    }
-                    let c = Vector3::from(*center);
-                    let half = Vector3::from(*size) / 2.0;
-                    terrain.boxes.push(Solid {
-                        min: c - half,
-                        max: c + half,
-                    });
-                }
-                Feature::Pebbles {
-                    x,
-                    y,
-                    density,
-                    min_size,
-                    max_size,
-                    seed,
-                } => {
-                    region(*x, *y)?;
-                    if !(*min_size > 0.0 && min_size <= max_size && *max_size < 0.5) {
-                        return Err((
-                            key("max_size"),
-                            format!(
-                                "need 0 < min_size ≤ max_size < 0.5 m, got {min_size}..{max_size}"
-                            ),
-                        ));
-                    }
-                    if !(*density >= 0.0 && *density <= 1e4) {
-                        return Err((
-                            key("density"),
-                            format!("must be in [0, 10000] per m², got {density}"),
-                        ));
-                    }
-                    let mut rng = ChaCha8Rng::seed_from_u64(*seed);
-                    let count = (density * (x[1] - x[0]) * (y[1] - y[0])).round() as usize;
-                    let mut buckets = Buckets::new(*x, *y, *max_size);
-                    for _ in 0..count {
-                        let (px, py) = (rng.random_range(x[0]..x[1]), rng.random_range(y[0]..y[1]));
-                        let radius = 0.5 * rng.random_range(*min_size..=*max_size);
-                        let id = terrain.pebbles.len() as u32;
-                        buckets.insert(px, py, id);
-                        terrain.pebbles.push(Pebble {
-                            center: Vector3::new(px, py, 0.0),
-                            radius,
-                        });
-                    }
-                    terrain.pebble_buckets.push(buckets);
-                }
-                Feature::Hc {
-                    x,
-                    y,
-                    cell,
-                    max_height,
-                    seed,
-                } => {
-                    region(*x, *y)?;
-                    if !(*cell >= 0.02) {
-                        return Err((key("cell"), format!("must be ≥ 0.02 m, got {cell}")));
-                    }
-                    if !(*max_height >= 0.0 && *max_height < 1.0) {
-                        return Err((
-                            key("max_height"),
-                            format!("must be in [0, 1) m, got {max_height}"),
-                        ));
-                    }
-                    let mut rng = ChaCha8Rng::seed_from_u64(*seed);
-                    let mut buckets = Buckets::new(*x, *y, *cell);
-                    let first = terrain.tiles.len();
-                    for j in 0..buckets.ny {
-                        for i in 0..buckets.nx {
-                            let (x0, y0) = (x[0] + i as f64 * cell, y[0] + j as f64 * cell);
-                            let top = rng.random_range(0.0..=*max_height);
-                            buckets.insert(
-                                x0 + cell / 2.0,
-                                y0 + cell / 2.0,
-                                (terrain.tiles.len() - first) as u32,
-                            );
-                            // Tiles sit on the local surface: placed once the whole surface is known.
-                            terrain.tiles.push(Solid {
-                                min: Vector3::new(x0, y0, f64::NAN),
-                                max: Vector3::new(x0 + cell, y0 + cell, top),
-                            });
-                        }
-                    }
-                    terrain.tile_buckets.push((first, buckets));
-                }
-                Feature::Heightfield {
-                    origin,
-                    spacing,
-                    rows,
-                    cols,
-                    heights,
-                } => {
-                    if *rows < 2 || *cols < 2 || heights.len() != rows * cols {
-                        return Err((
-                            key("heights"),
-                            format!(
-                                "need rows, cols ≥ 2 and rows × cols = {} heights, got {}",
-                                rows * cols,
-                                heights.len()
-                            ),
-                        ));
-                    }
-                    if !(*spacing > 0.0)
-                        || origin.iter().any(|o| !o.is_finite())
-                        || heights.iter().any(|h| !h.is_finite())
-                    {
-                        return Err((
-                            key("spacing"),
-                            "spacing must be > 0 and all values finite".into(),
-                        ));
-                    }
-                }
-            }
+        for f in &spec.features {
+            terrain.add(f);
         }
         terrain.steps.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // Pebbles and tiles rest on the smooth surface under them.
-        for p in 0..terrain.pebbles.len() {
-            let c = terrain.pebbles[p].center;
-            terrain.pebbles[p].center.z = terrain.surface(c.x, c.y).0;
-        }
-        for s in 0..terrain.tiles.len() {
-            let (min, max) = (terrain.tiles[s].min, terrain.tiles[s].max);
-            let base = terrain
-                .surface((min.x + max.x) / 2.0, (min.y + max.y) / 2.0)
-                .0;
-            // A tile's `max.z` held its height above the surface until now.
-            terrain.tiles[s].min.z = base - 1.0;
-            terrain.tiles[s].max.z = base + max.z;
-        }
+        terrain.rest_on_surface();
         Ok(terrain)
+    }
+
+    /// A checked feature's solids and lookups; slopes, bumps and height fields are read from the spec directly.
+    fn add(&mut self, f: &Feature) {
+        match f {
+            Feature::Step { at, height } => self.steps.push((*at, *height)),
+            Feature::Box { center, size } => {
+                let c = Vector3::from(*center);
+                let half = Vector3::from(*size) / 2.0;
+                self.boxes.push(Solid {
+                    min: c - half,
+                    max: c + half,
+                });
+            }
+            Feature::Pebbles {
+                x,
+                y,
+                density,
+                min_size,
+                max_size,
+                seed,
+            } => {
+                let mut rng = ChaCha8Rng::seed_from_u64(*seed);
+                let count = (density * (x[1] - x[0]) * (y[1] - y[0])).round() as usize;
+                let mut buckets = Buckets::new(*x, *y, *max_size);
+                for _ in 0..count {
+                    let (px, py) = (rng.random_range(x[0]..x[1]), rng.random_range(y[0]..y[1]));
+                    let radius = 0.5 * rng.random_range(*min_size..=*max_size);
+                    let id = self.pebbles.len() as u32;
+                    buckets.insert(px, py, id);
+                    self.pebbles.push(Pebble {
+                        center: Vector3::new(px, py, 0.0),
+                        radius,
+                    });
+                }
+                self.pebble_buckets.push(buckets);
+            }
+            Feature::Hc {
+                x,
+                y,
+                cell,
+                max_height,
+                seed,
+            } => {
+                let mut rng = ChaCha8Rng::seed_from_u64(*seed);
+                let mut buckets = Buckets::new(*x, *y, *cell);
+                let first = self.tiles.len();
+                for j in 0..buckets.ny {
+                    for i in 0..buckets.nx {
+                        let (x0, y0) = (x[0] + i as f64 * cell, y[0] + j as f64 * cell);
+                        let top = rng.random_range(0.0..=*max_height);
+                        buckets.insert(
+                            x0 + cell / 2.0,
+                            y0 + cell / 2.0,
+                            (self.tiles.len() - first) as u32,
+                        );
+                        // Tiles sit on the local surface: placed once the whole surface is known.
+                        self.tiles.push(Solid {
+                            min: Vector3::new(x0, y0, f64::NAN),
+                            max: Vector3::new(x0 + cell, y0 + cell, top),
+                        });
+                    }
+                }
+                self.tile_buckets.push((first, buckets));
+            }
+            Feature::Slope { .. } | Feature::Bump { .. } | Feature::Heightfield { .. } => {}
+        }
+    }
+
+    /// Pebbles and tiles rest on the smooth surface under them, once the whole surface is known.
+    fn rest_on_surface(&mut self) {
+        for p in 0..self.pebbles.len() {
+            let c = self.pebbles[p].center;
+            self.pebbles[p].center.z = self.surface(c.x, c.y).0;
+        }
+        for s in 0..self.tiles.len() {
+            let (min, max) = (self.tiles[s].min, self.tiles[s].max);
+            let base = self.surface((min.x + max.x) / 2.0, (min.y + max.y) / 2.0).0;
+            // A tile's `max.z` held its height above the surface until now.
+            self.tiles[s].min.z = base - 1.0;
+            self.tiles[s].max.z = base + max.z;
+        }
     }
 
     /// The smooth surface: height and gradient (∂h/∂x, ∂h/∂y) at (x, y), steps included as offsets
