@@ -4,6 +4,7 @@
 
 use spinal_msgs::{Leg, LegJoint};
 use spinal_plant::robot::Robot;
+use spinal_runner::overrides::Override;
 use spinal_runner::{Scenario, metrics};
 
 #[test]
@@ -47,7 +48,12 @@ fn the_tekken2_body_schema_is_the_robot_description() {
 
 #[test]
 fn the_controllers_margin_follows_the_ground_truth_while_walking() {
-    let mut lp = Scenario::default_scenario().build().unwrap();
+    // On tekken2-trot, whose margin swings by about ±0.1 within each step: the default run's lower trot swings by a
+    // third of that, too little for a correlation to show that the estimate follows the swing.
+    let mut s = Scenario::default_scenario();
+    s.set(&Override::parse("preset=tekken2-trot").unwrap())
+        .unwrap();
+    let mut lp = s.build().unwrap();
     let width = metrics::body_width(&lp.plant);
     let (mut estimates, mut truths) = (Vec::new(), Vec::new());
     while lp.plant.time() < 3.0 {

@@ -282,13 +282,11 @@ fn patrush_running_presets_measure_the_hip_from_the_running_standing_pose() {
     }
 }
 
-/// Issue 6's bar: Tekken2 walks over the whole default course (two 1 cm strips, then a 4° slope) without falling.
-///
-/// Its footfalls are not yet the trot the preset is named for. Measured from LH (whose stances are clean; the fore
-/// feet skip, their switch reopening for 20–60 ms inside a stance): RH 0.48, LF 0.14, RF 0.58 of a cycle after LH,
-/// a lateral-sequence, pace-like pattern (diagonality ≈ 15 %), which the strong roll entrainment favours (seed 001
-/// notes that rolling feedback shifts Tekken2's gait toward a walk). What is asserted is what holds: no fall, the
-/// distance, and the hind legs half a cycle apart.
+/// Issue 6's bar: Tekken2 walks over the whole default course (two 1 cm strips, then a 4° slope) without falling,
+/// in a trot, and straight. The default run's tekken2-low-trot: 3.68 m, LH 0.44, RF 0.51, RH 0.95 of a cycle after
+/// LF, its heading 0.001 rad off at the end (tekken2-trot, the experiment rows' stiffer stance, turned 0.65 rad
+/// and drifted 0.9 m sideways over the same course, and fell in 33 of 60 noise draws of it, this one in none;
+/// components/README.md, "P1 and P2 against tekken2-trot").
 #[test]
 fn tekken2_trots_over_the_default_course() {
     let s = Scenario::default_scenario();
@@ -296,9 +294,14 @@ fn tekken2_trots_over_the_default_course() {
     let m = &summary.metrics;
     assert_eq!(summary.stopped, None, "the run must reach its end");
     assert_eq!(m.fell_at, None, "fell: {m:?}");
-    // The slope starts at 2.8 m: the robot must be on it by the end (2.89 m on the 175 mm stance, 3.48 m on the
-    // 135 mm one; components/README.md).
+    // The slope starts at 2.8 m: the robot must be on it by the end.
     assert!(m.distance > 2.8, "distance {:.2} m: {m:?}", m.distance);
+    assert!(
+        m.heading_drift.abs() < 0.1 && m.lateral_drift.abs() < 0.2,
+        "straight: heading {:.3} rad, sideways {:.3} m",
+        m.heading_drift,
+        m.lateral_drift
+    );
     let [lf, lh, rf, rh] = &summary.stances;
     let stride = metrics::stride_period(lh).expect("LH strides");
     let after_lh = |other| metrics::relative_phase(lh, other, stride).expect("a phase");

@@ -20,6 +20,7 @@ pub const PRESETS: &[&str] = &[
     "tekken-bound",
     "tekken2-walk",
     "tekken2-trot",
+    "tekken2-low-trot",
     "owaki-walk",
 ];
 
@@ -32,6 +33,7 @@ pub fn preset(name: &str) -> Result<ControllerParams, ParamError> {
         "tekken-bound" => tekken_bound(),
         "tekken2-walk" => tekken2_walk(),
         "tekken2-trot" => tekken2_trot(),
+        "tekken2-low-trot" => tekken2_low_trot(),
         "owaki-walk" => owaki_walk(),
         _ => {
             return Err(ParamError::new(
@@ -800,6 +802,33 @@ fn tekken2_trot() -> ControllerParams {
         girdle.knee_ab_gain = 5.9788; // tuned
         girdle.yaw_gain = 2.3609; // tuned
     }
+    p
+}
+
+/// Tekken2's trot on a lower stance, the default run's (posture P1 of components/README.md, "Lowering tekken2-trot
+/// to land when its CPG switches"): each girdle's stance (C) targets put by inverse kinematics at 0.20 m hip–toe,
+/// nearer seed 001's landing posture (eq. 8: about 0.166 m) than tekken2-trot's 0.24 m, with the toe where
+/// tekken2-trot ends its stance. Its swing then ends 4.7 cm above the ground instead of 9.3 and the feet land 30 ms
+/// after the CPG's switch instead of 55. θ0 moves with the fore hip target (kept at −1.06 the trot falls within
+/// 0.8 s; docs/provenance.md) and the corrective stepping references with the landings they stand for. Under the
+/// experiments' sensor noise it fell in none of 60 draws of the default course and none of 30 of 10 s on flat ground,
+/// where tekken2-trot fell in 33 and 9 (components/README.md, "P1 and P2 against tekken2-trot"). It does not hold
+/// E15's step down or E13's margin band, which is why the experiment rows keep tekken2-trot.
+fn tekken2_low_trot() -> ControllerParams {
+    let mut p = tekken2_trot();
+    p.preset = "tekken2-low-trot".into();
+    let cpg = p.cpg.as_mut().expect("tekken2-trot has a CPG");
+    cpg.responses.tonic_stretch.theta0 = -1.561; // the fore C hip target's shift, −0.501, from −1.06
+    let reflex = p.reflex.as_mut().expect("tekken2-trot has reflexes");
+    reflex.corrective_stepping.hip_reference = -1.40; // this stance's landings (hip −1.30 / −1.21)
+    reflex.corrective_stepping.knee_reference = 1.45; // (knee 1.40 / 1.28)
+    let sd = reflex
+        .spring_damper
+        .as_mut()
+        .expect("tekken2-trot has a spring-damper");
+    // By inverse kinematics: 0.20 m hip–toe, the toe at tekken2-trot's stance end (fore −0.021 m, hind −0.067 m).
+    (sd.fore.hip_c_target, sd.fore.knee_c_target) = (-1.565, 1.305);
+    (sd.hind.hip_c_target, sd.hind.knee_c_target) = (-1.702, 1.169);
     p
 }
 

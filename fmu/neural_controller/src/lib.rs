@@ -18,7 +18,7 @@
 //! flag of the presets' parameter tables; arrays as `[i]`, matrices as `[i,j]`, 1-based).
 //!
 //! **Presets and overrides.** The parameter table is the union over all presets; start values are the default
-//! preset's (`tekken2-trot`). The controller is built from the chosen preset plus the parameters that were
+//! preset's (`tekken2-low-trot`). The controller is built from the chosen preset plus the parameters that were
 //! *set*; a parameter that was never set follows the preset. Setting one the chosen preset lacks (e.g.
 //! `params.phase.omega` with a Matsuoka preset) is an error naming it. `upper.*` inputs follow the preset too until
 //! they are set.
@@ -43,7 +43,7 @@ use spinal_msgs::{
 use spinal_trace::{TraceMeta, TraceWriter, topics};
 use std::collections::BTreeMap;
 
-pub const DEFAULT_PRESET: &str = "tekken2-trot";
+pub const DEFAULT_PRESET: &str = "tekken2-low-trot";
 const IDENTIFIER: &str = "NeuralController";
 
 /// A step of a path into the parameter tree.
