@@ -290,6 +290,11 @@ fn patrush_running_presets_measure_the_hip_from_the_running_standing_pose() {
 #[test]
 fn tekken2_trots_over_the_default_course() {
     let s = Scenario::default_scenario();
+    assert_eq!(
+        s.preset,
+        spinal_controller::DEFAULT_PRESET,
+        "the default run's preset has one name, the controller FMU's default"
+    );
     let summary = run(&s, |_, _| {}).unwrap();
     let m = &summary.metrics;
     assert_eq!(summary.stopped, None, "the run must reach its end");

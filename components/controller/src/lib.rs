@@ -38,7 +38,7 @@ use spinal_reflex::ReflexLayer;
 use spinal_vestibular::Vestibular;
 
 pub use params::{ControllerParams, CpgParams, MECHANISMS, UpperLevelParams};
-pub use presets::{PRESETS, preset};
+pub use presets::{DEFAULT_PRESET, PRESETS, preset};
 pub use spinal_params::ParamError;
 /// The phase oscillators' parameters, the type of [`ControllerParams::phase`].
 pub use spinal_phase::PhaseParams;

@@ -12,6 +12,10 @@ use spinal_vestibular::{AttitudeFilter, VestibularParams, VestibulospinalCoordin
 
 use crate::params::{ControllerParams, CpgParams, UpperLevelParams};
 
+/// The default run's preset: the embedded default scenario's, and the controller FMU's default (a runner test holds
+/// the scenario to it).
+pub const DEFAULT_PRESET: &str = "tekken2-low-trot";
+
 pub const PRESETS: &[&str] = &[
     "patrush-trot",
     "patrush-pronk",

@@ -103,7 +103,8 @@ fn main() {
 
     // The controller: one 1 ms control period of the default preset.
     let s = standing_sensors();
-    let mut reference = Controller::from_preset("tekken2-trot").expect("the FMU's default preset");
+    let mut reference = Controller::from_preset(spinal_controller::DEFAULT_PRESET)
+        .expect("the FMU's default preset");
     let (mut fmu_a, mut fmu_b) = (
         initialized(&controller, "a", None),
         initialized(&controller, "b", None),
@@ -137,7 +138,7 @@ fn main() {
         ],
     );
     report(
-        "NeuralController, one 1 ms period (tekken2-trot, standing sensors)",
+        "NeuralController, one 1 ms period (the default preset, standing sensors)",
         times,
     );
 

@@ -119,7 +119,8 @@ fn state_item(s: SpringDamperState) -> i32 {
 fn controller_outputs_equal_the_in_process_controller_exactly() {
     let (controller, _) = imports();
     let mut fmu = initialized(&controller, "controller", Some(2.0));
-    let mut reference = Controller::from_preset("tekken2-trot").expect("the FMU's default preset");
+    let mut reference = Controller::from_preset(spinal_controller::DEFAULT_PRESET)
+        .expect("the FMU's default preset");
     let sensors_in = SensorPort::new(&controller, Causality::Input);
     let torques_out = TorquePort::new(&controller, Causality::Output);
     let mut rng = ChaCha8Rng::seed_from_u64(4);

@@ -43,7 +43,7 @@ use spinal_msgs::{
 use spinal_trace::{TraceMeta, TraceWriter, topics};
 use std::collections::BTreeMap;
 
-pub const DEFAULT_PRESET: &str = "tekken2-low-trot";
+pub use spinal_controller::DEFAULT_PRESET;
 const IDENTIFIER: &str = "NeuralController";
 
 /// A step of a path into the parameter tree.
