@@ -815,10 +815,10 @@ fn tekken2_trot() -> ControllerParams {
 /// tekken2-trot ends its stance. Its swing then ends 4.7 cm above the ground instead of 9.3 and the feet land 30 ms
 /// after the CPG's switch instead of 55. θ0 moves with the fore hip target (kept at −1.06 the trot falls within
 /// 0.8 s; components/README.md, the provenance table) and the corrective stepping references with the landings they
-/// stand for. Under the
-/// experiments' sensor noise it fell in none of 60 draws of the default course and none of 30 of 10 s on flat ground,
-/// where tekken2-trot fell in 33 and 9 (components/README.md, "P1 and P2 against tekken2-trot"). It does not hold
-/// E15's step down or E13's margin band, which is why the experiment rows keep tekken2-trot.
+/// stand for. Under the experiments' sensor noise it fell in none of 60 draws of the default course and none of 30
+/// of 10 s on flat ground, where tekken2-trot fell in 33 and 9 (components/README.md, "P1 and P2 against
+/// tekken2-trot"). It does not hold E15's step down or E13's margin band, which is why the experiment rows keep
+/// tekken2-trot.
 fn tekken2_low_trot() -> ControllerParams {
     let mut p = tekken2_trot();
     p.preset = "tekken2-low-trot".into();
