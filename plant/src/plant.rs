@@ -17,7 +17,7 @@ use crate::error::{Divergence, InputError};
 use crate::model::Base;
 use crate::robot::{ContactRole, Robot};
 use crate::spatial::{Force, Motion, RigidInertia, angular, linear, spatial};
-use crate::terrain::{Terrain, surface_normal};
+use crate::terrain::{Face, Terrain, surface_normal};
 use spinal_msgs::{Commands, Leg, LegJoint};
 
 /// How the internal step advances the state.
@@ -96,6 +96,11 @@ pub struct PlantSnapshot {
     /// Stick point of each contact sphere, world, as it was when the current contact forces were computed (so a
     /// restore recomputes those same forces and moves the anchors on exactly as the unbroken run did).
     pub anchors: Vec<Option<Vector3<f64>>>,
+    /// The box face each contact sphere's centre entered by (or faces while outside), kept and handed over like the
+    /// anchors (`Terrain::touch_from`). Empty in a snapshot saved before it existed: restored as no faces, so a
+    /// centre already inside a box leaves through the nearest face, as it did then.
+    #[serde(default)]
+    pub entries: Vec<Option<Face>>,
     /// Joint forces held until the next command, model joint order.
     pub command: Vec<f64>,
     /// How many sensor readings have been drawn (the noise stream position).
@@ -206,6 +211,8 @@ pub struct Plant {
     tau: Vec<f64>,
     /// The anchors after the latest contact evaluation: the input of the next one.
     anchors: Vec<Option<Vector3<f64>>>,
+    /// The entry faces after the latest contact evaluation, likewise.
+    entries: Vec<Option<Face>>,
     /// The trunk's own inertia, before any load was fixed to it.
     bare_trunk: RigidInertia,
     /// The contact forces plus the push, rebuilt at each evaluation while a push is held.
@@ -286,6 +293,7 @@ impl Plant {
             external: vec![Force::zeros(); n_bodies],
             tau: vec![0.0; n_joints],
             anchors: vec![None; n_contacts],
+            entries: vec![None; n_contacts],
             bare_trunk: model.bodies[model.root_body()].inertia,
             pushed: vec![Force::zeros(); n_bodies],
             gravity: Vector3::from(config.gravity),
@@ -293,6 +301,7 @@ impl Plant {
                 time: 0.0,
                 state,
                 anchors: vec![None; n_contacts],
+                entries: vec![None; n_contacts],
                 command: vec![0.0; n_joints],
                 readings: 0,
                 trunk_force: [0.0; 3],
@@ -340,12 +349,13 @@ impl Plant {
     }
 
     /// Resumes from a snapshot of the same robot.
-    pub fn restore(&mut self, snapshot: PlantSnapshot) -> Result<(), InputError> {
+    pub fn restore(&mut self, mut snapshot: PlantSnapshot) -> Result<(), InputError> {
         let n = self.robot.model.joint_count();
         if snapshot.state.q.len() != n
             || snapshot.state.qd.len() != n
             || snapshot.command.len() != n
             || snapshot.anchors.len() != self.contacts.len()
+            || !(snapshot.entries.is_empty() || snapshot.entries.len() == self.contacts.len())
         {
             return Err(InputError {
                 what: "plant snapshot".into(),
@@ -361,7 +371,9 @@ impl Plant {
             load.check().map_err(in_snapshot)?;
         }
         let reload = snapshot.trunk_loads != self.now.trunk_loads;
+        snapshot.entries.resize(self.contacts.len(), None);
         self.anchors.clone_from(&snapshot.anchors);
+        self.entries.clone_from(&snapshot.entries);
         self.now = snapshot;
         if reload {
             self.fit_trunk_loads();
@@ -381,6 +393,7 @@ impl Plant {
         }
         self.now.state = state;
         self.anchors.iter_mut().for_each(|a| *a = None);
+        self.entries.iter_mut().for_each(|e| *e = None);
         self.sense_contacts();
         Ok(())
     }
@@ -642,6 +655,7 @@ impl Plant {
     fn sense_contacts(&mut self) {
         self.kin.update(&self.robot.model, &self.now.state);
         self.now.anchors.clone_from(&self.anchors);
+        self.now.entries.clone_from(&self.entries);
         self.contact_forces(true);
     }
 
@@ -654,7 +668,7 @@ impl Plant {
         for (k, c) in self.robot.contacts.iter().enumerate() {
             let pose = &self.kin.pose[c.body];
             let center = pose.point_to_world(&c.position);
-            let touch = self.terrain.touch(&center, c.radius);
+            let (touch, entry) = self.terrain.touch_from(&center, c.radius, self.entries[k]);
             let point = touch.map_or(center, |t| center - t.normal * c.radius);
             let velocity = self.kin.point_velocity(c.body, &point);
             let (force, anchor) = contact_force(
@@ -667,6 +681,7 @@ impl Plant {
             );
             if commit {
                 self.anchors[k] = anchor;
+                self.entries[k] = entry;
             }
             if force.active {
                 let f_body = pose.rotation.transpose() * force.force;

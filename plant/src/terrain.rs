@@ -577,8 +577,25 @@ impl Terrain {
         h
     }
 
-    /// The deepest overlap of a sphere with the terrain, if any.
+    /// The deepest overlap of a sphere with the terrain, if any, for a sphere with no contact history (a solid
+    /// whose inside holds the centre is left through its nearest face).
     pub fn touch(&self, center: &Vector3<f64>, radius: f64) -> Option<Touch> {
+        self.touch_from(center, radius, None).0
+    }
+
+    /// The overlap of a sphere with the terrain, and the face to keep for its next query. `entry` is the face
+    /// by which the sphere's centre entered a solid (or would, while it is still outside): a centre inside a box
+    /// is pushed back out through that face, not through whichever face is nearest, so a toe that sank deep into
+    /// a box's front below its top is pushed back out of the front (the nearest face of a box standing on the
+    /// ground would be its bottom, and the toe was pushed down through the ground), and a toe deep in a thin
+    /// box's top stays on top. The plant keeps it per contact sphere like the stick anchor and forgets it when
+    /// the contact ends; `None` falls back to the nearest face.
+    pub fn touch_from(
+        &self,
+        center: &Vector3<f64>,
+        radius: f64,
+        entry: Option<Face>,
+    ) -> (Option<Touch>, Option<Face>) {
         let mut best: Option<Touch> = None;
         let mut offer = |t: Touch| {
             if t.depth > 0.0 && best.is_none_or(|b| t.depth > b.depth) {
@@ -634,9 +651,22 @@ impl Terrain {
                 }
             }
         }
-        offer(ground);
+        // Solids: the deepest one. Its face and the ground meet at the foot of a box standing on the ground: a
+        // sphere touching both is pushed out of both at once, like the riser's corner above (two solids, such as a
+        // low HC tile's top against its higher neighbour's riser, still give the deeper one only). Taking only the deeper let the two take turns: a toe held against a box's face at ground level
+        // was pushed up by the ground in one step and back by the face in the next, with the face absent every
+        // other step, and it worked its way 10 mm into the face until its centre was inside.
+        let mut solid: Option<(Touch, Face)> = None;
         for s in self.nearby_solids(center) {
-            offer(sphere_vs_box(center, radius, s));
+            let (t, face) = sphere_vs_box(center, radius, s, entry);
+            if t.depth > 0.0 && solid.is_none_or(|(b, _)| t.depth > b.depth) {
+                solid = Some((t, face));
+            }
+        }
+        match solid {
+            Some((t, _)) if ground.depth > 0.0 => offer(out_of_both(&ground, &t)),
+            Some((t, _)) => offer(t),
+            None => offer(ground),
         }
         for b in &self.pebble_buckets {
             for id in b.near(center.x, center.y) {
@@ -651,7 +681,9 @@ impl Terrain {
                 }
             }
         }
-        best
+        // The face to remember is the touched solid's (none once the sphere is clear of every solid: its centre
+        // meets the next one from outside, which sets the face anew).
+        (best, solid.map(|(_, face)| face))
     }
 
     /// The feature a contact rests on: the first whose extent holds `point`, the deepest point of a touching
@@ -735,31 +767,105 @@ fn sphere_vs_point(
     }
 }
 
-fn sphere_vs_box(center: &Vector3<f64>, radius: f64, s: &Solid) -> Touch {
-    let closest = Vector3::new(
-        center.x.clamp(s.min.x, s.max.x),
-        center.y.clamp(s.min.y, s.max.y),
-        center.z.clamp(s.min.z, s.max.z),
-    );
-    if closest != *center {
-        return sphere_vs_point(center, radius, &closest, &Vector3::z());
-    }
-    // The centre is inside: push out through the nearest face.
-    let faces = [
-        (center.x - s.min.x, -Vector3::x()),
-        (s.max.x - center.x, Vector3::x()),
-        (center.y - s.min.y, -Vector3::y()),
-        (s.max.y - center.y, Vector3::y()),
-        (center.z - s.min.z, -Vector3::z()),
-        (s.max.z - center.z, Vector3::z()),
+/// A face of an axis-aligned box, named by its outward normal: what a contact sphere remembers of the face its
+/// centre entered by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Face {
+    MinX,
+    MaxX,
+    MinY,
+    MaxY,
+    MinZ,
+    MaxZ,
+}
+
+impl Face {
+    const ALL: [Face; 6] = [
+        Face::MinX,
+        Face::MaxX,
+        Face::MinY,
+        Face::MaxY,
+        Face::MinZ,
+        Face::MaxZ,
     ];
-    let (gap, normal) = faces
+
+    fn normal(self) -> Vector3<f64> {
+        match self {
+            Face::MinX => -Vector3::x(),
+            Face::MaxX => Vector3::x(),
+            Face::MinY => -Vector3::y(),
+            Face::MaxY => Vector3::y(),
+            Face::MinZ => -Vector3::z(),
+            Face::MaxZ => Vector3::z(),
+        }
+    }
+
+    /// How far a point lies outside this face's plane (negative: on the solid's side).
+    fn outside(self, p: &Vector3<f64>, s: &Solid) -> f64 {
+        match self {
+            Face::MinX => s.min.x - p.x,
+            Face::MaxX => p.x - s.max.x,
+            Face::MinY => s.min.y - p.y,
+            Face::MaxY => p.y - s.max.y,
+            Face::MinZ => s.min.z - p.z,
+            Face::MaxZ => p.z - s.max.z,
+        }
+    }
+}
+
+/// A sphere against a box, and the face its centre is (or would be) inside by. While the centre is outside, the
+/// closest point of the box (a face, an edge or a corner) gives the touch, and the face whose plane the centre
+/// is farthest beyond is the one it would cross last on its way in: that is the entry face. Once the centre is
+/// inside, it goes back out through `entry` (the nearest face when there is none).
+fn sphere_vs_box(
+    center: &Vector3<f64>,
+    radius: f64,
+    s: &Solid,
+    entry: Option<Face>,
+) -> (Touch, Face) {
+    let (beyond, outside) = Face::ALL
         .into_iter()
-        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|f| (f, f.outside(center, s)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
         .expect("six faces");
+    if outside > 0.0 {
+        let closest = Vector3::new(
+            center.x.clamp(s.min.x, s.max.x),
+            center.y.clamp(s.min.y, s.max.y),
+            center.z.clamp(s.min.z, s.max.z),
+        );
+        return (
+            sphere_vs_point(center, radius, &closest, &beyond.normal()),
+            beyond,
+        );
+    }
+    // Inside: `beyond` is the nearest face (the least negative distance).
+    let face = entry.unwrap_or(beyond);
+    (
+        Touch {
+            depth: radius - face.outside(center, s),
+            normal: face.normal(),
+        },
+        face,
+    )
+}
+
+/// The least translation that takes a sphere out of two overlaps at once, each taken as the half-space behind its
+/// surface: v with v·n₁ ≥ δ₁ and v·n₂ ≥ δ₂. The deeper alone when it also frees the other (surfaces near
+/// parallel, or the other barely touched); otherwise both bind, and at right angles v is the sum of the two.
+fn out_of_both(a: &Touch, b: &Touch) -> Touch {
+    let (deep, other) = if a.depth >= b.depth { (a, b) } else { (b, a) };
+    let c = deep.normal.dot(&other.normal);
+    if deep.depth * c >= other.depth || 1.0 - c * c < 1e-9 {
+        return *deep;
+    }
+    let det = 1.0 - c * c;
+    let v = deep.normal * ((deep.depth - c * other.depth) / det)
+        + other.normal * ((other.depth - c * deep.depth) / det);
     Touch {
-        depth: radius + gap,
-        normal,
+        depth: v.norm(),
+        normal: v.normalize(),
     }
 }
 
