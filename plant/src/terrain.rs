@@ -975,6 +975,98 @@ mod tests {
         assert!((top.normal - Vector3::z()).norm() < 1e-12 && (top.depth - 0.005).abs() < 1e-12);
     }
 
+    /// E2's box: 30 mm tall, standing on the ground, its front face at x = 0.35.
+    fn e2_box() -> Terrain {
+        terrain(vec![Feature::Box {
+            center: [0.375, 0.0, 0.015],
+            size: [0.05, 0.2, 0.03],
+        }])
+    }
+
+    /// Drives a sphere along a path, carrying the face from query to query as the plant does.
+    fn drive(t: &Terrain, path: &[Vector3<f64>], radius: f64) -> Vec<Option<Touch>> {
+        let mut entry = None;
+        path.iter()
+            .map(|c| {
+                let (touch, face) = t.touch_from(c, radius, entry);
+                entry = face;
+                touch
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_toe_driven_into_a_box_face_below_its_top_is_pushed_back_out_of_the_front() {
+        let t = e2_box();
+        // At mid-height and 12 mm above the ground (clear of it), from 5 mm before touching to 30 mm into the
+        // face: the centre ends 20 mm inside, where the top (15 mm) or the bottom (12 mm) is nearer than the front.
+        for z in [0.015, 0.012] {
+            let path: Vec<_> = (0..=35)
+                .map(|i| Vector3::new(0.335 + 0.001 * i as f64, 0.0, z))
+                .collect();
+            for (c, touch) in path.iter().zip(drive(&t, &path, 0.01)) {
+                let Some(touch) = touch else {
+                    assert!(c.x < 0.34, "touching from 0.34 on: {c}");
+                    continue;
+                };
+                assert!(
+                    (touch.normal + Vector3::x()).norm() < 1e-12,
+                    "out of the front at {c}: {touch:?}"
+                );
+                assert!((touch.depth - (c.x - 0.34)).abs() < 1e-12, "{touch:?}");
+            }
+        }
+        // Without a history (a sphere placed there), the same centre 2 mm above the bottom leaves downward: the
+        // nearest face, what the plant did before it kept the entry face.
+        let (placed, _) = t.touch_from(&Vector3::new(0.36, 0.0, 0.002), 0.01, None);
+        assert_eq!(placed.unwrap().normal, -Vector3::z());
+    }
+
+    #[test]
+    fn a_toe_coming_down_on_a_box_top_stays_on_top_even_when_deep() {
+        let t = e2_box();
+        // Straight down onto the middle of the top, to 25 mm below it: the centre passes the box's mid-height at
+        // 15 mm, where the bottom becomes the nearest face.
+        let path: Vec<_> = (0..=40)
+            .map(|i| Vector3::new(0.375, 0.0, 0.045 - 0.001 * i as f64))
+            .collect();
+        for (c, touch) in path.iter().zip(drive(&t, &path, 0.01)) {
+            let Some(touch) = touch else {
+                assert!(c.z > 0.04 - 1e-12, "touching from 40 mm down: {c}");
+                continue;
+            };
+            assert_eq!(touch.normal, Vector3::z(), "at {c}");
+            assert!((touch.depth - (0.04 - c.z)).abs() < 1e-12, "{touch:?}");
+        }
+    }
+
+    #[test]
+    fn a_toe_at_the_foot_of_a_box_is_held_by_ground_and_face_together() {
+        let t = e2_box();
+        // 3 mm into the face and 2 mm into the ground: out of both at once, as at a step's riser.
+        let (touch, face) = t.touch_from(&Vector3::new(0.343, 0.0, 0.008), 0.01, None);
+        let touch = touch.unwrap();
+        let way_out = Vector3::new(-0.003, 0.0, 0.002);
+        assert!(
+            (touch.normal - way_out.normalize()).norm() < 1e-12,
+            "{touch:?}"
+        );
+        assert!((touch.depth - way_out.norm()).abs() < 1e-12, "{touch:?}");
+        assert_eq!(face, Some(Face::MinX));
+        // Clear of the ground, the face alone; clear of the box, the ground alone (and no face to remember).
+        let (touch, _) = t.touch_from(&Vector3::new(0.343, 0.0, 0.012), 0.01, None);
+        assert!((touch.unwrap().normal + Vector3::x()).norm() < 1e-12);
+        let (touch, face) = t.touch_from(&Vector3::new(0.3, 0.0, 0.008), 0.01, None);
+        assert_eq!(touch.unwrap().normal, Vector3::z());
+        assert_eq!(face, None);
+        // On the top's front edge (a convex corner) nothing is added: one point, as before.
+        let (touch, _) = t.touch_from(&Vector3::new(0.345, 0.0, 0.035), 0.01, None);
+        let d = Vector3::new(-0.005, 0.0, 0.005);
+        let touch = touch.unwrap();
+        assert!((touch.normal - d.normalize()).norm() < 1e-12, "{touch:?}");
+        assert!((touch.depth - (0.01 - d.norm())).abs() < 1e-12);
+    }
+
     #[test]
     fn a_contact_is_on_the_feature_whose_solid_holds_its_deepest_point() {
         let t = terrain(vec![

@@ -8,7 +8,7 @@ use spinal_plant::dynamics::{
 use spinal_plant::model::Base;
 use spinal_plant::robot::Robot;
 use spinal_plant::spatial::Motion;
-use spinal_plant::terrain::{Feature, Ground, Terrain, TerrainSpec};
+use spinal_plant::terrain::{Face, Feature, Ground, Terrain, TerrainSpec};
 use spinal_plant::{Integrator, Plant, PlantConfig, PlantError};
 
 const BLOCK_URDF: &str = r#"<robot name="block"><link name="body"><inertial><mass value="2.0"/>
@@ -328,6 +328,27 @@ fn a_toe_against_an_obstacle_closes_the_toe_switch() {
     let sensors = plant.sensors();
     assert!(sensors.legs[0].toe_contact, "LF toe should sense the face");
     assert!(sensors.legs[1..].iter().all(|l| !l.toe_contact));
+    // The face the toe meets is kept for it (the way out should its centre get inside), and goes with a
+    // snapshot; the JSON of a snapshot from before the field restores without faces.
+    let k = plant
+        .robot()
+        .contacts
+        .iter()
+        .position(|c| c.name == "lf_toe")
+        .unwrap();
+    plant.advance(0.01).unwrap();
+    let saved = plant.snapshot();
+    assert_eq!(saved.entries.len(), plant.contacts().len());
+    assert_eq!(saved.entries[k], Some(Face::MinX));
+    assert_eq!(saved.entries.iter().flatten().count(), 1, "{saved:?}");
+    let mut json = serde_json::to_value(&saved).unwrap();
+    json.as_object_mut().unwrap().remove("entries").unwrap();
+    let old: spinal_plant::PlantSnapshot = serde_json::from_value(json).unwrap();
+    assert!(old.entries.is_empty());
+    plant.restore(old).unwrap();
+    assert_eq!(plant.snapshot().entries[k], None, "restored as no face");
+    plant.advance(0.0002).unwrap();
+    assert_eq!(plant.snapshot().entries[k], Some(Face::MinX), "met again");
 }
 
 #[test]
