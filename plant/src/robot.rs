@@ -378,21 +378,16 @@ fn massless_motion(model: &Model, standing_pose: &[f64]) -> Option<String> {
                 .into(),
         );
     }
-    (0..model.joint_count())
-        .find(|&j| massless(column_of_joint(model, j)))
-        .map(|j| {
-            format!(
-                "joint '{}' moves no mass: the links below it have neither mass nor inertia (nor the joint an \
-                 armature)",
-                model.joint(j).name
-            )
-        })
-        .or_else(|| {
-            Some(
-                "the mass matrix at the standing pose is not positive definite: check the links' inertia tensors"
-                    .into(),
-            )
-        })
+    let what = match (0..model.joint_count()).find(|&j| massless(column_of_joint(model, j))) {
+        Some(j) => format!(
+            "joint '{}' moves no mass: the links below it have neither mass nor inertia (nor the joint an \
+             armature)",
+            model.joint(j).name
+        ),
+        None => "the mass matrix at the standing pose is not positive definite: check the links' inertia tensors"
+            .into(),
+    };
+    Some(what)
 }
 
 fn toml_error(source: &str, e: toml::de::Error) -> DescriptionError {
