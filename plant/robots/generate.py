@@ -109,7 +109,7 @@ PATRUSH_HIP_GEAR, PATRUSH_KNEE_GEAR = 80, 28
 # 20 W coreless motor) times k_t is ~1 mN m, a planetary gearhead's no-load drag about as much again
 # (docs/provenance.md). At the joint it would be N times that: 0.16 N m at the hip (2.7 % of the 6 N m stall torque).
 # Not applied: with it patrush-trot loses E3 and E9 and no gain set searched on it holds the four walking rows
-# (components/README.md, "patrush-trot's posture"). To measure it, give PATRUSH
+# (components/NOTEBOOK.md, "patrush-trot's posture"). To measure it, give PATRUSH
 # friction=dict(hip_pitch=PATRUSH_SHAFT_FRICTION * PATRUSH_HIP_GEAR, knee=PATRUSH_SHAFT_FRICTION * PATRUSH_KNEE_GEAR).
 PATRUSH_SHAFT_FRICTION = 2.0e-3
 
@@ -138,7 +138,7 @@ PATRUSH = dict(
     # Tekken2's 20-25 W class) behind gear 80 at the hip and 28 at the knee is assumed (docs/provenance.md). With
     # gear 28 at the hip (0.19 N m s/rad) the oscillator torque, an open torque on the hip, swung the legs into
     # their +-1.2 rad stops; with 80 (1.52 N m s/rad) a swing's torque moves the leg by tenths of a radian
-    # (components/README.md, Closed loop on the plant). The knee is a PD servo and keeps gear 28. The ankle is
+    # (components/NOTEBOOK.md, Closed loop on the plant). The knee is a PD servo and keeps gear 28. The ankle is
     # passive: friction only.
     damping=dict(hip_pitch=PATRUSH_KT**2 * PATRUSH_HIP_GEAR**2 / PATRUSH_R,
                  knee=PATRUSH_KT**2 * PATRUSH_KNEE_GEAR**2 / PATRUSH_R, ankle=0.01),

@@ -21,7 +21,7 @@
 //! under N draws of sensor noise (those of `spinal experiments --noise-draws`) to them. `--generations G [--elite K]` makes it
 //! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
 //!
-//! This is how tekken2-trot's gains that differ from the papers were found; components/README.md lists them.
+//! This is how tekken2-trot's gains that differ from the papers were found; components/NOTEBOOK.md lists them.
 
 use spinal_runner::Scenario;
 use spinal_runner::metrics::fallen;

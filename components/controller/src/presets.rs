@@ -1,5 +1,5 @@
-//! The named presets: one parameter table each, numbers from the papers where they give them (README
-//! provenance lists every value and why it differs where it does).
+//! The named presets: one parameter table each, numbers from the papers where they give them (components/
+//! PROVENANCE.md lists every value and why it differs where it does).
 
 use spinal_cpg::responses::{
     CerebellarTauAdjustment, CorrectiveSteppingResponse, GainResponse, Switch, TonicStretch, WsmTau,
@@ -269,7 +269,7 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
 /// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs`, the
 /// worst of four runs of 8 s on the robot with the hip gear 80 (plant/robots/generate.py): E1 with and without the
 /// stretch reflex (a trot target), E3 with the u0 raise, and E9 with every mechanism of seed 002 (components/
-/// README.md, "Closed loop on the plant"), so that one gain set serves E1–E3 and E6–E9. E3 without the raise was
+/// NOTEBOOK.md, "Closed loop on the plant"), so that one gain set serves E1–E3 and E6–E9. E3 without the raise was
 /// not searched on. The hip gain, τ, τ', the tonic stretch gain and the stretch reflex torque were then searched
 /// within ±6 % on the rows E1, E3, E7, E9 at hip gears 78, 80 and 82, so the rows do not hang on the gear alone.
 fn patrush_trot() -> ControllerParams {
@@ -277,7 +277,7 @@ fn patrush_trot() -> ControllerParams {
     // Feed = gain (θ − θ0) centres the hips on the standing pose, where the toes stand under them, as the running
     // and Tekken presets do: from the encoder zero (θ0 = 0) the hind stroke sat 0.03 rad further forward, and up
     // E6's 7° slope the stance, ended by the oscillator's rhythm, lifted off ever further ahead until the robot fell
-    // backward (components/README.md, session 12 and 13).
+    // backward (components/NOTEBOOK.md, session 12 and 13).
     responses.tonic_stretch = TonicStretch {
         enabled: true,
         gain: 2.3212, // tuned
@@ -336,13 +336,13 @@ fn patrush_trot() -> ControllerParams {
 
 /// Pronk and bound (seed 000 §4): no reflexes, knees held at 90° in both phases, the oscillator period 0.30 s; for
 /// the robot with the leg springs, `patrush_running` (E4, E5). Seed 000's gains are lost with its appendix: each
-/// gait's were searched on its own experiment (components/README.md, "Closed loop on the plant"), the pronk's for
+/// gait's were searched on its own experiment (components/NOTEBOOK.md, "Closed loop on the plant"), the pronk's for
 /// E4's periods and regularity, the bound's for E5's pronk, transition and bound.
 fn patrush_running(name: &str, gait: Gait) -> ControllerParams {
     // (hip torque gain, u0, Feed gain, Feed θ0, knee PD gain in both phases, knee D gain)
     let (hip_gain, u0, feed_gain, theta0, knee_gain, knee_d_gain) = match gait {
         // tuned on the whole run: from 1 s on these sit on the hind knees and do not pronk (E4's why); no gain set
-        // searched since entrains the CPG above its own 0.30 s (components/README.md, "E4 revisited").
+        // searched since entrains the CPG above its own 0.30 s (components/NOTEBOOK.md, "E4 revisited").
         Gait::Pronk => (0.604, 0.92, 0.905, -0.09, 13.36, 0.257), // tuned
         _ => (2.25, 0.874, 1.447, 0.308, 9.87, 0.346),            // tuned
     };
@@ -412,7 +412,7 @@ pub const TEKKEN2_STANDING_HIP: f64 = -0.342461421765;
 /// 0.07 rad *ahead* of standing, so every stance ended with the feet ahead of the hips; on this body the centre of
 /// mass then fell behind the hind feet and the robot tipped over backward within 0.6–1 s, whatever the gains. With
 /// θ0 = −0.66 the same θ_stance commands end the stance 0.04 / 0.14 rad behind standing, as Tekken2's searched gait
-/// does (components/README.md, "Closed loop on the plant").
+/// does (components/NOTEBOOK.md, "Closed loop on the plant").
 const TEKKEN_THETA0: f64 = -0.66; // tuned; paper −0.87 (seed 003 Table 2)
 const TEKKEN_LEG: LegGeometry = LegGeometry {
     thigh: 0.099,
@@ -492,7 +492,7 @@ fn tekken_oscillator(tau: f64) -> OscillatorParams {
 /// Tekken's walk and trot (seed 003 §4–5): Table 2's network and responses, θ_stance as the speed command. The
 /// numbers marked "tuned" differ from Tables 1–2: the paper's joint gains cannot carry this plant (the same finding
 /// as for Tekken2), so they started from tekken2-walk's searched gains scaled to Tekken's weight and legs (×0.63,
-/// m g l) and were then searched with `runner/examples/tune.rs` on E10 and E11 (components/README.md, "Closed loop
+/// m g l) and were then searched with `runner/examples/tune.rs` on E10 and E11 (components/NOTEBOOK.md, "Closed loop
 /// on the plant").
 fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
@@ -503,7 +503,7 @@ fn tekken_walk() -> ControllerParams {
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
         // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11);
-        // searched at 3.0–5.0 (components/README.md).
+        // searched at 3.0–5.0 (components/NOTEBOOK.md).
         gain: 3.8957,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
@@ -555,7 +555,7 @@ fn tekken_walk() -> ControllerParams {
                 ..tekken_oscillator(0.04)
             },
             // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight the roll
-            // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/README.md).
+            // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/NOTEBOOK.md).
             Weights::girdle(-2.0, -1.1599, 0.0, 0.0),
             staggered(),
             responses,
@@ -567,7 +567,7 @@ fn tekken_walk() -> ControllerParams {
 
 /// Tekken's bound (seed 003 §6): Table 3's network and Table 1(b)'s spring-damper. At the paper's numbers it rears
 /// over at 0.47 s (the stance knees fold at 1.8 / 3.0 N m/rad, the saturated hind hips pitch the trunk nose-up);
-/// the numbers marked "tuned" were searched with `runner/examples/tune.rs` on E12 (components/README.md, "Closed
+/// the numbers marked "tuned" were searched with `runner/examples/tune.rs` on E12 (components/NOTEBOOK.md, "Closed
 /// loop on the plant").
 fn tekken_bound() -> ControllerParams {
     // Seed 003 Table 3 and Table 1(b).
@@ -656,7 +656,7 @@ fn tekken2_walk() -> ControllerParams {
     // Seed 001 Tables 1–2 for the structure (which responses and reflexes, the A/B/C states, the knee by inverse
     // kinematics in swing); the numbers marked "tuned" were found by the cross-entropy search of
     // `runner/examples/tune.rs` on the default course and its variants, because the paper's gains cannot carry
-    // this plant (components/README.md, "Closed loop on the plant", has the search, the measurements and why).
+    // this plant (components/NOTEBOOK.md, "Closed loop on the plant", has the search, the measurements and why).
     let mut responses = responses_off(-1.06);
     responses.tonic_stretch = TonicStretch {
         enabled: true,
@@ -688,7 +688,7 @@ fn tekken2_walk() -> ControllerParams {
         hip_c_gain: SpeedGain {
             // G5: under `SpeedCommand::StanceGain` the reflex layer puts `upper.speed` here every period (and
             // `ControllerParams::set` refuses this key). Earlier searches that varied it varied nothing: it held a
-            // dead 7.68, and 3 or 12 run identically (components/README.md, "What sets Tekken2's cycle").
+            // dead 7.68, and 3 or 12 run identically (components/NOTEBOOK.md, "What sets Tekken2's cycle").
             constant: 2.9097,
             per_speed: 1.0,
         },
@@ -756,7 +756,7 @@ fn tekken2_walk() -> ControllerParams {
 
 /// Tekken2 trotting: the walk's structure, with the diagonal legs coupled in phase in the network (seed 001's
 /// Table 2 has no diagonal weight; without one the body entrains the walk above into a lateral sequence) and
-/// its gains searched again with the trot's footfall pattern in the score (components/README.md).
+/// its gains searched again with the trot's footfall pattern in the score (components/NOTEBOOK.md).
 fn tekken2_trot() -> ControllerParams {
     let mut p = tekken2_walk();
     p.preset = "tekken2-trot".into();
@@ -768,7 +768,7 @@ fn tekken2_trot() -> ControllerParams {
     cpg.responses.tonic_stretch.gain = 4.4629; // tuned
     // tuned: 11.29 with the feet under the trunk's sides; on the hip brackets' 175 mm stance (issue 7) 5.28, and
     // 6.66 since the search of session 12 scored the trot on flat ground without corrective stepping as well
-    // (components/README.md, "Why tekken2-trot lands late").
+    // (components/NOTEBOOK.md, "Why tekken2-trot lands late").
     cpg.responses.tonic_labyrinthine_roll.gain = 6.66;
     let reflex = p.reflex.as_mut().expect("tekken2-walk has reflexes");
     reflex.vestibulospinal_reflex.hip_gain = 0.8906; // tuned
@@ -809,14 +809,14 @@ fn tekken2_trot() -> ControllerParams {
     p
 }
 
-/// Tekken2's trot on a lower stance, the default run's (posture P1 of components/README.md, "Lowering tekken2-trot
+/// Tekken2's trot on a lower stance, the default run's (posture P1 of components/NOTEBOOK.md, "Lowering tekken2-trot
 /// to land when its CPG switches"): each girdle's stance (C) targets put by inverse kinematics at 0.20 m hip–toe,
 /// nearer seed 001's landing posture (eq. 8: about 0.166 m) than tekken2-trot's 0.24 m, with the toe where
 /// tekken2-trot ends its stance. Its swing then ends 4.7 cm above the ground instead of 9.3 and the feet land 30 ms
 /// after the CPG's switch instead of 55. θ0 moves with the fore hip target (kept at −1.06 the trot falls within
-/// 0.8 s; components/README.md, the provenance table) and the corrective stepping references with the landings they
+/// 0.8 s; components/PROVENANCE.md, the provenance table) and the corrective stepping references with the landings they
 /// stand for. Under the experiments' sensor noise it fell in none of 60 draws of the default course and none of 30
-/// of 10 s on flat ground, where tekken2-trot fell in 33 and 9 (components/README.md, "P1 and P2 against
+/// of 10 s on flat ground, where tekken2-trot fell in 33 and 9 (components/NOTEBOOK.md, "P1 and P2 against
 /// tekken2-trot"). It does not hold E15's step down or E13's margin band, which is why the experiment rows keep
 /// tekken2-trot.
 fn tekken2_low_trot() -> ControllerParams {

@@ -1,6 +1,6 @@
 //! tekken2-trot's network on its own (Feed = 0, tonic drive u0): seed 001 §5 (footnote 12) walks Tekken2 with the
 //! responses off, "the CPG acts simply as a clock", so the paper's trot network oscillates by itself; ours does so
-//! only with its weights scaled far down (components/README.md, "Why tekken2-trot needs the roll response on flat
+//! only with its weights scaled far down (components/NOTEBOOK.md, "Why tekken2-trot needs the roll response on flat
 //! ground"). When a preset adopts a network that clocks by itself, a test that it trots open-loop belongs here.
 
 use spinal_controller::{CpgParams, preset};

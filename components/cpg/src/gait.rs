@@ -61,7 +61,7 @@ impl Weights {
     }
 
     /// Networks for Patrush (seed 000 Fig. 4; its appendix values are lost in our copy, so the weights are
-    /// chosen: strong couplings inside the pairs that move together or alternate, see the README provenance).
+    /// chosen: strong couplings inside the pairs that move together or alternate, see components/PROVENANCE.md).
     pub fn patrush(gait: Gait) -> Self {
         match gait {
             // Diagonal pairs in phase, lateral pairs in antiphase.

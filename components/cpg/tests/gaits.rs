@@ -7,7 +7,7 @@ use spinal_cpg::{Gait, LegDrive, MatsuokaNetwork, NeuronState, OscillatorParams,
 
 const DT: f64 = 0.001;
 
-/// The Patrush trot oscillator (README provenance).
+/// The Patrush trot oscillator (components/PROVENANCE.md).
 fn patrush() -> OscillatorParams {
     OscillatorParams {
         tau: 0.044,

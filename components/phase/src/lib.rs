@@ -15,7 +15,7 @@
 //! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither is a
 //! period in seconds that fits its Fig. 3 (157 s and 16 s unloaded). What shapes the gait is the ratio ω/σ, the
 //! load at which a leg late in stance stalls: Table 1's 7.7 N, about half the 1.6 kg robot's weight, is consistent
-//! with the paper's own duty factors (0.64 at ω, 0.56 at 1.5 ω; components/README.md, "Reading Table 1"), the
+//! with the paper's own duty factors (0.64 at ω, 0.56 at 1.5 ω; components/PROVENANCE.md, "Reading Table 1"), the
 //! text's 0.4 with Table 1's σ is not. We choose the time scale so that the unloaded period is 1 s, ω = 2π rad/s,
 //! and set σ for the stall load (see `PhaseParams::owaki`). The upper-level speed command multiplies ω (1 =
 //! nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
@@ -70,7 +70,7 @@ impl PhaseParams {
             // The paper's ratio ω/σ = 7.7 N stalls a leg only under about half the weight, which predicts the
             // paper's duty factors; on this plant, whose feet land early and carry weight in the swing, it gives
             // oscillator duties of 0.45–0.60 and loses E20's fore-load order. σ = 1.25 (ω/σ = 5.0 N, a third of
-            // the weight) came from the search that tuned the servo gains below (components/README.md).
+            // the weight) came from the search that tuned the servo gains below (components/PROVENANCE.md).
             sigma: 1.25, // tuned (paper ratio: ω·0.0052/0.04 = 0.817)
             load_feedback: true,
             swing_amplitude: 0.09,
@@ -83,7 +83,7 @@ impl PhaseParams {
             initial_phase: [0.0; 4],
             // KRS-HV position servos, stiff: a leg must carry its foot out and in against the load on it. At the
             // 4.5 N m/rad of the prismatic-leg model the rolled legs lagged their targets by 0.1 rad; the two
-            // stiffnesses came from runner/examples/tune.rs (components/README.md, "Owaki phase oscillators").
+            // stiffnesses came from runner/examples/tune.rs (components/PROVENANCE.md, "Owaki phase oscillators").
             hip_gain: 13.0,  // tuned
             roll_gain: 25.8, // tuned
             // Critical damping of the swinging leg, D = 2 sqrt(K I), with the URDF's inertias about the hip axes
