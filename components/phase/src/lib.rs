@@ -15,7 +15,7 @@
 //! Scaling: the paper's table gives ω = 0.04 and σ = 0.0052 /N "per s", its text ω = 0.4 rad/s; neither is a
 //! period in seconds that fits its Fig. 3 (157 s and 16 s unloaded). What shapes the gait is the ratio ω/σ, the
 //! load at which a leg late in stance stalls: Table 1's 7.7 N, about half the 1.6 kg robot's weight, is consistent
-//! with the paper's own duty factors (0.64 at ω, 0.56 at 1.5 ω; components/PROVENANCE.md, "Reading Table 1"), the
+//! with the paper's own duty factors (0.64 at ω, 0.56 at 1.5 ω; components/NOTEBOOK.md, "Reading Table 1"), the
 //! text's 0.4 with Table 1's σ is not. We choose the time scale so that the unloaded period is 1 s, ω = 2π rad/s,
 //! and set σ for the stall load (see `PhaseParams::owaki`). The upper-level speed command multiplies ω (1 =
 //! nominal; 1.5 = the paper's 0.4 → 0.6 rad/s experiment; 0 = stand).
