@@ -38,6 +38,19 @@ impl NoiseStream {
 
 /// A foot contact counts as a toe-switch hit when the terrain pushes it backward more than this (cos 60°).
 const TOE_SWITCH_BACKWARD: f64 = 0.5;
+
+/// Whether a contact normal closes the toe switch: the terrain pushes the toe back against the direction of travel,
+/// as a face ahead of it does. "Back" is read in the level heading (the trunk's forward axis with its pitch taken
+/// out), not along the pitched trunk: a trunk pitched 30° nose down would otherwise read ordinary ground under a
+/// fore foot as a face ahead, and the stumble reflexes would answer every landing of a steep descent.
+fn toe_switch(normal: &Vector3<f64>, trunk_forward: &Vector3<f64>) -> bool {
+    let heading = Vector3::new(trunk_forward.x, trunk_forward.y, 0.0);
+    // A trunk standing on its nose or tail has no heading: it has fallen, and nothing is ahead.
+    match heading.try_normalize(1e-9) {
+        Some(ahead) => normal.dot(&ahead) < -TOE_SWITCH_BACKWARD,
+        None => false,
+    }
+}
 /// A foot contact closes the sole switch on surfaces flatter than this (normal within 60° of vertical).
 const SOLE_SWITCH_UPWARD: f64 = 0.5;
 
@@ -77,7 +90,7 @@ pub fn read(
                 if f.normal.z > SOLE_SWITCH_UPWARD {
                     out.foot_contact = true;
                 }
-                if f.normal.dot(&forward) < -TOE_SWITCH_BACKWARD {
+                if toe_switch(&f.normal, &forward) {
                     out.toe_contact = true;
                 }
             }
@@ -142,5 +155,33 @@ mod tests {
             "mean {mean}, sd {}",
             var.sqrt()
         );
+    }
+
+    fn pitched(nose_down: f64) -> Vector3<f64> {
+        Vector3::new(nose_down.cos(), 0.0, -nose_down.sin())
+    }
+
+    #[test]
+    fn the_toe_switch_reads_a_face_ahead_at_any_trunk_pitch() {
+        let face_ahead = Vector3::new(-1.0, 0.0, 0.0);
+        for pitch in [-0.5, 0.0, 0.3, 0.7] {
+            assert!(toe_switch(&face_ahead, &pitched(pitch)), "pitch {pitch}");
+        }
+    }
+
+    #[test]
+    fn the_toe_switch_stays_open_on_ground_under_a_pitched_trunk() {
+        let ground = Vector3::z();
+        // 35° nose down: along the trunk, the ground's normal points back by sin 35° = 0.57, past the threshold.
+        assert!(ground.dot(&pitched(0.61)) < -TOE_SWITCH_BACKWARD);
+        assert!(!toe_switch(&ground, &pitched(0.61)));
+        // A 14° slope up ahead (E17's): pushed back by sin 14° = 0.24, below the threshold.
+        let slope = Vector3::new(-(14f64.to_radians().sin()), 0.0, 14f64.to_radians().cos());
+        assert!(!toe_switch(&slope, &pitched(-0.24)));
+        // A trunk on its nose has no heading.
+        assert!(!toe_switch(
+            &Vector3::new(-1.0, 0.0, 0.0),
+            &pitched(std::f64::consts::FRAC_PI_2)
+        ));
     }
 }
