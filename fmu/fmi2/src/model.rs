@@ -38,6 +38,15 @@ pub enum Variability {
 }
 
 impl Variability {
+    /// The variability of an input or output signal of type `ty`: continuous for a Real, discrete for the other
+    /// types (FMI 2.0 allows `continuous` only for Reals).
+    pub fn of_signal(ty: &VarType) -> Variability {
+        match ty {
+            VarType::Real { .. } => Variability::Continuous,
+            _ => Variability::Discrete,
+        }
+    }
+
     pub fn as_str(self) -> &'static str {
         match self {
             Variability::Constant => "constant",
@@ -161,6 +170,84 @@ pub struct Variable {
     pub start: Option<Value>,
 }
 
+impl Variable {
+    /// A parameter with an exact start value. `Fixed` ones may be set only before fmi2ExitInitializationMode
+    /// (what the model builds from them is built once), `Tunable` ones also between steps.
+    pub fn parameter(
+        name: impl Into<String>,
+        description: impl Into<String>,
+        variability: Variability,
+        ty: VarType,
+        start: Value,
+    ) -> Variable {
+        Variable {
+            name: name.into(),
+            description: description.into(),
+            causality: Causality::Parameter,
+            variability,
+            initial: Initial::Exact,
+            ty,
+            start: Some(start),
+        }
+    }
+
+    /// An input: `start` is its value until the master sets one (the standard forbids `initial` on inputs).
+    /// Continuous if a Real, discrete otherwise (only Reals may be continuous).
+    pub fn input(
+        name: impl Into<String>,
+        description: impl Into<String>,
+        ty: VarType,
+        start: Value,
+    ) -> Variable {
+        Variable {
+            name: name.into(),
+            description: description.into(),
+            causality: Causality::Input,
+            variability: Variability::of_signal(&ty),
+            initial: Initial::None,
+            ty,
+            start: Some(start),
+        }
+    }
+
+    /// An output the model calculates (no start value: it is known once the model is initialized, and listed
+    /// among the `InitialUnknowns`). Continuous if a Real, discrete otherwise.
+    pub fn calculated_output(
+        name: impl Into<String>,
+        description: impl Into<String>,
+        ty: VarType,
+    ) -> Variable {
+        Variable {
+            name: name.into(),
+            description: description.into(),
+            causality: Causality::Output,
+            variability: Variability::of_signal(&ty),
+            initial: Initial::Calculated,
+            ty,
+            start: None,
+        }
+    }
+
+    /// An output with an exact start value, what it holds until the first step computes it. Continuous if a
+    /// Real, discrete otherwise.
+    pub fn exact_output(
+        name: impl Into<String>,
+        description: impl Into<String>,
+        ty: VarType,
+        start: Value,
+    ) -> Variable {
+        Variable {
+            name: name.into(),
+            description: description.into(),
+            causality: Causality::Output,
+            variability: Variability::of_signal(&ty),
+            initial: Initial::Exact,
+            ty,
+            start: Some(start),
+        }
+    }
+}
+
 /// An enumeration type of the model description.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Enumeration {
@@ -272,5 +359,52 @@ pub trait FmuModel: Sized + Send + 'static {
     /// fmi2Terminate: flush what must be flushed.
     fn terminate(&mut self, _log: Log) -> Result<(), String> {
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shapes the constructors give are the ones the standard allows: no `initial` on inputs, no start on a
+    /// calculated output, only Reals continuous.
+    #[test]
+    fn constructors_give_the_standard_shapes() {
+        let i = Variable::input("a", "", VarType::Boolean, Value::Boolean(false));
+        assert_eq!(
+            (i.causality, i.variability, i.initial),
+            (Causality::Input, Variability::Discrete, Initial::None)
+        );
+        assert_eq!(i.start, Some(Value::Boolean(false)));
+        let o = Variable::calculated_output("b", "", VarType::real("m"));
+        assert_eq!(
+            (o.causality, o.variability, o.initial, o.start),
+            (
+                Causality::Output,
+                Variability::Continuous,
+                Initial::Calculated,
+                None
+            )
+        );
+        let e = Variable::exact_output("c", "", VarType::Enumeration("E"), Value::Integer(3));
+        assert_eq!(
+            (e.variability, e.initial, e.start),
+            (
+                Variability::Discrete,
+                Initial::Exact,
+                Some(Value::Integer(3))
+            )
+        );
+        let p = Variable::parameter(
+            "d",
+            "",
+            Variability::Tunable,
+            VarType::String,
+            Value::String("x".into()),
+        );
+        assert_eq!(
+            (p.causality, p.variability, p.initial),
+            (Causality::Parameter, Variability::Tunable, Initial::Exact)
+        );
     }
 }

@@ -7,7 +7,7 @@
 //! `lf.foot_load`; body signals `gyro.x|y|z` and `inclinometer.pitch|roll`. SI units, sign conventions of
 //! `spinal-msgs`.
 
-use spinal_fmi2::{Causality, Initial, Value, VarType, Variability, Variable};
+use spinal_fmi2::{Causality, Value, VarType, Variable};
 use spinal_msgs::{Leg, LegJoint, Sensors};
 
 /// Where a sensor variable lives in [`Sensors`].
@@ -23,7 +23,8 @@ pub enum SensorSlot {
     Inclinometer(usize),
 }
 
-/// A variable as an input (exact start value) or an output (calculated by the model).
+/// A signal as an input (its start value holds until the master sets one) or as an output calculated by the
+/// model.
 fn var(
     name: String,
     description: String,
@@ -31,23 +32,9 @@ fn var(
     ty: VarType,
     start: Value,
 ) -> Variable {
-    let discrete = !matches!(ty, VarType::Real { .. });
-    let (initial, start) = match causality {
-        Causality::Input => (Initial::None, Some(start)),
-        _ => (Initial::Calculated, None),
-    };
-    Variable {
-        name,
-        description,
-        causality,
-        variability: if discrete {
-            Variability::Discrete
-        } else {
-            Variability::Continuous
-        },
-        initial,
-        ty,
-        start,
+    match causality {
+        Causality::Input => Variable::input(name, description, ty, start),
+        _ => Variable::calculated_output(name, description, ty),
     }
 }
 
@@ -182,19 +169,22 @@ pub fn torque_variables(causality: Causality) -> Vec<(Variable, (Leg, LegJoint))
         for joint in LegJoint::ALL {
             let j = joint.suffix();
             let unit = if joint.is_linear() { "N" } else { "N.m" };
-            let mut v = var(
-                format!("{p}.{j}.torque"),
-                format!(
-                    "{p} {j} commanded torque (force for the extension), after the torque limits"
-                ),
-                causality,
-                VarType::real(unit),
-                Value::Real(0.0),
+            let name = format!("{p}.{j}.torque");
+            let description = format!(
+                "{p} {j} commanded torque (force for the extension), after the torque limits"
             );
-            if causality == Causality::Output {
-                v.initial = Initial::Exact;
-                v.start = Some(Value::Real(0.0));
-            }
+            let v = match causality {
+                Causality::Output => {
+                    Variable::exact_output(name, description, VarType::real(unit), Value::Real(0.0))
+                }
+                _ => var(
+                    name,
+                    description,
+                    causality,
+                    VarType::real(unit),
+                    Value::Real(0.0),
+                ),
+            };
             out.push((v, (leg, joint)));
         }
     }
