@@ -25,8 +25,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_fmi2::{
-    Category, Causality, Context, FmuModel, Initial, Log, ModelInfo, Value, VarType, Variability,
-    Variable,
+    Category, Causality, Context, FmuModel, Log, ModelInfo, Value, VarType, Variability, Variable,
 };
 use spinal_fmu_signals::{SensorSlot, read_sensor, sensor_variables, torque_variables};
 use spinal_msgs::{Commands, Leg, LegJoint, Sensors};
@@ -72,80 +71,91 @@ struct Truth {
     body_touches_ground: bool,
 }
 
+/// The variable table with the model's slot for each row (value reference = index), in the order of the
+/// description.
 fn table() -> Vec<(Variable, Slot)> {
-    let mut t = Vec::new();
-    let param = |name: &str, d: &str, ty: VarType, start: Value| Variable {
-        name: name.into(),
-        description: d.into(),
-        causality: Causality::Parameter,
-        variability: Variability::Fixed,
-        initial: Initial::Exact,
-        ty,
-        start: Some(start),
+    [
+        setup_parameters(),
+        torque_inputs(),
+        sensor_outputs(),
+        truth_outputs(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
+/// What the plant is built from: robot, scenario and integration step. All Fixed: the plant is built once, at
+/// fmi2ExitInitializationMode (or at the first read of an output), from these; `internal_step`'s start is the
+/// plant's default, and the scenario's own step holds until it is set.
+fn setup_parameters() -> Vec<(Variable, Slot)> {
+    let fixed = |name: &str, d: &str, ty, start| {
+        Variable::parameter(name, d, Variability::Fixed, ty, start)
     };
-    t.push((
-        param(
-            "robot",
-            &format!(
-                "built-in robot ({}) or a robot extras .toml path; empty = the scenario's robot",
-                spinal_plant::robot::Robot::builtin_names()
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-            VarType::String,
-            Value::String(String::new()),
-        ),
-        Slot::Robot,
-    ));
-    t.push((
-        param(
-            "scenario",
-            "terrain and plant settings: 'default' (the embedded default scenario), 'flat', or a scenario .toml path",
-            VarType::String,
-            Value::String("default".into()),
-        ),
-        Slot::Scenario,
-    ));
-    t.push((
-        param(
-            "internal_step",
-            "longest internal integration step; follows the scenario until set",
-            VarType::Real {
-                unit: Some("s"),
-                min: Some(1e-6),
-                max: Some(1e-2),
-            },
-            Value::Real(spinal_plant::PlantConfig::default().internal_step),
-        ),
-        Slot::InternalStep,
-    ));
-    for (v, (leg, joint)) in torque_variables(Causality::Input) {
-        t.push((v, Slot::Torque(leg, joint)));
-    }
-    for (v, s) in sensor_variables(Causality::Output) {
-        t.push((v, Slot::Sensor(s)));
-    }
-    let out = |name: String, d: String, ty: VarType| Variable {
-        name,
-        description: d,
-        causality: Causality::Output,
-        variability: if ty == VarType::Boolean {
-            Variability::Discrete
-        } else {
-            Variability::Continuous
-        },
-        initial: Initial::Calculated,
-        ty,
-        start: None,
-    };
-    let xyz = ["x", "y", "z"];
-    for (group, d, unit, mk) in [
+    let robots = spinal_plant::robot::Robot::builtin_names()
+        .collect::<Vec<_>>()
+        .join(", ");
+    vec![
         (
-            "position",
-            "trunk origin, world",
-            "m",
-            TruthSlot::Position as fn(usize) -> TruthSlot,
+            fixed(
+                "robot",
+                &format!(
+                    "built-in robot ({robots}) or a robot extras .toml path; empty = the scenario's robot"
+                ),
+                VarType::String,
+                Value::String(String::new()),
+            ),
+            Slot::Robot,
         ),
+        (
+            fixed(
+                "scenario",
+                "terrain and plant settings: 'default' (the embedded default scenario), 'flat', or a scenario .toml path",
+                VarType::String,
+                Value::String("default".into()),
+            ),
+            Slot::Scenario,
+        ),
+        (
+            fixed(
+                "internal_step",
+                "longest internal integration step; follows the scenario until set",
+                VarType::Real {
+                    unit: Some("s"),
+                    min: Some(1e-6),
+                    max: Some(1e-2),
+                },
+                Value::Real(spinal_plant::PlantConfig::default().internal_step),
+            ),
+            Slot::InternalStep,
+        ),
+    ]
+}
+
+/// The joint torques, under the names the controller FMU outputs them by (`spinal-fmu-signals`), so an SSP
+/// connects them by name; every leg joint slot of every robot, passive joints ignore theirs.
+fn torque_inputs() -> Vec<(Variable, Slot)> {
+    torque_variables(Causality::Input)
+        .into_iter()
+        .map(|(v, (leg, joint))| (v, Slot::Torque(leg, joint)))
+        .collect()
+}
+
+/// The sensor signals, under the names the controller FMU takes them by (`spinal-fmu-signals`).
+fn sensor_outputs() -> Vec<(Variable, Slot)> {
+    sensor_variables(Causality::Output)
+        .into_iter()
+        .map(|(v, s)| (v, Slot::Sensor(s)))
+        .collect()
+}
+
+/// The ground truth no sensor gives (what `spinal run` records beside the sensors): trunk pose and velocities,
+/// centre of mass, energies, trunk contact. Calculated: the plant holds them once it is built.
+fn truth_outputs() -> Vec<(Variable, Slot)> {
+    let out = |name: String, d: String, ty| Variable::calculated_output(name, d, ty);
+    let mut t = Vec::new();
+    let vectors: [(&str, &str, &str, fn(usize) -> TruthSlot); 4] = [
+        ("position", "trunk origin, world", "m", TruthSlot::Position),
         (
             "linear_velocity",
             "trunk origin velocity, world",
@@ -164,15 +174,16 @@ fn table() -> Vec<(Variable, Slot)> {
             "m",
             TruthSlot::CenterOfMass,
         ),
-    ] {
-        for (k, a) in xyz.iter().enumerate() {
+    ];
+    for (group, d, unit, slot) in vectors {
+        for (k, a) in ["x", "y", "z"].iter().enumerate() {
             t.push((
                 out(
                     format!("truth.{group}.{a}"),
                     format!("ground truth: {d}, {a}"),
                     VarType::real(unit),
                 ),
-                Slot::Truth(mk(k)),
+                Slot::Truth(slot(k)),
             ));
         }
     }
@@ -186,30 +197,31 @@ fn table() -> Vec<(Variable, Slot)> {
             Slot::Truth(TruthSlot::Orientation(k)),
         ));
     }
-    t.push((
-        out(
-            "truth.kinetic_energy".into(),
-            "ground truth: kinetic energy".into(),
+    for (name, d, ty, slot) in [
+        (
+            "kinetic_energy",
+            "kinetic energy",
             VarType::real("J"),
+            TruthSlot::KineticEnergy,
         ),
-        Slot::Truth(TruthSlot::KineticEnergy),
-    ));
-    t.push((
-        out(
-            "truth.potential_energy".into(),
-            "ground truth: gravitational + spring potential energy".into(),
+        (
+            "potential_energy",
+            "gravitational + spring potential energy",
             VarType::real("J"),
+            TruthSlot::PotentialEnergy,
         ),
-        Slot::Truth(TruthSlot::PotentialEnergy),
-    ));
-    t.push((
-        out(
-            "truth.body_touches_ground".into(),
-            "ground truth: a trunk contact sphere touches the ground".into(),
+        (
+            "body_touches_ground",
+            "a trunk contact sphere touches the ground",
             VarType::Boolean,
+            TruthSlot::BodyTouchesGround,
         ),
-        Slot::Truth(TruthSlot::BodyTouchesGround),
-    ));
+    ] {
+        t.push((
+            out(format!("truth.{name}"), format!("ground truth: {d}"), ty),
+            Slot::Truth(slot),
+        ));
+    }
     t
 }
 
