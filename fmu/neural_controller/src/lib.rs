@@ -31,7 +31,7 @@ use spinal_controller::{
     Controller, ControllerParams, ControllerState, MECHANISMS, PRESETS, preset,
 };
 use spinal_fmi2::{
-    Category, Causality, Context, Enumeration, FmuModel, Initial, Log, ModelInfo, Value, VarType,
+    Category, Causality, Context, Enumeration, FmuModel, Log, ModelInfo, Value, VarType,
     Variability, Variable,
 };
 use spinal_fmu_signals::{
@@ -183,56 +183,75 @@ fn reflex_name(r: Reflex) -> String {
         .unwrap_or_default()
 }
 
-/// The variable table with the model's slot for each row (value reference = index).
+/// The variable table with the model's slot for each row (value reference = index), in the order of the
+/// description.
 fn table() -> Vec<(Variable, Slot)> {
-    let mut t: Vec<(Variable, Slot)> = Vec::new();
+    [
+        setup_parameters(),
+        mechanism_switches(),
+        preset_gains(),
+        sensor_inputs(),
+        upper_level_inputs(),
+        torque_outputs(),
+        leg_outputs(),
+        attitude_outputs(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
+/// What the controller is built from at fmi2ExitInitializationMode: the preset (start: the default one), the
+/// longest control period and the trace path. Fixed: a preset swaps the whole parameter tree and the kind of
+/// state, the period is the discretisation the state evolves with, the trace file is opened once.
+fn setup_parameters() -> Vec<(Variable, Slot)> {
     let default = PRESETS
         .iter()
         .position(|p| *p == DEFAULT_PRESET)
         .unwrap_or(0);
-    t.push((
-        Variable {
-            name: "preset".into(),
-            description: "controller preset (spinal_controller::PRESETS)".into(),
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
-            initial: Initial::Exact,
-            ty: VarType::Enumeration("Preset"),
-            start: Some(Value::Integer(default as i32 + 1)),
-        },
-        Slot::Preset,
-    ));
-    t.push((
-        Variable {
-            name: "control_period".into(),
-            description:
-                "longest control period h; a longer communication step is split into equal periods"
-                    .into(),
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
-            initial: Initial::Exact,
-            ty: VarType::Real {
-                unit: Some("s"),
-                min: Some(1e-6),
-                max: Some(0.05),
-            },
-            start: Some(Value::Real(1e-3)),
-        },
-        Slot::ControlPeriod,
-    ));
-    t.push((
-        Variable {
-            name: "trace_file".into(),
-            description: "if not empty: write an MCAP trace (sensors, attitude, cpg, commands per control period) to this path".into(),
-            causality: Causality::Parameter,
-            variability: Variability::Fixed,
-            initial: Initial::Exact,
-            ty: VarType::String,
-            start: Some(Value::String(String::new())),
-        },
-        Slot::TraceFile,
-    ));
-    // Switches.
+    vec![
+        (
+            Variable::parameter(
+                "preset",
+                "controller preset (spinal_controller::PRESETS)",
+                Variability::Fixed,
+                VarType::Enumeration("Preset"),
+                Value::Integer(default as i32 + 1),
+            ),
+            Slot::Preset,
+        ),
+        (
+            Variable::parameter(
+                "control_period",
+                "longest control period h; a longer communication step is split into equal periods",
+                Variability::Fixed,
+                VarType::Real {
+                    unit: Some("s"),
+                    min: Some(1e-6),
+                    max: Some(0.05),
+                },
+                Value::Real(1e-3),
+            ),
+            Slot::ControlPeriod,
+        ),
+        (
+            Variable::parameter(
+                "trace_file",
+                "if not empty: write an MCAP trace (sensors, attitude, cpg, commands per control period) to this path",
+                Variability::Fixed,
+                VarType::String,
+                Value::String(String::new()),
+            ),
+            Slot::TraceFile,
+        ),
+    ]
+}
+
+/// One Boolean per switch of `MECHANISMS` (a reflex or response on or off), under the name
+/// `Controller::set_enabled` knows it by rather than its parameter path. Tunable: an experiment switches a mechanism mid-run. The
+/// start is the default preset's; a switch it lacks starts as the first preset that has it.
+fn mechanism_switches() -> Vec<(Variable, Slot)> {
+    let mut t = Vec::new();
     for (k, (name, key)) in MECHANISMS.iter().enumerate() {
         let path = key_path(key);
         let start = PRESETS
@@ -243,19 +262,30 @@ fn table() -> Vec<(Variable, Slot)> {
             .and_then(Json::as_bool)
             .unwrap_or(start);
         t.push((
-            Variable {
-                name: format!("mechanisms.{name}"),
-                description: format!("switch of {key}"),
-                causality: Causality::Parameter,
-                variability: Variability::Tunable,
-                initial: Initial::Exact,
-                ty: VarType::Boolean,
-                start: Some(Value::Boolean(start)),
-            },
+            Variable::parameter(
+                format!("mechanisms.{name}"),
+                format!("switch of {key}"),
+                Variability::Tunable,
+                VarType::Boolean,
+                Value::Boolean(start),
+            ),
             Slot::Mechanism(k),
         ));
     }
-    // Gains: the union of every preset's leaves, default preset first.
+    t
+}
+
+/// Every number and flag of the presets' parameter trees (less the switches, which are `mechanisms.*`), as
+/// `params.<path>`. One description serves every preset, so the rows are the union of all presets' leaves: the
+/// default preset's first, in its own order, then each other preset's (in `PRESETS` order) that no earlier one
+/// has; a row's start is the first of these presets that has it, named in its description. Setting a row the
+/// chosen preset lacks is an error (`NeuralController::effective`).
+///
+/// The oscillators' initial state (`<group>.initial`, `<group>.initial_phase`) is Fixed: the controller reads it
+/// only when first built, and a rebuild mid-run carries the running state over. Every other leaf is Tunable: a
+/// gain set between steps rebuilds the controller with its state.
+fn preset_gains() -> Vec<(Variable, Slot)> {
+    let mut t = Vec::new();
     let switches: Vec<String> = MECHANISMS.iter().map(|(_, k)| k.to_string()).collect();
     let mut seen: Vec<Vec<Seg>> = Vec::new();
     let mut order: Vec<&str> = vec![DEFAULT_PRESET];
@@ -272,14 +302,9 @@ fn table() -> Vec<(Variable, Slot)> {
                 matches!(path.get(1), Some(Seg::Key(k)) if k == "initial" || k == "initial_phase");
             let (ty, start) = match &v {
                 Json::Bool(b) => (VarType::Boolean, Value::Boolean(*b)),
-                Json::Number(n) if n.is_f64() => (
-                    VarType::Real {
-                        unit: None,
-                        min: None,
-                        max: None,
-                    },
-                    Value::Real(n.as_f64().unwrap_or(0.0)),
-                ),
+                Json::Number(n) if n.is_f64() => {
+                    (VarType::real(""), Value::Real(n.as_f64().unwrap_or(0.0)))
+                }
                 Json::Number(n) => (
                     VarType::Integer {
                         min: None,
@@ -290,32 +315,42 @@ fn table() -> Vec<(Variable, Slot)> {
                 _ => continue,
             };
             t.push((
-                Variable {
-                    name: format!("params.{}", path_name(&path)),
-                    description: format!(
+                Variable::parameter(
+                    format!("params.{}", path_name(&path)),
+                    format!(
                         "controller parameter {} (start: preset {p})",
                         path_key(&path)
                     ),
-                    causality: Causality::Parameter,
-                    variability: if fixed {
+                    if fixed {
                         Variability::Fixed
                     } else {
                         Variability::Tunable
                     },
-                    initial: Initial::Exact,
                     ty,
-                    start: Some(start),
-                },
+                    start,
+                ),
                 Slot::Param(path),
             ));
         }
     }
-    // Inputs.
-    for (v, s) in sensor_variables(Causality::Input) {
-        t.push((v, Slot::Sensor(s)));
-    }
+    t
+}
+
+/// The sensor signals, under the names the plant FMU outputs them by (`spinal-fmu-signals`), so an SSP connects
+/// them by name.
+fn sensor_inputs() -> Vec<(Variable, Slot)> {
+    sensor_variables(Causality::Input)
+        .into_iter()
+        .map(|(v, s)| (v, Slot::Sensor(s)))
+        .collect()
+}
+
+/// The upper level's commands (tonic input, speed, turn). Their start is the default preset's, and until the
+/// master sets one it follows the chosen preset (`upper_set`), so a master that never sets them runs the
+/// preset's gait.
+fn upper_level_inputs() -> Vec<(Variable, Slot)> {
     let up = preset(DEFAULT_PRESET).expect("default preset").upper;
-    for (k, (name, unit, d, start)) in [
+    [
         ("u0", "", "tonic input u0 to every neuron", up.u0),
         (
             "speed",
@@ -332,87 +367,86 @@ fn table() -> Vec<(Variable, Slot)> {
     ]
     .into_iter()
     .enumerate()
-    {
-        t.push((
-            Variable {
-                name: format!("upper.{name}"),
-                description: format!("{d}; follows the preset until set"),
-                causality: Causality::Input,
-                variability: Variability::Continuous,
-                initial: Initial::None,
-                ty: VarType::real(unit),
-                start: Some(Value::Real(start)),
-            },
+    .map(|(k, (name, unit, d, start))| {
+        (
+            Variable::input(
+                format!("upper.{name}"),
+                format!("{d}; follows the preset until set"),
+                VarType::real(unit),
+                Value::Real(start),
+            ),
             Slot::Upper(k),
-        ));
-    }
-    // Outputs.
-    for (v, (leg, joint)) in torque_variables(Causality::Output) {
-        t.push((v, Slot::Torque(leg, joint)));
-    }
+        )
+    })
+    .collect()
+}
+
+/// The joint torques after the torque limits, under the names the plant FMU takes them by
+/// (`spinal-fmu-signals`); exact start 0, nothing is commanded before the first step.
+fn torque_outputs() -> Vec<(Variable, Slot)> {
+    torque_variables(Causality::Output)
+        .into_iter()
+        .map(|(v, (leg, joint))| (v, Slot::Torque(leg, joint)))
+        .collect()
+}
+
+/// Per leg, what the controller decided besides the torques: the virtual spring-damper state (exact start C,
+/// stance: the state of `Commands::default`), the CPG output (calculated: the initial CPG state of the
+/// parameters as they stand, readable in initialization mode) and one flag per reflex (exact start false: no
+/// reflex before the first step).
+fn leg_outputs() -> Vec<(Variable, Slot)> {
+    let mut t = Vec::new();
     for leg in Leg::ALL {
         let p = leg.prefix();
         t.push((
-            Variable {
-                name: format!("{p}.state"),
-                description: format!(
-                    "{p} virtual spring-damper state (A swing up, B swing forward, C stance)"
-                ),
-                causality: Causality::Output,
-                variability: Variability::Discrete,
-                initial: Initial::Exact,
-                ty: VarType::Enumeration("SpringDamperState"),
-                start: Some(Value::Integer(3)),
-            },
+            Variable::exact_output(
+                format!("{p}.state"),
+                format!("{p} virtual spring-damper state (A swing up, B swing forward, C stance)"),
+                VarType::Enumeration("SpringDamperState"),
+                Value::Integer(3),
+            ),
             Slot::State(leg),
         ));
         t.push((
-            Variable {
-                name: format!("{p}.cpg.y"),
-                description: format!(
-                    "{p} CPG output y = -y_e + y_f (flexor/swing active when > 0)"
-                ),
-                causality: Causality::Output,
-                variability: Variability::Continuous,
-                initial: Initial::Calculated,
-                ty: VarType::real(""),
-                start: None,
-            },
+            Variable::calculated_output(
+                format!("{p}.cpg.y"),
+                format!("{p} CPG output y = -y_e + y_f (flexor/swing active when > 0)"),
+                VarType::real(""),
+            ),
             Slot::CpgY(leg),
         ));
         for r in Reflex::ALL {
+            let name = reflex_name(r);
             t.push((
-                Variable {
-                    name: format!("{p}.reflex.{}", reflex_name(r)),
-                    description: format!(
-                        "{p}: {} active in the last control period",
-                        reflex_name(r)
-                    ),
-                    causality: Causality::Output,
-                    variability: Variability::Discrete,
-                    initial: Initial::Exact,
-                    ty: VarType::Boolean,
-                    start: Some(Value::Boolean(false)),
-                },
+                Variable::exact_output(
+                    format!("{p}.reflex.{name}"),
+                    format!("{p}: {name} active in the last control period"),
+                    VarType::Boolean,
+                    Value::Boolean(false),
+                ),
                 Slot::Reflex(leg, r),
             ));
         }
     }
-    for (k, a) in ["pitch", "roll"].iter().enumerate() {
-        t.push((
-            Variable {
-                name: format!("attitude.{a}"),
-                description: format!("vestibular estimate of body {a}"),
-                causality: Causality::Output,
-                variability: Variability::Continuous,
-                initial: Initial::Calculated,
-                ty: VarType::real("rad"),
-                start: None,
-            },
-            Slot::Attitude(k),
-        ));
-    }
     t
+}
+
+/// The vestibular attitude estimate the responses use (calculated by each step; zero before the first).
+fn attitude_outputs() -> Vec<(Variable, Slot)> {
+    ["pitch", "roll"]
+        .iter()
+        .enumerate()
+        .map(|(k, a)| {
+            (
+                Variable::calculated_output(
+                    format!("attitude.{a}"),
+                    format!("vestibular estimate of body {a}"),
+                    VarType::real("rad"),
+                ),
+                Slot::Attitude(k),
+            )
+        })
+        .collect()
 }
 
 /// The serializable part of the model (the FMU state payload).
