@@ -159,28 +159,45 @@ fn preset_json(name: &str) -> Json {
     serde_json::to_value(preset(name).expect("a listed preset")).expect("parameters serialize")
 }
 
-fn json_to_value(j: &Json, kind: &VarType) -> Value {
-    match kind {
-        VarType::Boolean => Value::Boolean(j.as_bool().unwrap_or(false)),
-        VarType::Integer { .. } => Value::Integer(j.as_i64().unwrap_or(0) as i32),
-        _ => Value::Real(j.as_f64().unwrap_or(f64::NAN)),
+/// The index of `DEFAULT_PRESET` in `PRESETS` (the `preset` enumeration's start, less one).
+fn default_preset_index() -> usize {
+    PRESETS
+        .iter()
+        .position(|p| *p == DEFAULT_PRESET)
+        .expect("DEFAULT_PRESET is one of PRESETS")
+}
+
+/// A parameter leaf as a value of its row's type; `None` if the leaf is of another type (a row's type is that
+/// of the first preset that has it, and presets of different kinds may share a path).
+fn json_to_value(j: &Json, ty: &VarType) -> Option<Value> {
+    match ty {
+        VarType::Boolean => j.as_bool().map(Value::Boolean),
+        VarType::Integer { .. } => j
+            .as_i64()
+            .and_then(|i| i32::try_from(i).ok())
+            .map(Value::Integer),
+        _ => j.as_f64().map(Value::Real),
     }
 }
 
-fn value_to_json(v: &Value) -> Json {
-    match v {
-        Value::Real(x) => serde_json::Number::from_f64(*x).map_or(Json::Null, Json::Number),
+/// A value set through FMI as the JSON leaf it replaces.
+fn value_to_json(v: &Value) -> Result<Json, String> {
+    Ok(match v {
+        // The layer passes only finite Reals, but a restored FMU state is bytes from outside.
+        Value::Real(x) => Json::Number(
+            serde_json::Number::from_f64(*x).ok_or_else(|| format!("{x} is not a finite Real"))?,
+        ),
         Value::Integer(i) => Json::from(*i),
         Value::Boolean(b) => Json::Bool(*b),
         Value::String(s) => Json::String(s.clone()),
-    }
+    })
 }
 
 fn reflex_name(r: Reflex) -> String {
-    serde_json::to_value(r)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
+    match serde_json::to_value(r) {
+        Ok(Json::String(name)) => name,
+        other => unreachable!("a Reflex serializes as its name, not {other:?}"),
+    }
 }
 
 /// The variable table with the model's slot for each row (value reference = index), in the order of the
@@ -205,10 +222,7 @@ fn table() -> Vec<(Variable, Slot)> {
 /// longest control period and the trace path. Fixed: a preset swaps the whole parameter tree and the kind of
 /// state, the period is the discretisation the state evolves with, the trace file is opened once.
 fn setup_parameters() -> Vec<(Variable, Slot)> {
-    let default = PRESETS
-        .iter()
-        .position(|p| *p == DEFAULT_PRESET)
-        .unwrap_or(0);
+    let default = default_preset_index();
     vec![
         (
             Variable::parameter(
@@ -254,13 +268,10 @@ fn mechanism_switches() -> Vec<(Variable, Slot)> {
     let mut t = Vec::new();
     for (k, (name, key)) in MECHANISMS.iter().enumerate() {
         let path = key_path(key);
-        let start = PRESETS
-            .iter()
-            .find_map(|p| lookup(&preset_json(p), &path).and_then(Json::as_bool))
-            .unwrap_or(false);
-        let start = lookup(&preset_json(DEFAULT_PRESET), &path)
-            .and_then(Json::as_bool)
-            .unwrap_or(start);
+        let switch_of = |p: &str| lookup(&preset_json(p), &path).and_then(Json::as_bool);
+        let start = switch_of(DEFAULT_PRESET)
+            .or_else(|| PRESETS.iter().find_map(|p| switch_of(p)))
+            .expect("every switch of MECHANISMS is a flag of some preset");
         t.push((
             Variable::parameter(
                 format!("mechanisms.{name}"),
@@ -302,17 +313,22 @@ fn preset_gains() -> Vec<(Variable, Slot)> {
                 matches!(path.get(1), Some(Seg::Key(k)) if k == "initial" || k == "initial_phase");
             let (ty, start) = match &v {
                 Json::Bool(b) => (VarType::Boolean, Value::Boolean(*b)),
-                Json::Number(n) if n.is_f64() => {
-                    (VarType::real(""), Value::Real(n.as_f64().unwrap_or(0.0)))
-                }
+                Json::Number(n) if n.is_f64() => (
+                    VarType::real(""),
+                    Value::Real(n.as_f64().expect("an f64 number")),
+                ),
                 Json::Number(n) => (
                     VarType::Integer {
                         min: None,
                         max: None,
                     },
-                    Value::Integer(n.as_i64().unwrap_or(0) as i32),
+                    Value::Integer(
+                        n.as_i64()
+                            .and_then(|i| i32::try_from(i).ok())
+                            .expect("the presets' integers fit an FMI Integer (i32)"),
+                    ),
                 ),
-                _ => continue,
+                _ => unreachable!("leaves() yields numbers and flags only"),
             };
             t.push((
                 Variable::parameter(
@@ -537,7 +553,7 @@ impl NeuralController {
             let var = &self.vars[*vr as usize].name;
             let slot = lookup_mut(&mut j, &path)
                 .ok_or_else(|| format!("'{var}': preset '{name}' has no such parameter"))?;
-            *slot = value_to_json(v);
+            *slot = value_to_json(v).map_err(|e| format!("'{var}': {e}"))?;
         }
         let params: ControllerParams = serde_json::from_value(j.clone())
             .map_err(|e| format!("preset '{name}' with the parameters set: {e}"))?;
@@ -640,10 +656,7 @@ impl FmuModel for NeuralController {
 
     fn new(_ctx: &Context) -> Result<Self, String> {
         let (vars, slots): (Vec<_>, Vec<_>) = table().into_iter().unzip();
-        let preset_index = PRESETS
-            .iter()
-            .position(|p| *p == DEFAULT_PRESET)
-            .unwrap_or(0);
+        let preset_index = default_preset_index();
         let params = preset(DEFAULT_PRESET).map_err(|e| e.to_string())?;
         let up = params.upper;
         let mut m = NeuralController {
@@ -678,11 +691,28 @@ impl FmuModel for NeuralController {
             Slot::ControlPeriod => Value::Real(self.control_period),
             Slot::TraceFile => Value::String(self.trace_file.clone()),
             Slot::Param(path) => match lookup(&self.params_json, path) {
-                Some(j) => json_to_value(j, &self.vars[i].ty),
-                None => self.vars[i].start.clone().unwrap_or(Value::Real(0.0)),
+                Some(j) => json_to_value(j, &self.vars[i].ty).ok_or_else(|| {
+                    format!(
+                        "preset '{}' holds {j} here, not a {}",
+                        PRESETS[self.preset],
+                        self.vars[i].ty.kind().as_str()
+                    )
+                })?,
+                // A parameter the chosen preset lacks has no effect; it reads as its start, so an importer
+                // that reads every parameter still can (setting it is the error).
+                None => self.vars[i]
+                    .start
+                    .clone()
+                    .expect("every parameter row has a start value"),
             },
+            // A switch the chosen preset lacks is a mechanism it does not have: off.
             Slot::Mechanism(k) => match lookup(&self.params_json, &key_path(MECHANISMS[*k].1)) {
-                Some(j) => Value::Boolean(j.as_bool().unwrap_or(false)),
+                Some(j) => Value::Boolean(j.as_bool().ok_or_else(|| {
+                    format!(
+                        "preset '{}' holds {j} here, not a flag",
+                        PRESETS[self.preset]
+                    )
+                })?),
                 None => Value::Boolean(false),
             },
             Slot::Sensor(s) => read_sensor(&self.sensors, *s),
@@ -726,11 +756,10 @@ impl FmuModel for NeuralController {
                 self.dirty = true;
             }
             Slot::ControlPeriod => self.control_period = value.as_real(),
-            Slot::TraceFile => {
-                if let Value::String(s) = value {
-                    self.trace_file = s;
-                }
-            }
+            Slot::TraceFile => match value {
+                Value::String(s) => self.trace_file = s,
+                _ => unreachable!("checked by the layer"),
+            },
             Slot::Param(_) | Slot::Mechanism(_) => {
                 let mut o = self.overrides.clone();
                 o.insert(vr, value);
@@ -909,6 +938,52 @@ mod tests {
             names.iter().any(|n| n == "params.cpg.weights[1,2]"),
             "{names:?}"
         );
+    }
+
+    /// A leaf of another type than its row reads as an error naming the preset, not as NaN, 0 or false.
+    #[test]
+    fn a_parameter_of_another_type_reads_as_an_error() {
+        let ctx = Context {
+            instance_name: "c".into(),
+            resources: None,
+        };
+        let mut m = NeuralController::new(&ctx).unwrap();
+        let (vr, path) = m
+            .slots
+            .iter()
+            .enumerate()
+            .find_map(|(i, s)| match s {
+                Slot::Param(p) if m.vars[i].ty.kind() == spinal_fmi2::Kind::Real => {
+                    Some((i as u32, p.clone()))
+                }
+                _ => None,
+            })
+            .unwrap();
+        assert!(matches!(m.get(vr), Ok(Value::Real(x)) if x.is_finite()));
+        *lookup_mut(&mut m.params_json, &path).unwrap() = Json::Bool(true);
+        let e = m.get(vr).unwrap_err();
+        assert!(
+            e.contains(DEFAULT_PRESET) && e.contains("not a Real"),
+            "{e}"
+        );
+        assert_eq!(json_to_value(&Json::from(1.5), &VarType::Boolean), None);
+        assert_eq!(
+            json_to_value(
+                &Json::from(1i64 << 40),
+                &VarType::Integer {
+                    min: None,
+                    max: None
+                }
+            ),
+            None,
+            "out of an FMI Integer's range"
+        );
+    }
+
+    #[test]
+    fn a_non_finite_override_is_an_error_not_a_null() {
+        let e = value_to_json(&Value::Real(f64::NAN)).unwrap_err();
+        assert!(e.contains("NaN"), "{e}");
     }
 
     #[test]
