@@ -154,8 +154,13 @@ fn sensor_outputs() -> Vec<(Variable, Slot)> {
 fn truth_outputs() -> Vec<(Variable, Slot)> {
     let out = |name: String, d: String, ty| Variable::calculated_output(name, d, ty);
     let mut t = Vec::new();
-    let vectors: [(&str, &str, &str, fn(usize) -> TruthSlot); 4] = [
-        ("position", "trunk origin, world", "m", TruthSlot::Position),
+    let vectors = [
+        (
+            "position",
+            "trunk origin, world",
+            "m",
+            TruthSlot::Position as fn(usize) -> TruthSlot,
+        ),
         (
             "linear_velocity",
             "trunk origin velocity, world",
