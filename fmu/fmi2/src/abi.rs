@@ -311,10 +311,10 @@ impl<M: FmuModel> Instance<M> {
                         ));
                     }
                 }
-                (VarType::Integer { min, max }, Value::Integer(i)) => {
-                    if min.is_some_and(|m| *i < m) || max.is_some_and(|m| *i > m) {
-                        return Err(format!("'{}': {i} is outside its range", v.name));
-                    }
+                (VarType::Integer { min, max }, Value::Integer(i))
+                    if min.is_some_and(|m| *i < m) || max.is_some_and(|m| *i > m) =>
+                {
+                    return Err(format!("'{}': {i} is outside its range", v.name));
                 }
                 (VarType::Enumeration(t), Value::Integer(i)) => {
                     let n = M::info()
@@ -510,12 +510,13 @@ fn resource_path(uri: &str) -> Option<PathBuf> {
     let bytes = rest.as_bytes();
     let mut i = 0;
     while i < bytes.len() {
-        if bytes[i] == b'%' && i + 2 < bytes.len() {
-            if let Ok(v) = u8::from_str_radix(std::str::from_utf8(&bytes[i + 1..i + 3]).ok()?, 16) {
-                out.push(v);
-                i += 3;
-                continue;
-            }
+        if bytes[i] == b'%'
+            && i + 2 < bytes.len()
+            && let Ok(v) = u8::from_str_radix(std::str::from_utf8(&bytes[i + 1..i + 3]).ok()?, 16)
+        {
+            out.push(v);
+            i += 3;
+            continue;
         }
         out.push(bytes[i]);
         i += 1;
@@ -1170,13 +1171,13 @@ pub unsafe fn do_step<M: FmuModel>(
                     inst.time
                 ));
             }
-            if let Some(stop) = inst.stop_time {
-                if t + h > stop + 1e-9 * stop.abs().max(1.0) {
-                    return inst.error(&format!(
-                        "fmi2DoStep: the step [{t}, {}] goes past stopTime {stop}",
-                        t + h
-                    ));
-                }
+            if let Some(stop) = inst.stop_time
+                && t + h > stop + 1e-9 * stop.abs().max(1.0)
+            {
+                return inst.error(&format!(
+                    "fmi2DoStep: the step [{t}, {}] goes past stopTime {stop}",
+                    t + h
+                ));
             }
             let mut logs = Vec::new();
             let r = inst

@@ -280,7 +280,7 @@ fn random_call_sequences_never_crash() {
                     0 => abi::setup_experiment::<Toy>(c, 0, 0.0, x, (r >> 20) as i32 & 1, x + 1.0),
                     1 => abi::enter_initialization_mode::<Toy>(c),
                     2 => abi::exit_initialization_mode::<Toy>(c),
-                    3 | 4 | 5 => {
+                    3..=5 => {
                         let s = abi::do_step::<Toy>(c, if r & 64 == 0 { t } else { x }, x.abs(), 0);
                         if s == FMI2_OK {
                             t += x.abs();
