@@ -181,9 +181,9 @@ pub fn apply(
     overrides: &[Override],
 ) -> Result<ControllerParams, OverrideError> {
     let params = apply_to(base, overrides)?;
-    let refused = |e: spinal_controller::ParamError| OverrideError {
+    let refused = |e: spinal_controller::KeyError| OverrideError {
         key: e.key,
-        reason: e.message,
+        reason: e.reason,
     };
     // Checked on the result, so a list that also changes the speed command is judged by the command it sets.
     for o in overrides {

@@ -112,7 +112,7 @@ impl Event {
         upper.upper.speed = self.speed.unwrap_or(upper.upper.speed);
         upper.upper.turn = self.turn.unwrap_or(upper.upper.turn);
         if let Err(e) = upper.validate() {
-            return bad(e.key.trim_start_matches("upper."), e.message);
+            return bad(e.key.trim_start_matches("upper."), e.reason);
         }
         if let Some(load) = &self.load {
             if !(load.mass.is_finite() && load.mass > 0.0) {

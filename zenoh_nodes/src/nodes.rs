@@ -584,7 +584,7 @@ impl Parameters {
         let (key, value) = (key.trim(), value.trim());
         if let Err(e) = controller.set_param(key, value) {
             return Err(serde_json::json!({
-                "key": e.key, "reason": e.message, "error": e.to_string(),
+                "key": e.key, "reason": e.reason, "error": e.to_string(),
             }));
         }
         log(self.node, &format!("parameters: set {key} = {value}"));
@@ -605,7 +605,7 @@ impl Parameters {
         }
         // Read back through the key the set just accepted: the value as it now stands.
         let at = controller.params().get(key).map_err(
-            |e| serde_json::json!({"key": e.key, "reason": e.message, "error": e.to_string()}),
+            |e| serde_json::json!({"key": e.key, "reason": e.reason, "error": e.to_string()}),
         )?;
         Ok(
             serde_json::to_vec(&serde_json::json!({"key": key, "value": at}))

@@ -39,7 +39,7 @@ use spinal_vestibular::Vestibular;
 
 pub use params::{ControllerParams, CpgParams, MECHANISMS, UpperLevelParams};
 pub use presets::{DEFAULT_PRESET, PRESETS, preset};
-pub use spinal_params::ParamError;
+pub use spinal_params::KeyError;
 /// The phase oscillators' parameters, the type of [`ControllerParams::phase`].
 pub use spinal_phase::PhaseParams;
 
@@ -92,17 +92,17 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(params: ControllerParams) -> Result<Self, ParamError> {
+    pub fn new(params: ControllerParams) -> Result<Self, KeyError> {
         params.validate()?;
         let state = Self::initial_state(&params);
         Ok(Self { params, state })
     }
 
-    pub fn from_preset(name: &str) -> Result<Self, ParamError> {
+    pub fn from_preset(name: &str) -> Result<Self, KeyError> {
         Self::new(preset(name)?)
     }
 
-    pub fn from_toml(text: &str) -> Result<Self, ParamError> {
+    pub fn from_toml(text: &str) -> Result<Self, KeyError> {
         Self::new(ControllerParams::from_toml(text)?)
     }
 
@@ -134,28 +134,28 @@ impl Controller {
     }
 
     /// Sets one parameter by its dotted key, mid-run if need be ([`ControllerParams::set`]); the state is kept.
-    pub fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+    pub fn set_param(&mut self, key: &str, value: &str) -> Result<(), KeyError> {
         let mut params = self.params.clone();
         params.set(key, value)?;
         if !self.same_kind(&params) {
-            return Err(ParamError::new(key, KIND_CHANGE));
+            return Err(KeyError::new(key, KIND_CHANGE));
         }
         self.params = params;
         Ok(())
     }
 
     /// Switches a reflex or response (a name of [`MECHANISMS`]) on or off, mid-run if need be.
-    pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), ParamError> {
+    pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), KeyError> {
         self.params.set_enabled(name, on)
     }
 
     /// Replaces the parameters mid-run, keeping the state (a gain switched during an experiment). The new set is
     /// validated and must be of the same kind (Matsuoka or phase oscillators), since the state is. `upper` and
     /// `cpg.initial` only set the start: they have no effect here.
-    pub fn set_params(&mut self, params: ControllerParams) -> Result<(), ParamError> {
+    pub fn set_params(&mut self, params: ControllerParams) -> Result<(), KeyError> {
         params.validate()?;
         if !self.same_kind(&params) {
-            return Err(ParamError::new("cpg", KIND_CHANGE));
+            return Err(KeyError::new("cpg", KIND_CHANGE));
         }
         self.params = params;
         Ok(())
@@ -193,9 +193,9 @@ impl Controller {
         &self.state
     }
 
-    pub fn restore(&mut self, state: ControllerState) -> Result<(), ParamError> {
+    pub fn restore(&mut self, state: ControllerState) -> Result<(), KeyError> {
         if state.version != STATE_VERSION {
-            return Err(ParamError::new(
+            return Err(KeyError::new(
                 "version",
                 format!("state version {} is not {STATE_VERSION}", state.version),
             ));
@@ -203,7 +203,7 @@ impl Controller {
         if state.network.is_some() != self.params.cpg.is_some()
             || state.phase.is_some() != self.params.phase.is_some()
         {
-            return Err(ParamError::new(
+            return Err(KeyError::new(
                 "state",
                 "the state belongs to a different kind of preset",
             ));

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 use spinal_cpg::{NeuronState, OscillatorParams, ResponseParams, Weights};
 use spinal_msgs::UpperLevel;
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 use spinal_phase::PhaseParams;
 use spinal_reflex::ReflexParams;
 use spinal_vestibular::VestibularParams;
@@ -107,7 +107,7 @@ pub const MECHANISMS: &[(&str, &str)] = &[
 ];
 
 impl ControllerParams {
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub fn validate(&self) -> Result<(), KeyError> {
         let root = Key::root("");
         let k = root.child("upper");
         k.finite("u0", self.upper.u0)?;
@@ -154,12 +154,12 @@ impl ControllerParams {
     }
 
     /// Parses and validates a parameter file. Unknown keys and out-of-range values name their dotted key.
-    pub fn from_toml(text: &str) -> Result<Self, ParamError> {
+    pub fn from_toml(text: &str) -> Result<Self, KeyError> {
         let de = toml::Deserializer::parse(text)
-            .map_err(|e| ParamError::new("", e.message().to_string()))?;
+            .map_err(|e| KeyError::new("", e.message().to_string()))?;
         let params: ControllerParams = serde_path_to_error::deserialize(de).map_err(|e| {
             let key = e.path().to_string();
-            ParamError::new(
+            KeyError::new(
                 if key == "." { "" } else { &key },
                 e.into_inner().message().to_string(),
             )
@@ -178,25 +178,25 @@ impl ControllerParams {
     /// as a loaded file is. On error nothing changes.
     /// A key the preset's speed command overwrites every period is refused, naming `upper.speed` instead: a
     /// search that varied it would vary nothing.
-    pub fn set(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), KeyError> {
         self.refuse_replaced_key(key)?;
         let new = toml::from_str::<toml::Table>(&format!("value = {value}"))
             .ok()
             .and_then(|mut t| t.remove("value"))
             .ok_or_else(|| {
-                ParamError::new(
+                KeyError::new(
                     key,
                     format!("'{value}' is not a value (a number, true/false or a \"string\")"),
                 )
             })?;
         let mut root =
-            toml::Value::try_from(&*self).map_err(|e| ParamError::new(key, e.to_string()))?;
+            toml::Value::try_from(&*self).map_err(|e| KeyError::new(key, e.to_string()))?;
         let slot = lookup(&mut root, key)?;
         *slot = match (&*slot, new) {
             (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
             (old, new) if old.same_type(&new) => new,
             (old, new) => {
-                return Err(ParamError::new(
+                return Err(KeyError::new(
                     key,
                     format!(
                         "expected {}, got {} '{value}'",
@@ -208,16 +208,16 @@ impl ControllerParams {
         };
         let params: ControllerParams = root
             .try_into()
-            .map_err(|e: toml::de::Error| ParamError::new(key, e.message().to_string()))?;
+            .map_err(|e: toml::de::Error| KeyError::new(key, e.message().to_string()))?;
         params.validate()?;
         *self = params;
         Ok(())
     }
 
     /// The parameter at a dotted key, as [`Self::set`] reads keys, in the TOML dump's form.
-    pub fn get(&self, key: &str) -> Result<toml::Value, ParamError> {
+    pub fn get(&self, key: &str) -> Result<toml::Value, KeyError> {
         let mut root =
-            toml::Value::try_from(self).map_err(|e| ParamError::new(key, e.to_string()))?;
+            toml::Value::try_from(self).map_err(|e| KeyError::new(key, e.to_string()))?;
         lookup(&mut root, key).map(|v| v.clone())
     }
 
@@ -225,7 +225,7 @@ impl ControllerParams {
     /// `reflex.spring_damper.speed_command`), naming `upper.speed` instead: a change there would be accepted and
     /// do nothing, and a search that varied it would vary nothing. Every way of setting a parameter by its key
     /// asks this.
-    pub fn refuse_replaced_key(&self, key: &str) -> Result<(), ParamError> {
+    pub fn refuse_replaced_key(&self, key: &str) -> Result<(), KeyError> {
         let Some(sd) = self.reflex.as_ref().and_then(|r| r.spring_damper.as_ref()) else {
             return Ok(());
         };
@@ -236,7 +236,7 @@ impl ControllerParams {
             .iter()
             .any(|g| key == format!("reflex.spring_damper.{g}.{field}"))
         {
-            return Err(ParamError::new(
+            return Err(KeyError::new(
                 key,
                 format!(
                     "replaced every period by upper.speed (reflex.spring_damper.speed_command = {}); set upper.speed",
@@ -251,10 +251,10 @@ impl ControllerParams {
     /// Switches a reflex or response by its name in [`MECHANISMS`], through [`Self::set`] at its key, so the
     /// result is validated as any other change (e.g. `wsm_tau` needs a body schema) and a preset without the
     /// mechanism's layer is refused with the full key.
-    pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), ParamError> {
+    pub fn set_enabled(&mut self, name: &str, on: bool) -> Result<(), KeyError> {
         let (_, key) = MECHANISMS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
             let names: Vec<&str> = MECHANISMS.iter().map(|m| m.0).collect();
-            ParamError::new(
+            KeyError::new(
                 name,
                 format!("unknown mechanism; one of {}", names.join(", ")),
             )
@@ -264,8 +264,8 @@ impl ControllerParams {
 }
 
 /// The value at a dotted key, each part a table key with optional `[i]` indices.
-fn lookup<'v>(root: &'v mut toml::Value, key: &str) -> Result<&'v mut toml::Value, ParamError> {
-    let missing = |what: &str| ParamError::new(key, format!("no such parameter ({what})"));
+fn lookup<'v>(root: &'v mut toml::Value, key: &str) -> Result<&'v mut toml::Value, KeyError> {
+    let missing = |what: &str| KeyError::new(key, format!("no such parameter ({what})"));
     if key.is_empty() {
         return Err(missing("empty key"));
     }

@@ -5,7 +5,7 @@ use spinal_cpg::responses::{
     CerebellarTauAdjustment, CorrectiveSteppingResponse, GainResponse, Switch, TonicStretch, WsmTau,
 };
 use spinal_cpg::{Gait, NeuronState, OscillatorParams, ResponseParams, Weights};
-use spinal_params::ParamError;
+use spinal_params::KeyError;
 use spinal_phase::PhaseParams;
 use spinal_reflex::*;
 use spinal_vestibular::{AttitudeFilter, VestibularParams, VestibulospinalCoordination};
@@ -28,7 +28,7 @@ pub const PRESETS: &[&str] = &[
     "owaki-walk",
 ];
 
-pub fn preset(name: &str) -> Result<ControllerParams, ParamError> {
+pub fn preset(name: &str) -> Result<ControllerParams, KeyError> {
     let p = match name {
         "patrush-trot" => patrush_trot(),
         "patrush-pronk" => patrush_running(name, Gait::Pronk),
@@ -40,7 +40,7 @@ pub fn preset(name: &str) -> Result<ControllerParams, ParamError> {
         "tekken2-low-trot" => tekken2_low_trot(),
         "owaki-walk" => owaki_walk(),
         _ => {
-            return Err(ParamError::new(
+            return Err(KeyError::new(
                 "preset",
                 format!("unknown preset {name:?}; one of {}", PRESETS.join(", ")),
             ));

@@ -19,7 +19,7 @@ fn unknown_keys_are_errors_naming_the_key() {
     assert_ne!(bad, text);
     let e = ControllerParams::from_toml(&bad).unwrap_err();
     assert_eq!(e.key, "cpg.oscillator.tua", "{e}");
-    assert!(e.message.contains("unknown field"), "{e}");
+    assert!(e.reason.contains("unknown field"), "{e}");
 
     let bad = text.replacen(
         "[reflex.stretch_reflex]\n",
@@ -127,5 +127,5 @@ fn get_reads_a_key_as_set_writes_it() {
     );
     let e = p.get("cpg.weights[9][0]").unwrap_err();
     assert_eq!(e.key, "cpg.weights[9][0]");
-    assert!(e.message.contains("index 9"), "{e}");
+    assert!(e.reason.contains("index 9"), "{e}");
 }

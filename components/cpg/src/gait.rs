@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::Leg;
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 /// w[i][j]: from leg j into leg i.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -87,7 +87,7 @@ impl Weights {
         Self::girdle(-0.5, -0.38, 0.58, 0.0)
     }
 
-    pub fn validate(&self, key: &Key, field: &str) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key, field: &str) -> Result<(), KeyError> {
         for (i, row) in self.0.iter().enumerate() {
             for (j, w) in row.iter().enumerate() {
                 let name = format!("{field}[{i}][{j}]");

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::{CpgState, OscillatorState};
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 use crate::gait::Weights;
 
@@ -29,7 +29,7 @@ pub struct OscillatorParams {
 }
 
 impl OscillatorParams {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         key.positive("tau", self.tau)?;
         key.positive("tau_prime", self.tau_prime)?;
         key.non_negative("beta", self.beta)?;

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::{Attitude, Leg, elapsed};
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 use crate::matsuoka::{LegDrive, OscillatorParams, TimeConstants};
 
@@ -149,7 +149,7 @@ pub struct ResponseParams {
 }
 
 impl ResponseParams {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         let k = key.child("tonic_stretch");
         k.finite("gain", self.tonic_stretch.gain)?;
         k.in_range("theta0", self.tonic_stretch.theta0, -3.2, 3.2)?;

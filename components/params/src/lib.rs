@@ -1,24 +1,36 @@
-//! Parameter validation shared by the neural components.
+//! The one error for "this key is wrong, and why", and the range checks that produce it; shared by the plant and
+//! the components (it depends on nothing of either).
 //!
 //! Every parameter table in `components/` checks its values with these helpers so that an out-of-range value is
-//! reported with the full TOML key that holds it, e.g. `cpg.tau: must be > 0, got -0.1`.
+//! reported with the full TOML key that holds it, e.g. `cpg.tau: must be > 0, got -0.1`. The plant names its bad
+//! inputs (`trunk force`, `plant snapshot`) and terrain keys with the same [`KeyError`], the runner its overrides
+//! (`--set`, `[controller]` tables, sweeps) and events; a scenario file's error is a [`KeyError`] plus the file.
 
 use thiserror::Error;
 
-/// A parameter that failed to load or validate, named by its dotted TOML key.
+/// The thing at fault and the reason, shown as `key: reason`: a parameter or override named by its dotted TOML
+/// key (`reflex.stretch.active_time`), or a named input (`trunk force`). `-` as the key means the whole table
+/// or file.
 #[derive(Clone, Debug, PartialEq, Error)]
-#[error("{key}: {message}")]
-pub struct ParamError {
+#[error("{key}: {reason}")]
+pub struct KeyError {
     pub key: String,
-    pub message: String,
+    pub reason: String,
 }
 
-impl ParamError {
-    pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
+impl KeyError {
+    pub fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
         Self {
             key: key.into(),
-            message: message.into(),
+            reason: reason.into(),
         }
+    }
+
+    /// The same fault named from one table further out: `tau` under `cpg` is `cpg.tau`.
+    #[must_use]
+    pub fn under(mut self, table: &str) -> Self {
+        self.key = format!("{table}.{}", self.key);
+        self
     }
 }
 
@@ -55,11 +67,11 @@ impl<'a> Key<'a> {
         }
     }
 
-    fn err(&self, field: &str, message: String) -> ParamError {
-        ParamError::new(self.child(field).path(), message)
+    fn err(&self, field: &str, reason: String) -> KeyError {
+        KeyError::new(self.child(field).path(), reason)
     }
 
-    pub fn finite(&self, field: &str, value: f64) -> Result<(), ParamError> {
+    pub fn finite(&self, field: &str, value: f64) -> Result<(), KeyError> {
         if value.is_finite() {
             Ok(())
         } else {
@@ -67,7 +79,7 @@ impl<'a> Key<'a> {
         }
     }
 
-    pub fn positive(&self, field: &str, value: f64) -> Result<(), ParamError> {
+    pub fn positive(&self, field: &str, value: f64) -> Result<(), KeyError> {
         if value.is_finite() && value > 0.0 {
             Ok(())
         } else {
@@ -75,7 +87,7 @@ impl<'a> Key<'a> {
         }
     }
 
-    pub fn non_negative(&self, field: &str, value: f64) -> Result<(), ParamError> {
+    pub fn non_negative(&self, field: &str, value: f64) -> Result<(), KeyError> {
         if value.is_finite() && value >= 0.0 {
             Ok(())
         } else {
@@ -83,7 +95,7 @@ impl<'a> Key<'a> {
         }
     }
 
-    pub fn in_range(&self, field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+    pub fn in_range(&self, field: &str, value: f64, lo: f64, hi: f64) -> Result<(), KeyError> {
         if value.is_finite() && (lo..=hi).contains(&value) {
             Ok(())
         } else {
@@ -96,12 +108,12 @@ impl<'a> Key<'a> {
         &self,
         field: &str,
         ok: bool,
-        message: impl Into<String>,
-    ) -> Result<(), ParamError> {
+        reason: impl Into<String>,
+    ) -> Result<(), KeyError> {
         if ok {
             Ok(())
         } else {
-            Err(self.err(field, message.into()))
+            Err(self.err(field, reason.into()))
         }
     }
 }
@@ -123,5 +135,15 @@ mod tests {
         );
         assert!(cpg.positive("tau", f64::NAN).is_err());
         assert!(cpg.non_negative("x", 0.0).is_ok());
+    }
+
+    #[test]
+    fn a_fault_named_from_further_out_keeps_its_reason() {
+        let e = KeyError::new("tau", "must be > 0, got -0.1").under("cpg");
+        assert_eq!(e, KeyError::new("cpg.tau", "must be > 0, got -0.1"));
+        assert_eq!(
+            e.under("controller").to_string(),
+            "controller.cpg.tau: must be > 0, got -0.1"
+        );
     }
 }

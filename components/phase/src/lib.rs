@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use spinal_msgs::{
     Commands, CpgState, Leg, LegCommand, LegJoint, Sensors, ServoLaw, SpringDamperState,
 };
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -97,7 +97,7 @@ impl PhaseParams {
         }
     }
 
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         key.non_negative("omega", self.omega)?;
         key.non_negative("sigma", self.sigma)?;
         key.positive("swing_amplitude", self.swing_amplitude)?;

@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::{Attitude, Commands, Leg, LegJoint, Sensors};
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -28,7 +28,7 @@ pub struct LegGeometry {
 }
 
 impl LegGeometry {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         key.positive("thigh", self.thigh)?;
         key.positive("shank", self.shank)?;
         key.in_range("hip_offset", self.hip_offset, -1.6, 1.6)
@@ -111,7 +111,7 @@ pub struct BodySchema {
 }
 
 impl BodySchema {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         for (leg, hip) in Leg::ALL.iter().zip(&self.hips) {
             let name = format!("hips[{}]", leg.index());
             let k = key.child(&name);

@@ -2,7 +2,7 @@
 //! reflexes, and the torque limits.
 
 use serde::{Deserialize, Serialize};
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 use crate::kinematics::{BodySchema, LegGeometry};
 use crate::timing::ReflexTiming;
@@ -295,7 +295,7 @@ pub struct ReflexParams {
     pub stepping_reflex: SteppingReflex,
 }
 
-fn validate_girdle(g: &GirdleSpringDamper, key: &Key) -> Result<(), ParamError> {
+fn validate_girdle(g: &GirdleSpringDamper, key: &Key) -> Result<(), KeyError> {
     key.in_range("hip_a_factor", g.hip_a_factor, 0.0, 3.0)?;
     key.non_negative("hip_a_gain", g.hip_a_gain)?;
     key.in_range("hip_b_target", g.hip_b_target, -3.2, 3.2)?;
@@ -316,7 +316,7 @@ fn validate_girdle(g: &GirdleSpringDamper, key: &Key) -> Result<(), ParamError> 
 }
 
 impl ReflexParams {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         self.geometry.validate(&key.child("geometry"))?;
         if let Some(b) = &self.body_schema {
             b.validate(&key.child("body_schema"))?;

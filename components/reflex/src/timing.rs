@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::elapsed;
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -21,7 +21,7 @@ pub struct ReflexTiming {
 }
 
 impl ReflexTiming {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         key.finite("threshold", self.threshold)?;
         key.non_negative("active_time", self.active_time)?;
         key.non_negative("delay", self.delay)

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_msgs::{Attitude, Sensors, elapsed};
-use spinal_params::{Key, ParamError};
+use spinal_params::{Key, KeyError};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -38,7 +38,7 @@ pub struct VestibularParams {
 }
 
 impl VestibularParams {
-    pub fn validate(&self, key: &Key) -> Result<(), ParamError> {
+    pub fn validate(&self, key: &Key) -> Result<(), KeyError> {
         let k = key.child("filter");
         k.positive("crossover", self.filter.crossover)?;
         k.non_negative("bias_time", self.filter.bias_time)?;
