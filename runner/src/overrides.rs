@@ -6,13 +6,14 @@
 //! `reflex.spring_damper.fore.knee_c_gain`, `cpg.weights[0][1]` (or `cpg.weights.0.1`). The value replaces the
 //! one there as is (a number, a boolean, a string, an array); the result is then read back with the types and
 //! checked with the ranges of the original, so an override can never produce a set of parameters that its own file
-//! would not be allowed to hold.
+//! would not be allowed to hold. A refused override is the components' [`KeyError`]: the key at fault and the
+//! reason, the same error a parameter table's own check gives.
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 
-use spinal_controller::ControllerParams;
+use spinal_controller::{ControllerParams, KeyError};
 
 /// One `key = value`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -21,25 +22,17 @@ pub struct Override {
     pub value: Value,
 }
 
-/// Why an override cannot be applied: the dotted key at fault and the reason.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{key}: {reason}")]
-pub struct OverrideError {
-    pub key: String,
-    pub reason: String,
-}
-
 impl Override {
     /// `KEY=VALUE` as given on a command line; the value is read as JSON (`20`, `true`, `[1, 2]`, `"text"`),
     /// and taken as a plain string when it is not JSON (`preset=tekken-walk`).
-    pub fn parse(arg: &str) -> Result<Override, OverrideError> {
-        let (key, text) = arg.split_once('=').ok_or_else(|| OverrideError {
+    pub fn parse(arg: &str) -> Result<Override, KeyError> {
+        let (key, text) = arg.split_once('=').ok_or_else(|| KeyError {
             key: arg.to_string(),
             reason: "expected KEY=VALUE".into(),
         })?;
         let key = key.trim();
         if key.is_empty() {
-            return Err(OverrideError {
+            return Err(KeyError {
                 key: arg.to_string(),
                 reason: "the key is empty".into(),
             });
@@ -90,8 +83,8 @@ enum Part<'a> {
 }
 
 /// Replaces the value at `key` in a serde tree; the key must already exist there (no new keys by typo).
-pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), OverrideError> {
-    let bad = |reason: String| OverrideError {
+pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), KeyError> {
+    let bad = |reason: String| KeyError {
         key: key.to_string(),
         reason,
     };
@@ -153,14 +146,14 @@ pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), Overrid
 pub fn apply_to<T: Serialize + DeserializeOwned>(
     base: &T,
     overrides: &[Override],
-) -> Result<T, OverrideError> {
+) -> Result<T, KeyError> {
     let mut tree = serde_json::to_value(base).expect("parameter sets serialize");
     for o in overrides {
         set_path(&mut tree, &o.key, o.value.clone())?;
     }
     serde_path_to_error::deserialize(tree).map_err(|e| {
         let key = e.path().to_string();
-        OverrideError {
+        KeyError {
             key: if key == "." {
                 overrides
                     .iter()
@@ -179,17 +172,13 @@ pub fn apply_to<T: Serialize + DeserializeOwned>(
 pub fn apply(
     base: &ControllerParams,
     overrides: &[Override],
-) -> Result<ControllerParams, OverrideError> {
+) -> Result<ControllerParams, KeyError> {
     let params = apply_to(base, overrides)?;
-    let refused = |e: spinal_controller::KeyError| OverrideError {
-        key: e.key,
-        reason: e.reason,
-    };
     // Checked on the result, so a list that also changes the speed command is judged by the command it sets.
     for o in overrides {
-        params.refuse_replaced_key(&o.key).map_err(refused)?;
+        params.refuse_replaced_key(&o.key)?;
     }
-    params.validate().map_err(refused)?;
+    params.validate()?;
     Ok(params)
 }
 

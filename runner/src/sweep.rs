@@ -8,8 +8,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::overrides::{Override, OverrideError};
+use crate::overrides::Override;
 use crate::{Scenario, Summary, run};
+use spinal_controller::KeyError;
 
 /// One varied key and its values.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -20,8 +21,8 @@ pub struct Vary {
 
 impl Vary {
     /// `KEY=A:B:N`: N values evenly from A to B (N = 1 is A alone).
-    pub fn parse(arg: &str) -> Result<Vary, OverrideError> {
-        let bad = |reason: &str| OverrideError {
+    pub fn parse(arg: &str) -> Result<Vary, KeyError> {
+        let bad = |reason: &str| KeyError {
             key: arg.to_string(),
             reason: reason.to_string(),
         };
