@@ -1,5 +1,7 @@
-//! The plant's errors: each names the thing at fault and the reason.
+//! The plant's errors: each names the thing at fault and the reason. A bad input or terrain key is the shared
+//! [`KeyError`] (`trunk force: must be finite, got [NaN, 0.0, 0.0]`); the other errors carry more than a key.
 
+pub use spinal_params::KeyError;
 use thiserror::Error;
 
 /// A robot description (URDF or extras file) that cannot be used.
@@ -31,13 +33,5 @@ pub struct Divergence {
     /// What went wrong, e.g. `joint rate`, `trunk twist`, `penetration`.
     pub quantity: String,
     pub value: f64,
-    pub reason: String,
-}
-
-/// A bad input to the plant (wrong length, non-finite value).
-#[derive(Debug, Error, Clone, PartialEq)]
-#[error("{what}: {reason}")]
-pub struct InputError {
-    pub what: String,
     pub reason: String,
 }

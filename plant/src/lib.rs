@@ -29,7 +29,7 @@ pub mod sensors;
 pub mod spatial;
 pub mod terrain;
 
-pub use error::{DescriptionError, Divergence, InputError, ScenarioError};
+pub use error::{DescriptionError, Divergence, KeyError, ScenarioError};
 pub use model::{Base, Model};
 pub use plant::{
     GroundTruth, Integrator, Plant, PlantConfig, PlantError, PlantSnapshot, STANDARD_GRAVITY,

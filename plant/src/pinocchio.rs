@@ -8,7 +8,7 @@
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::dynamics::{Acceleration, ArticulatedBodies, Kinematics, State};
-use crate::error::InputError;
+use crate::error::KeyError;
 use crate::model::Model;
 use crate::spatial::{Motion, spatial};
 
@@ -23,10 +23,10 @@ pub struct PinocchioState {
 
 impl PinocchioState {
     /// Converts to the internal state, checking lengths and finiteness (`which` names the state in errors).
-    pub fn to_state(&self, model: &Model, which: &str) -> Result<State, InputError> {
+    pub fn to_state(&self, model: &Model, which: &str) -> Result<State, KeyError> {
         let nj = model.joint_count();
-        let bad = |reason: String| InputError {
-            what: which.to_string(),
+        let bad = |reason: String| KeyError {
+            key: which.to_string(),
             reason,
         };
         if !model.is_floating() {
@@ -75,7 +75,7 @@ pub fn forward_dynamics(
     state: &PinocchioState,
     gravity: &Vector3<f64>,
     which: &str,
-) -> Result<Vec<f64>, InputError> {
+) -> Result<Vec<f64>, KeyError> {
     let s = state.to_state(model, which)?;
     let mut kin = Kinematics::new(model);
     kin.update(model, &s);

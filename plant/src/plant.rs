@@ -13,7 +13,7 @@ use crate::dynamics::{
     Acceleration, ArticulatedBodies, ImplicitDamping, Kinematics, State, gravitational_energy,
     kinetic_energy,
 };
-use crate::error::{Divergence, InputError};
+use crate::error::{Divergence, KeyError};
 use crate::model::Base;
 use crate::robot::{ContactRole, Robot};
 use crate::spatial::{Force, Motion, RigidInertia, angular, linear, spatial};
@@ -123,16 +123,16 @@ pub struct TrunkLoad {
 }
 
 impl TrunkLoad {
-    fn check(&self) -> Result<(), InputError> {
+    fn check(&self) -> Result<(), KeyError> {
         if !(self.mass.is_finite() && self.mass > 0.0) {
-            return Err(InputError {
-                what: "load mass".into(),
+            return Err(KeyError {
+                key: "load mass".into(),
                 reason: format!("must be > 0 kg, got {}", self.mass),
             });
         }
         if self.position.iter().any(|p| !p.is_finite()) {
-            return Err(InputError {
-                what: "load position".into(),
+            return Err(KeyError {
+                key: "load position".into(),
                 reason: format!("must be finite, got {:?}", self.position),
             });
         }
@@ -179,15 +179,15 @@ pub struct ContactTruth {
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum PlantError {
     #[error(transparent)]
-    Input(#[from] InputError),
+    Input(#[from] KeyError),
     #[error(transparent)]
     Diverged(#[from] Divergence),
 }
 
-fn check_trunk_force(force: [f64; 3]) -> Result<(), InputError> {
+fn check_trunk_force(force: [f64; 3]) -> Result<(), KeyError> {
     if force.iter().any(|f| !f.is_finite()) {
-        return Err(InputError {
-            what: "trunk force".into(),
+        return Err(KeyError {
+            key: "trunk force".into(),
             reason: format!("must be finite, got {force:?}"),
         });
     }
@@ -235,17 +235,17 @@ fn set_down_on(gradient: [f64; 2]) -> (UnitQuaternion<f64>, Vector3<f64>) {
 impl Plant {
     /// The robot in its standing pose, toes just touching the terrain under the origin,
     /// the trunk tilted with the ground there.
-    pub fn new(robot: Robot, terrain: Terrain, config: PlantConfig) -> Result<Plant, InputError> {
+    pub fn new(robot: Robot, terrain: Terrain, config: PlantConfig) -> Result<Plant, KeyError> {
         let h = config.internal_step;
         if !(h > 0.0 && h <= 1e-2) {
-            return Err(InputError {
-                what: "plant.internal_step".into(),
+            return Err(KeyError {
+                key: "plant.internal_step".into(),
                 reason: format!("must be in (0, 0.01] s, got {h}"),
             });
         }
         if config.gravity.iter().any(|g| !g.is_finite()) {
-            return Err(InputError {
-                what: "plant.gravity".into(),
+            return Err(KeyError {
+                key: "plant.gravity".into(),
                 reason: "must be finite".into(),
             });
         }
@@ -349,7 +349,7 @@ impl Plant {
     }
 
     /// Resumes from a snapshot of the same robot.
-    pub fn restore(&mut self, mut snapshot: PlantSnapshot) -> Result<(), InputError> {
+    pub fn restore(&mut self, mut snapshot: PlantSnapshot) -> Result<(), KeyError> {
         let n = self.robot.model.joint_count();
         if snapshot.state.q.len() != n
             || snapshot.state.qd.len() != n
@@ -357,13 +357,13 @@ impl Plant {
             || snapshot.anchors.len() != self.contacts.len()
             || !(snapshot.entries.is_empty() || snapshot.entries.len() == self.contacts.len())
         {
-            return Err(InputError {
-                what: "plant snapshot".into(),
+            return Err(KeyError {
+                key: "plant snapshot".into(),
                 reason: format!("is for a different robot than '{}'", self.robot.name),
             });
         }
-        let in_snapshot = |mut e: InputError| {
-            e.what = format!("plant snapshot: {}", e.what);
+        let in_snapshot = |mut e: KeyError| {
+            e.key = format!("plant snapshot: {}", e.key);
             e
         };
         check_trunk_force(snapshot.trunk_force).map_err(in_snapshot)?;
@@ -383,11 +383,11 @@ impl Plant {
     }
 
     /// Sets the joint state directly (for tests and initial conditions); contacts restart.
-    pub fn set_state(&mut self, state: State) -> Result<(), InputError> {
+    pub fn set_state(&mut self, state: State) -> Result<(), KeyError> {
         let n = self.robot.model.joint_count();
         if state.q.len() != n || state.qd.len() != n {
-            return Err(InputError {
-                what: "state".into(),
+            return Err(KeyError {
+                key: "state".into(),
                 reason: format!("needs {n} joint positions and rates"),
             });
         }
@@ -400,13 +400,13 @@ impl Plant {
 
     /// Holds the controller's commands: leg joint torques, mapped to the robot's joints and limited to each motor's
     /// effort. Passive joints ignore theirs.
-    pub fn hold_commands(&mut self, commands: &Commands) -> Result<(), InputError> {
+    pub fn hold_commands(&mut self, commands: &Commands) -> Result<(), KeyError> {
         for leg in Leg::ALL {
             for slot in LegJoint::ALL {
                 let torque = commands.leg(leg).torque(slot);
                 if !torque.is_finite() {
-                    return Err(InputError {
-                        what: format!("commands.{}.{}", leg.prefix(), slot.suffix()),
+                    return Err(KeyError {
+                        key: format!("commands.{}.{}", leg.prefix(), slot.suffix()),
                         reason: format!("torque is {torque}"),
                     });
                 }
@@ -421,17 +421,17 @@ impl Plant {
 
     /// Holds joint forces given in model joint order (a rig that drives the joints directly, as the
     /// plant's physics tests do).
-    pub fn hold_joint_forces(&mut self, forces: &[f64]) -> Result<(), InputError> {
+    pub fn hold_joint_forces(&mut self, forces: &[f64]) -> Result<(), KeyError> {
         let n = self.robot.model.joint_count();
         if forces.len() != n {
-            return Err(InputError {
-                what: "joint forces".into(),
+            return Err(KeyError {
+                key: "joint forces".into(),
                 reason: format!("need {n} values, got {}", forces.len()),
             });
         }
         if let Some(j) = forces.iter().position(|f| !f.is_finite()) {
-            return Err(InputError {
-                what: format!("joint force '{}'", self.robot.model.joint(j).name),
+            return Err(KeyError {
+                key: format!("joint force '{}'", self.robot.model.joint(j).name),
                 reason: format!("is {}", forces[j]),
             });
         }
@@ -442,7 +442,7 @@ impl Plant {
 
     /// Holds an external force on the trunk's centre of mass, world frame, N, until the next call (zero ends a
     /// push).
-    pub fn hold_trunk_force(&mut self, force: [f64; 3]) -> Result<(), InputError> {
+    pub fn hold_trunk_force(&mut self, force: [f64; 3]) -> Result<(), KeyError> {
         check_trunk_force(force)?;
         self.now.trunk_force = force;
         Ok(())
@@ -454,7 +454,7 @@ impl Plant {
 
     /// Fixes a point mass (a carried load) to the trunk at `position` in the trunk frame, from now on. The trunk's
     /// inertia changes, not the state: the motion goes on continuously with the new mass.
-    pub fn add_trunk_load(&mut self, mass: f64, position: [f64; 3]) -> Result<(), InputError> {
+    pub fn add_trunk_load(&mut self, mass: f64, position: [f64; 3]) -> Result<(), KeyError> {
         let load = TrunkLoad { mass, position };
         load.check()?;
         self.now.trunk_loads.push(load);
@@ -499,8 +499,8 @@ impl Plant {
     /// Advances by `duration` under the held commands, in equal internal steps no longer than the configured one.
     pub fn advance(&mut self, duration: f64) -> Result<(), PlantError> {
         if !(duration > 0.0 && duration.is_finite()) {
-            return Err(InputError {
-                what: "step duration".into(),
+            return Err(KeyError {
+                key: "step duration".into(),
                 reason: format!("must be > 0, got {duration}"),
             }
             .into());

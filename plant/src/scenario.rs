@@ -40,10 +40,10 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Scen
 
 /// Builds a terrain from its spec, turning a bad feature into an error that names the file and key.
 pub fn build_terrain(spec: &TerrainSpec, file: &str) -> Result<Terrain, ScenarioError> {
-    Terrain::new(spec.clone()).map_err(|(key, reason)| ScenarioError {
+    Terrain::new(spec.clone()).map_err(|e| ScenarioError {
         file: file.into(),
-        key: qualify(&key),
-        reason,
+        key: qualify(&e.key),
+        reason: e.reason,
     })
 }
 

@@ -10,6 +10,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::error::KeyError;
+
 /// Contact-spring parameters of a ground material (Hunt–Crossley normal, spring–damper tangential with a Coulomb
 /// cone).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -202,14 +204,14 @@ pub struct Terrain {
 }
 
 impl Material {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> Result<(), KeyError> {
         for (key, v) in [
             ("material.stiffness", self.stiffness),
             ("material.tangential_stiffness", self.tangential_stiffness),
             ("material.max_penetration", self.max_penetration),
         ] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err((key.into(), format!("must be > 0, got {v}")));
+                return Err(KeyError::new(key, format!("must be > 0, got {v}")));
             }
         }
         for (key, v) in [
@@ -218,7 +220,7 @@ impl Material {
             ("material.tangential_damping", self.tangential_damping),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err((key.into(), format!("must be ≥ 0, got {v}")));
+                return Err(KeyError::new(key, format!("must be ≥ 0, got {v}")));
             }
         }
         Ok(())
@@ -226,13 +228,13 @@ impl Material {
 }
 
 impl Ground {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> Result<(), KeyError> {
         for (key, v) in [
             ("ground.pitch_deg", self.pitch_deg),
             ("ground.roll_deg", self.roll_deg),
         ] {
             if !(v.abs() < 60.0) {
-                return Err((key.into(), format!("must be within ±60°, got {v}")));
+                return Err(KeyError::new(key, format!("must be within ±60°, got {v}")));
             }
         }
         Ok(())
@@ -241,24 +243,30 @@ impl Ground {
 
 impl Feature {
     /// The feature's fields checked; the error's key names it as `terrain.feature[k]`.
-    fn check(&self, k: usize) -> Result<(), (String, String)> {
+    fn check(&self, k: usize) -> Result<(), KeyError> {
         let key = |field: &str| format!("terrain.feature[{k}].{field}");
         let finite = |field: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err((key(field), format!("must be finite, got {v}")))
+                Err(KeyError::new(
+                    key(field),
+                    format!("must be finite, got {v}"),
+                ))
             }
         };
         let region = |x: [f64; 2], y: [f64; 2]| {
             if !(x[0] < x[1]) || !(y[0] < y[1]) {
-                return Err((
+                return Err(KeyError::new(
                     key("x"),
                     "the region needs x[0] < x[1] and y[0] < y[1]".to_string(),
                 ));
             }
             if (x[1] - x[0]) * (y[1] - y[0]) > 1e4 {
-                return Err((key("x"), "the region is larger than 10 000 m²".to_string()));
+                return Err(KeyError::new(
+                    key("x"),
+                    "the region is larger than 10 000 m²",
+                ));
             }
             Ok(())
         };
@@ -274,7 +282,7 @@ impl Feature {
             } => {
                 finite("start", *start)?;
                 if !(pitch_deg.abs() < 60.0) {
-                    return Err((
+                    return Err(KeyError::new(
                         key("pitch_deg"),
                         format!("must be within ±60°, got {pitch_deg}"),
                     ));
@@ -282,7 +290,7 @@ impl Feature {
                 if let Some(e) = end
                     && !(*e > *start)
                 {
-                    return Err((
+                    return Err(KeyError::new(
                         key("end"),
                         format!("must be after start ({start}), got {e}"),
                     ));
@@ -292,15 +300,21 @@ impl Feature {
                 finite("at", *at)?;
                 finite("height", *height)?;
                 if !(*length > 0.0) {
-                    return Err((key("length"), format!("must be > 0, got {length}")));
+                    return Err(KeyError::new(
+                        key("length"),
+                        format!("must be > 0, got {length}"),
+                    ));
                 }
             }
             Feature::Box { center, size } => {
                 if size.iter().any(|s| !(*s > 0.0 && s.is_finite())) {
-                    return Err((key("size"), format!("every side must be > 0, got {size:?}")));
+                    return Err(KeyError::new(
+                        key("size"),
+                        format!("every side must be > 0, got {size:?}"),
+                    ));
                 }
                 if center.iter().any(|c| !c.is_finite()) {
-                    return Err((key("center"), "must be finite".into()));
+                    return Err(KeyError::new(key("center"), "must be finite"));
                 }
             }
             Feature::Pebbles {
@@ -313,13 +327,13 @@ impl Feature {
             } => {
                 region(*x, *y)?;
                 if !(*min_size > 0.0 && min_size <= max_size && *max_size < 0.5) {
-                    return Err((
+                    return Err(KeyError::new(
                         key("max_size"),
                         format!("need 0 < min_size ≤ max_size < 0.5 m, got {min_size}..{max_size}"),
                     ));
                 }
                 if !(*density >= 0.0 && *density <= 1e4) {
-                    return Err((
+                    return Err(KeyError::new(
                         key("density"),
                         format!("must be in [0, 10000] per m², got {density}"),
                     ));
@@ -334,10 +348,13 @@ impl Feature {
             } => {
                 region(*x, *y)?;
                 if !(*cell >= 0.02) {
-                    return Err((key("cell"), format!("must be ≥ 0.02 m, got {cell}")));
+                    return Err(KeyError::new(
+                        key("cell"),
+                        format!("must be ≥ 0.02 m, got {cell}"),
+                    ));
                 }
                 if !(*max_height >= 0.0 && *max_height < 1.0) {
-                    return Err((
+                    return Err(KeyError::new(
                         key("max_height"),
                         format!("must be in [0, 1) m, got {max_height}"),
                     ));
@@ -351,7 +368,7 @@ impl Feature {
                 heights,
             } => {
                 if *rows < 2 || *cols < 2 || heights.len() != rows * cols {
-                    return Err((
+                    return Err(KeyError::new(
                         key("heights"),
                         format!(
                             "need rows, cols ≥ 2 and rows × cols = {} heights, got {}",
@@ -364,9 +381,9 @@ impl Feature {
                     || origin.iter().any(|o| !o.is_finite())
                     || heights.iter().any(|h| !h.is_finite())
                 {
-                    return Err((
+                    return Err(KeyError::new(
                         key("spacing"),
-                        "spacing must be > 0 and all values finite".into(),
+                        "spacing must be > 0 and all values finite",
                     ));
                 }
             }
@@ -387,8 +404,8 @@ pub fn surface_normal(gradient: [f64; 2]) -> Vector3<f64> {
 }
 
 impl Terrain {
-    /// Builds the terrain; `Err((key, reason))` names the offending field.
-    pub fn new(spec: TerrainSpec) -> Result<Terrain, (String, String)> {
+    /// Builds the terrain; the error names the offending field by its key.
+    pub fn new(spec: TerrainSpec) -> Result<Terrain, KeyError> {
         spec.material.check()?;
         spec.ground.check()?;
         for (k, f) in spec.features.iter().enumerate() {
@@ -1185,9 +1202,9 @@ mod tests {
             ..Default::default()
         })
         .unwrap_err();
-        assert_eq!(e.0, "terrain.feature[0].length");
+        assert_eq!(e.key, "terrain.feature[0].length");
         let mut spec = TerrainSpec::default();
         spec.material.stiffness = f64::NAN;
-        assert_eq!(Terrain::new(spec).unwrap_err().0, "material.stiffness");
+        assert_eq!(Terrain::new(spec).unwrap_err().key, "material.stiffness");
     }
 }

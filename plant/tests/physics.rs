@@ -458,7 +458,15 @@ fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
     );
     assert!(plant.add_trunk_load(-1.0, load).is_err());
     assert!(plant.add_trunk_load(1.0, [f64::NAN, 0.0, 0.0]).is_err());
-    assert!(plant.hold_trunk_force([f64::INFINITY, 0.0, 0.0]).is_err());
+    let e = plant
+        .hold_trunk_force([f64::INFINITY, 0.0, 0.0])
+        .unwrap_err();
+    // A bad input is named like a bad parameter: `key: reason`.
+    assert_eq!(e.key, "trunk force");
+    assert_eq!(
+        e.to_string(),
+        "trunk force: must be finite, got [inf, 0.0, 0.0]"
+    );
 }
 
 /// A save carries the running push and the loads: restored into a fresh plant (no load, no push) it resumes
@@ -492,6 +500,7 @@ fn a_snapshot_carries_the_push_and_the_trunk_loads() {
     bad.trunk_loads[0].mass = -1.0;
     let e = restored.restore(bad).unwrap_err();
     assert!(e.to_string().contains("plant snapshot: load mass"), "{e}");
+    assert_eq!(e.key, "plant snapshot: load mass");
     assert!(
         restored.trunk_loads().is_empty(),
         "a rejected snapshot changes nothing"
