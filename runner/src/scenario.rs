@@ -151,21 +151,19 @@ impl Scenario {
         }
         if let Some(late) = &self.late_commands {
             late.check()
-                .map_err(|(key, reason)| self.bad(&format!("late_commands.{key}"), reason))?;
+                .map_err(|e| self.bad(&format!("late_commands.{}", e.key), e.reason))?;
         }
         build_terrain(&self.terrain(), &self.source)?;
         let mut params = self.controller_params()?;
         for (i, event) in self.events.iter().enumerate() {
-            event
-                .check(self.duration, &mut params)
-                .map_err(|(key, reason)| {
-                    let key = if key == "-" {
-                        format!("event[{i}]")
-                    } else {
-                        format!("event[{i}].{key}")
-                    };
-                    self.bad(&key, reason)
-                })?;
+            event.check(self.duration, &mut params).map_err(|e| {
+                let key = if e.key == "-" {
+                    format!("event[{i}]")
+                } else {
+                    format!("event[{i}].{}", e.key)
+                };
+                self.bad(&key, e.reason)
+            })?;
         }
         Ok(())
     }

@@ -24,7 +24,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::overrides::{self, Override};
-use spinal_controller::{Controller, ControllerParams};
+use spinal_controller::{Controller, ControllerParams, KeyError};
 use spinal_msgs::{Commands, Sensors, UpperLevel};
 use spinal_plant::Plant;
 
@@ -75,9 +75,6 @@ pub struct Switch {
     pub value: serde_json::Value,
 }
 
-/// An event's fault: the key inside the event (`push.duration`) and the reason.
-pub type EventError = (String, String);
-
 /// The control period index of the first communication point at or after `t`.
 pub fn period_index(t: f64, period: f64) -> u64 {
     spinal_msgs::elapsed::steps_to_cover(t, period)
@@ -86,8 +83,9 @@ pub fn period_index(t: f64, period: f64) -> u64 {
 impl Event {
     /// Checks the event against the run it is in: the duration and the controller parameters in force (with the
     /// earlier switches applied, which this returns updated).
-    pub fn check(&self, duration: f64, params: &mut ControllerParams) -> Result<(), EventError> {
-        let bad = |key: &str, reason: String| Err((key.to_string(), reason));
+    /// The error's key is inside the event (`push.duration`), `-` for the event as a whole.
+    pub fn check(&self, duration: f64, params: &mut ControllerParams) -> Result<(), KeyError> {
+        let bad = |key: &str, reason: String| Err(KeyError::new(key, reason));
         if !(self.at.is_finite() && self.at >= 0.0 && self.at < duration) {
             return bad(
                 "at",
@@ -141,7 +139,7 @@ impl Event {
                 );
             }
             *params = overrides::apply(params, &[switch.as_override()])
-                .map_err(|e| ("switch.key".to_string(), e.to_string()))?;
+                .map_err(|e| KeyError::new("switch.key", e.to_string()))?;
         }
         Ok(())
     }
@@ -303,15 +301,15 @@ fn one_period() -> u32 {
 
 impl LateCommands {
     /// The key inside `late_commands` at fault and the reason.
-    pub fn check(&self) -> Result<(), (String, String)> {
+    pub fn check(&self) -> Result<(), KeyError> {
         if !(0.0..=1.0).contains(&self.fraction) {
-            return Err((
-                "fraction".into(),
+            return Err(KeyError::new(
+                "fraction",
                 format!("must be in [0, 1], got {}", self.fraction),
             ));
         }
         if self.periods == 0 {
-            return Err(("periods".into(), "must be ≥ 1".into()));
+            return Err(KeyError::new("periods", "must be ≥ 1"));
         }
         Ok(())
     }
