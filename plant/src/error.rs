@@ -13,14 +13,29 @@ pub enum DescriptionError {
     UnknownRobot { name: String, known: String },
 }
 
-/// A scenario or terrain file that cannot be used.
+/// A scenario or terrain file that cannot be used: the file, and in it the key at fault and the reason
+/// (`scenarios/x.toml: terrain.feature[2].height: must be finite, got NaN`).
 #[derive(Debug, Error)]
-#[error("{file}: {key}: {reason}")]
+#[error("{file}: {fault}")]
 pub struct ScenarioError {
     pub file: String,
-    /// The dotted key path at fault (`terrain.feature[2].height`), or `-` for the whole file.
-    pub key: String,
-    pub reason: String,
+    /// The dotted key path at fault (`terrain.feature[2].height`), or `-` for the whole file, and the reason.
+    /// Shown in the message already, so not a `source` (a chain printer would show it twice).
+    pub fault: KeyError,
+}
+
+impl ScenarioError {
+    pub fn new(file: impl Into<String>, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::in_file(file, KeyError::new(key, reason))
+    }
+
+    /// A fault found by a check that knows the key but not the file it came from.
+    pub fn in_file(file: impl Into<String>, fault: KeyError) -> Self {
+        Self {
+            file: file.into(),
+            fault,
+        }
+    }
 }
 
 /// The simulation left the range where its numbers mean anything. It stops instead of handing NaN onward.

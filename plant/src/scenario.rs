@@ -22,37 +22,26 @@ use {crate::plant::PlantConfig, serde::Deserialize};
 
 /// Parses TOML into `T`, naming the key at fault on error.
 pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ScenarioError> {
-    let de = toml::Deserializer::parse(text).map_err(|e| ScenarioError {
-        file: file.into(),
-        key: "-".into(),
-        reason: e.message().to_string(),
-    })?;
+    let de =
+        toml::Deserializer::parse(text).map_err(|e| ScenarioError::new(file, "-", e.message()))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let key = e.path().to_string();
-        let reason = e.into_inner().message().to_string();
-        ScenarioError {
-            file: file.into(),
-            key: if key == "." { "-".into() } else { key },
-            reason,
-        }
+        let key = if key == "." { "-".into() } else { key };
+        ScenarioError::new(file, key, e.into_inner().message())
     })
 }
 
 /// Builds a terrain from its spec, turning a bad feature into an error that names the file and key.
 pub fn build_terrain(spec: &TerrainSpec, file: &str) -> Result<Terrain, ScenarioError> {
-    Terrain::new(spec.clone()).map_err(|e| ScenarioError {
-        file: file.into(),
-        key: qualify(&e.key),
-        reason: e.reason,
+    Terrain::new(spec.clone()).map_err(|e| {
+        // The terrain names a feature from the scenario's top (`terrain.feature[2]`), its own tables from inside.
+        let e = if e.key.starts_with("terrain.") {
+            e
+        } else {
+            e.under("terrain")
+        };
+        ScenarioError::in_file(file, e)
     })
-}
-
-fn qualify(key: &str) -> String {
-    if key.starts_with("terrain.") {
-        key.to_string()
-    } else {
-        format!("terrain.{key}")
-    }
 }
 
 #[cfg(test)]
@@ -83,21 +72,21 @@ mod tests {
         let e = parse_toml::<PlantSetup>("[terrain.material]\nstifness = 3.0\n", "bad.toml")
             .unwrap_err();
         assert_eq!(
-            (e.file.as_str(), e.key.as_str()),
+            (e.file.as_str(), e.fault.key.as_str()),
             ("bad.toml", "terrain.material.stifness")
         );
-        assert!(e.reason.contains("stifness"), "{e}");
+        assert!(e.fault.reason.contains("stifness"), "{e}");
         let e = parse_toml::<PlantSetup>(
             "[[terrain.feature]]\nkind = \"step\"\nat = \"far\"\nheight = 0.1\n",
             "bad.toml",
         )
         .unwrap_err();
         // Tagged features are buffered before they are typed, so the path stops at the feature; the reason shows the value.
-        assert_eq!(e.key, "terrain.feature[0]", "{e}");
-        assert!(e.reason.contains("\"far\""), "{e}");
+        assert_eq!(e.fault.key, "terrain.feature[0]", "{e}");
+        assert!(e.fault.reason.contains("\"far\""), "{e}");
         let e = parse_toml::<PlantSetup>("[[terrain.feature]]\nkind = \"cliff\"\n", "bad.toml")
             .unwrap_err();
-        assert!(e.reason.contains("cliff"), "{e}");
+        assert!(e.fault.reason.contains("cliff"), "{e}");
         let s: PlantSetup = parse_toml(
             "[[terrain.feature]]\nkind = \"bump\"\nat = 1.0\nheight = 0.02\nlength = 0.0\n",
             "b.toml",
@@ -108,7 +97,16 @@ mod tests {
             e.to_string(),
             "b.toml: terrain.feature[0].length: must be > 0, got 0"
         );
+        // The terrain's own tables are named from the scenario's top too.
+        let mut s = s;
+        s.terrain.features.clear();
+        s.terrain.material.stiffness = -1.0;
+        let e = build_terrain(&s.terrain, "b.toml").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "b.toml: terrain.material.stiffness: must be > 0, got -1"
+        );
         let e = parse_toml::<PlantSetup>("robot = [", "broken.toml").unwrap_err();
-        assert_eq!(e.key, "-");
+        assert_eq!(e.fault.key, "-");
     }
 }

@@ -116,21 +116,13 @@ pub struct Experiment {
     pub source: String,
 }
 
-fn fault(file: &str, key: &str, reason: impl Into<String>) -> ScenarioError {
-    ScenarioError {
-        file: file.into(),
-        key: key.into(),
-        reason: reason.into(),
-    }
-}
-
 impl Experiment {
     /// Reads an experiment file: the scenario (everything but `[experiment]`) as `Scenario::parse` reads it, then
     /// the table. Every fault names the file, the key and the reason.
     pub fn parse(text: &str, source: &str) -> Result<Experiment, ScenarioError> {
         let mut with = Scenario::parse(text, source)?;
         let table = with.experiment.take().ok_or_else(|| {
-            fault(
+            ScenarioError::new(
                 source,
                 "experiment",
                 "missing: an experiment file is a scenario with an [experiment] table",
@@ -143,21 +135,21 @@ impl Experiment {
             } else {
                 format!("experiment.{path}")
             };
-            fault(source, &key, e.into_inner().to_string())
+            ScenarioError::new(source, key, e.into_inner().to_string())
         })?;
         let digits = t.id.strip_prefix('E').unwrap_or_default();
         if digits.is_empty()
             || digits.starts_with('0')
             || !digits.bytes().all(|b| b.is_ascii_digit())
         {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.id",
                 format!("'{}' is not an id of DESIGN.md §6 (E1, E2, …)", t.id),
             ));
         }
         if !(t.paper.len() == 3 && t.paper.bytes().all(|b| b.is_ascii_digit())) {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.paper",
                 format!("'{}' is not a seed number (000, 001, …)", t.paper),
@@ -165,14 +157,14 @@ impl Experiment {
         }
         let why = t.why.filter(|w| !w.trim().is_empty());
         if !t.reproduced && why.is_none() {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.why",
                 "missing: a row that is not reproduced says what happens instead",
             ));
         }
         if let Some(p) = t.plots.iter().find(|p| !PLOTS.contains(&p.as_str())) {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.plots",
                 format!("unknown plot '{p}' (known: {})", PLOTS.join(", ")),
@@ -180,7 +172,7 @@ impl Experiment {
         }
         let switched_off = overrides::flatten(&t.without);
         if switched_off.is_empty() {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.without",
                 "empty: give the overrides that switch the mechanism off",
@@ -189,12 +181,13 @@ impl Experiment {
         let mut without = with.clone();
         for o in &switched_off {
             without.set(o).map_err(|e| {
-                let reason = if e.key == o.key || e.key == format!("controller.{}", o.key) {
-                    e.reason
-                } else {
-                    format!("{}: {}", e.key, e.reason)
-                };
-                fault(source, &format!("experiment.without.{}", o.key), reason)
+                let reason =
+                    if e.fault.key == o.key || e.fault.key == format!("controller.{}", o.key) {
+                        e.fault.reason
+                    } else {
+                        format!("{}: {}", e.fault.key, e.fault.reason)
+                    };
+                ScenarioError::new(source, format!("experiment.without.{}", o.key), reason)
             })?;
         }
         // Overrides that only restate the preset's values switch nothing off.
@@ -206,7 +199,7 @@ impl Experiment {
         if bare(&with) == bare(&without)
             && with.controller_params()? == without.controller_params()?
         {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.without",
                 "changes nothing: every value given is already the scenario's",
@@ -219,7 +212,11 @@ impl Experiment {
             let mut control = without.clone();
             for o in &control_course {
                 control.set(&o).map_err(|e| {
-                    fault(source, &format!("experiment.control.{}", o.key), e.reason)
+                    ScenarioError::new(
+                        source,
+                        format!("experiment.control.{}", o.key),
+                        e.fault.reason,
+                    )
                 })?;
             }
             Some(control)
@@ -229,9 +226,9 @@ impl Experiment {
                 .enumerate()
                 .map(|(i, text)| {
                     Criterion::parse(text, run, with.duration).map_err(|reason| {
-                        fault(
+                        ScenarioError::new(
                             source,
-                            &format!("experiment.expect.{key}[{i}]"),
+                            format!("experiment.expect.{key}[{i}]"),
                             format!("'{text}': {reason}"),
                         )
                     })
@@ -249,14 +246,14 @@ impl Experiment {
             .any(|r| r.run == Run::Control);
         match (&control, reads_control) {
             (None, true) => {
-                return Err(fault(
+                return Err(ScenarioError::new(
                     source,
                     "experiment.expect",
                     "a criterion reads the control run, and the file has no [experiment.control]",
                 ));
             }
             (Some(_), false) => {
-                return Err(fault(
+                return Err(ScenarioError::new(
                     source,
                     "experiment.control",
                     "no criterion reads the control run (give expect.control)",
@@ -265,7 +262,7 @@ impl Experiment {
             _ => {}
         }
         if expect_with.is_empty() && expect_without.is_empty() && compare.is_empty() {
-            return Err(fault(
+            return Err(ScenarioError::new(
                 source,
                 "experiment.expect",
                 "empty: the expected outcome is the point of the file",
@@ -295,7 +292,7 @@ impl Experiment {
     pub fn load(path: &Path) -> Result<Experiment, ScenarioError> {
         let source = path.display().to_string();
         let text = std::fs::read_to_string(path)
-            .map_err(|e| fault(&source, "-", format!("cannot read: {e}")))?;
+            .map_err(|e| ScenarioError::new(&source, "-", format!("cannot read: {e}")))?;
         Experiment::parse(&text, &source)
     }
 
@@ -351,7 +348,7 @@ pub fn number_of(id: &str) -> Option<u32> {
 pub fn load_dir(dir: &Path) -> Result<Vec<Experiment>, ScenarioError> {
     let source = dir.display().to_string();
     let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| fault(&source, "-", format!("cannot read the directory: {e}")))?
+        .map_err(|e| ScenarioError::new(&source, "-", format!("cannot read the directory: {e}")))?
         .filter_map(|entry| entry.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension().is_some_and(|x| x == "toml")
@@ -367,7 +364,7 @@ pub fn load_dir(dir: &Path) -> Result<Vec<Experiment>, ScenarioError> {
         .collect::<Result<_, _>>()?;
     out.sort_by_key(Experiment::number);
     if let Some(w) = out.windows(2).find(|w| w[0].number() == w[1].number()) {
-        return Err(fault(
+        return Err(ScenarioError::new(
             &w[1].source,
             "experiment.id",
             format!("{} is also the id of {}", w[1].id, w[0].source),
@@ -1012,59 +1009,61 @@ compare = ["with.stumbles <= without.stumbles"]
     fn faults_name_the_file_the_key_and_the_reason() {
         let e = fails("\"fell == false\", ", "\"fel == false\", ");
         assert_eq!(
-            (e.file.as_str(), e.key.as_str()),
+            (e.file.as_str(), e.fault.key.as_str()),
             ("x.toml", "experiment.expect.with[0]")
         );
         assert!(
-            e.reason.contains("'fel == false': unknown figure 'fel'"),
+            e.fault
+                .reason
+                .contains("'fel == false': unknown figure 'fel'"),
             "{e}"
         );
         let e = fails("compare = [\"with.stumbles", "compare = [\"stumbles");
-        assert_eq!(e.key, "experiment.expect.compare[0]");
+        assert_eq!(e.fault.key, "experiment.expect.compare[0]");
         let e = fails(
             "stumble_flexor_reflex.enabled\"",
             "stumble_flexor_reflex.enabld\"",
         );
         assert_eq!(
-            e.key,
+            e.fault.key,
             "experiment.without.reflex.stumble_flexor_reflex.enabld"
         );
-        assert!(e.reason.contains("no 'enabld'"), "{e}");
+        assert!(e.fault.reason.contains("no 'enabld'"), "{e}");
         let e = fails(
             "= false\n\n[experiment.expect]",
             "= true\n\n[experiment.expect]",
         );
-        assert_eq!(e.key, "experiment.without");
-        assert!(e.reason.contains("changes nothing"), "{e}");
+        assert_eq!(e.fault.key, "experiment.without");
+        assert!(e.fault.reason.contains("changes nothing"), "{e}");
         let e = fails("why = \"falls\"\n", "");
-        assert_eq!(e.key, "experiment.why");
+        assert_eq!(e.fault.key, "experiment.why");
         let e = fails("id = \"E13\"", "id = \"13\"");
-        assert_eq!(e.key, "experiment.id");
+        assert_eq!(e.fault.key, "experiment.id");
         let e = fails("paper = \"001\"", "paper = \"1\"");
-        assert_eq!(e.key, "experiment.paper");
+        assert_eq!(e.fault.key, "experiment.paper");
         let e = fails("reproduced = false", "reproduced = false\nplot = 1");
-        assert_eq!(e.key, "experiment.plot");
-        assert!(e.reason.contains("unknown field `plot`"), "{e}");
+        assert_eq!(e.fault.key, "experiment.plot");
+        assert!(e.fault.reason.contains("unknown field `plot`"), "{e}");
         let e = fails(
             "reproduced = false",
             "reproduced = false\nplots = [\"bode\"]",
         );
-        assert_eq!(e.key, "experiment.plots");
+        assert_eq!(e.fault.key, "experiment.plots");
         let e = fails("0.1..0.3", "0.1..0.4");
-        assert!(e.reason.contains("window"), "{e}");
+        assert!(e.fault.reason.contains("window"), "{e}");
         let e = fails("[experiment]", "[experimnt]");
-        assert_eq!(e.key, "experimnt", "{e}");
+        assert_eq!(e.fault.key, "experimnt", "{e}");
         let scenario_alone = &GOOD[..GOOD.find("[experiment]").unwrap()];
         let e = Experiment::parse(scenario_alone, "x.toml").unwrap_err();
-        assert_eq!(e.key, "experiment");
-        assert!(e.reason.contains("missing"), "{e}");
+        assert_eq!(e.fault.key, "experiment");
+        assert!(e.fault.reason.contains("missing"), "{e}");
         assert!(
             Scenario::parse(GOOD, "x.toml").is_ok(),
             "the file runs alone as a scenario"
         );
         let e = fails("duration = 0.3", "duration = 0.3\ndurtion = 1");
         assert_eq!(
-            e.key, "durtion",
+            e.fault.key, "durtion",
             "the scenario part is checked as a scenario"
         );
     }
@@ -1113,7 +1112,7 @@ compare = ["with.stumbles <= without.stumbles"]
             1,
         );
         assert_eq!(
-            Experiment::parse(&bare, "x.toml").unwrap_err().key,
+            Experiment::parse(&bare, "x.toml").unwrap_err().fault.key,
             "experiment.control"
         );
         let orphan = GOOD.replacen(
@@ -1122,7 +1121,7 @@ compare = ["with.stumbles <= without.stumbles"]
             1,
         );
         assert_eq!(
-            Experiment::parse(&orphan, "x.toml").unwrap_err().key,
+            Experiment::parse(&orphan, "x.toml").unwrap_err().fault.key,
             "experiment.expect"
         );
     }

@@ -33,7 +33,7 @@ use spinal_controller::{Controller, ControllerParams};
 use spinal_plant::robot::Robot;
 use spinal_plant::scenario::{build_terrain, parse_toml};
 use spinal_plant::terrain::{Feature, TerrainSpec};
-use spinal_plant::{Plant, PlantConfig, ScenarioError};
+use spinal_plant::{KeyError, Plant, PlantConfig, ScenarioError};
 
 /// The embedded default scenario (`scenarios/default.toml`).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
@@ -97,11 +97,11 @@ impl Scenario {
         let mut flat = Map::new();
         for o in overrides::flatten(&s.controller) {
             if flat.insert(o.key.clone(), o.value).is_some() {
-                return Err(ScenarioError {
-                    file: source.into(),
-                    key: format!("controller.{}", o.key),
-                    reason: "given twice (as a dotted and as a quoted key)".into(),
-                });
+                return Err(ScenarioError::new(
+                    source,
+                    format!("controller.{}", o.key),
+                    "given twice (as a dotted and as a quoted key)",
+                ));
             }
         }
         s.controller = flat;
@@ -118,11 +118,12 @@ impl Scenario {
     }
 
     fn bad(&self, key: &str, reason: String) -> ScenarioError {
-        ScenarioError {
-            file: self.source.clone(),
-            key: key.into(),
-            reason,
-        }
+        ScenarioError::new(&self.source, key, reason)
+    }
+
+    /// A fault its check names by key, in this scenario's file.
+    fn here(&self, fault: KeyError) -> ScenarioError {
+        ScenarioError::in_file(&self.source, fault)
     }
 
     /// Everything that can be checked without running.
@@ -151,18 +152,18 @@ impl Scenario {
         }
         if let Some(late) = &self.late_commands {
             late.check()
-                .map_err(|e| self.bad(&format!("late_commands.{}", e.key), e.reason))?;
+                .map_err(|e| self.here(e.under("late_commands")))?;
         }
         build_terrain(&self.terrain(), &self.source)?;
         let mut params = self.controller_params()?;
         for (i, event) in self.events.iter().enumerate() {
             event.check(self.duration, &mut params).map_err(|e| {
-                let key = if e.key == "-" {
-                    format!("event[{i}]")
+                let event = format!("event[{i}]");
+                if e.key == "-" {
+                    self.bad(&event, e.reason)
                 } else {
-                    format!("event[{i}].{}", e.key)
-                };
-                self.bad(&key, e.reason)
+                    self.here(e.under(&event))
+                }
             })?;
         }
         Ok(())
@@ -180,8 +181,7 @@ impl Scenario {
                 value: value.clone(),
             })
             .collect();
-        overrides::apply(&preset, &list)
-            .map_err(|e| self.bad(&format!("controller.{}", e.key), e.reason))
+        overrides::apply(&preset, &list).map_err(|e| self.here(e.under("controller")))
     }
 
     /// Applies `KEY=VALUE` arguments in order ([`Scenario::set`] each), as `spinal run --set` takes them; the
@@ -191,7 +191,7 @@ impl Scenario {
             let arg = arg.as_ref();
             let o = Override::parse(arg).map_err(|e| format!("--set {e}"))?;
             self.set(&o)
-                .map_err(|e| format!("--set {arg}: {}: {}", e.key, e.reason))?;
+                .map_err(|e| format!("--set {arg}: {}", e.fault))?;
         }
         Ok(())
     }
@@ -228,8 +228,7 @@ impl Scenario {
                 tree["late_commands"] =
                     serde_json::json!({ "fraction": 0.0, "periods": 1, "seed": 0 });
             }
-            overrides::set_path(&mut tree, &o.key, o.value.clone())
-                .map_err(|e| self.bad(&e.key, e.reason))?;
+            overrides::set_path(&mut tree, &o.key, o.value.clone()).map_err(|e| self.here(e))?;
             let mut read: Scenario = serde_path_to_error::deserialize(tree)
                 .map_err(|e| self.bad(&e.path().to_string(), e.into_inner().to_string()))?;
             read.source.clone_from(&self.source);
@@ -277,11 +276,8 @@ impl Scenario {
 
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: source.clone(),
-            key: "-".into(),
-            reason: format!("cannot read: {e}"),
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ScenarioError::new(&source, "-", format!("cannot read: {e}")))?;
         Scenario::parse(&text, &source)
     }
 

@@ -116,7 +116,7 @@ pub fn scenario_at(base: &Scenario, varies: &[Vary], values: &[f64]) -> Result<S
             key: v.key.clone(),
             value,
         })
-        .map_err(|e| format!("--vary {}={x}: {}: {}", v.key, e.key, e.reason))?;
+        .map_err(|e| format!("--vary {}={x}: {}", v.key, e.fault))?;
     }
     Ok(s)
 }

@@ -106,24 +106,27 @@ fn invalid_scenarios_name_the_file_key_and_reason() {
     let base = "name = \"x\"\nrobot = \"tekken2\"\npreset = \"tekken2-trot\"\nduration = 1.0\n";
     let e =
         Scenario::parse(&base.replace("tekken2-trot", "tekken2-moonwalk"), "x.toml").unwrap_err();
-    assert_eq!((e.file.as_str(), e.key.as_str()), ("x.toml", "preset"));
-    assert!(e.reason.contains("moonwalk"), "{e}");
+    assert_eq!(
+        (e.file.as_str(), e.fault.key.as_str()),
+        ("x.toml", "preset")
+    );
+    assert!(e.fault.reason.contains("moonwalk"), "{e}");
     let e = Scenario::parse(&base.replace("1.0", "-2.0"), "x.toml").unwrap_err();
-    assert_eq!(e.key, "duration");
+    assert_eq!(e.fault.key, "duration");
     let e = Scenario::parse(
         &format!("{base}late_commands = {{ fraction = 1.5 }}\n"),
         "x.toml",
     )
     .unwrap_err();
-    assert_eq!(e.key, "late_commands.fraction", "{e}");
+    assert_eq!(e.fault.key, "late_commands.fraction", "{e}");
     let e = Scenario::parse(&format!("{base}speed = 3\n"), "x.toml").unwrap_err();
-    assert!(e.reason.contains("speed"), "{e}");
+    assert!(e.fault.reason.contains("speed"), "{e}");
     let e = Scenario::parse(
         &format!("{base}[[terrain.feature]]\nkind = \"step\"\nat = 1.0\nheight = inf\n"),
         "x.toml",
     )
     .unwrap_err();
-    assert_eq!(e.key, "terrain.feature[0].height", "{e}");
+    assert_eq!(e.fault.key, "terrain.feature[0].height", "{e}");
     let e = Scenario::load(std::path::Path::new("/nonexistent/s.toml")).unwrap_err();
     assert!(
         e.to_string()

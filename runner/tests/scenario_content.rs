@@ -131,7 +131,7 @@ fn controller_overrides_and_set_reach_the_built_controller() {
     assert_eq!(s.duration, 0.5);
     assert_eq!(s.terrain.ground.pitch_deg, 3.0);
     let e = s.set(&Override::parse("duration=-1").unwrap()).unwrap_err();
-    assert_eq!(e.key, "duration");
+    assert_eq!(e.fault.key, "duration");
     assert_eq!(s.duration, 0.5, "a refused set changes nothing");
 }
 
@@ -156,7 +156,7 @@ fn the_seed_redraws_the_noise_and_the_pebbles() {
         "t.toml",
     )
     .unwrap_err();
-    assert_eq!(e.key, "seed", "{e}");
+    assert_eq!(e.fault.key, "seed", "{e}");
 }
 
 #[test]
@@ -209,8 +209,12 @@ fn bad_events_and_overrides_name_file_key_and_reason() {
     ];
     for (extra, key, reason) in cases {
         let e = err(extra);
-        assert_eq!((e.file.as_str(), e.key.as_str()), ("bad.toml", key), "{e}");
-        assert!(e.reason.contains(reason), "{extra}: {e}");
+        assert_eq!(
+            (e.file.as_str(), e.fault.key.as_str()),
+            ("bad.toml", key),
+            "{e}"
+        );
+        assert!(e.fault.reason.contains(reason), "{extra}: {e}");
     }
 }
 
