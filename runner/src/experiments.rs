@@ -211,7 +211,7 @@ impl Experiment {
         } else {
             let mut control = without.clone();
             for o in &control_course {
-                control.set(&o).map_err(|e| {
+                control.set(o).map_err(|e| {
                     ScenarioError::new(
                         source,
                         format!("experiment.control.{}", o.key),
@@ -543,7 +543,7 @@ impl NoiseDraws {
                 None => counts.push((f.what.clone(), 1)),
             }
         }
-        counts.sort_by(|a, b| b.1.cmp(&a.1));
+        counts.sort_by_key(|(_, n)| std::cmp::Reverse(*n));
         counts
     }
 }

@@ -85,7 +85,7 @@ fn owaki_phases_run_and_loaded_legs_wait_in_stance() {
     assert!(
         unloaded
             .iter()
-            .all(|&p| p < 0.01 || p > std::f64::consts::TAU - 0.01),
+            .all(|&p| !(0.01..=std::f64::consts::TAU - 0.01).contains(&p)),
         "{unloaded:?}"
     );
     for l in &mut s.legs {

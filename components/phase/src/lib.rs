@@ -181,14 +181,14 @@ impl PhaseOscillators {
         let omega = p.omega * speed.max(0.0);
         let n = (dt / p.max_substep).ceil().max(1.0) as usize;
         let h = dt / n as f64;
-        for i in 0..4 {
+        for (phase, load_i) in self.phase.iter_mut().zip(load) {
             let n_i = if p.load_feedback {
-                load[i].max(0.0)
+                load_i.max(0.0)
             } else {
                 0.0
             };
             let f = |phi: f64| omega - p.sigma * n_i * phi.cos();
-            let mut phi = self.phase[i];
+            let mut phi = *phase;
             for _ in 0..n {
                 let k1 = f(phi);
                 let k2 = f(phi + 0.5 * h * k1);
@@ -196,7 +196,7 @@ impl PhaseOscillators {
                 let k4 = f(phi + h * k3);
                 phi += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
             }
-            self.phase[i] = phi.rem_euclid(std::f64::consts::TAU);
+            *phase = phi.rem_euclid(std::f64::consts::TAU);
         }
         self.time += dt;
     }
