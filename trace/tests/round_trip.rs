@@ -48,3 +48,51 @@ fn messages_metadata_and_a_cut_file_read_back() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A killed writer never writes the summary, through which metadata used to be read: the metadata record at the
+/// start of the file must still come back, and the missing summary is reported.
+#[test]
+fn a_killed_writers_trace_keeps_its_metadata() {
+    let dir = std::env::temp_dir().join(format!("spinal-trace-killed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("killed.mcap");
+    let meta = TraceMeta {
+        metadata: [
+            ("robot".to_string(), "tekken2".to_string()),
+            ("scenario".to_string(), "short".to_string()),
+        ]
+        .into(),
+        attachments: vec![("scenario.toml".into(), "text/plain".into(), b"x".to_vec())],
+    };
+    let mut w = TraceWriter::create(&path, &meta).unwrap();
+    for k in 0..5_000 {
+        w.write("/a", "test.A", None, k as f64 * 1e-3, &json!({ "x": k }))
+            .unwrap();
+        if k == 2_000 {
+            w.flush().unwrap();
+        }
+    }
+    w.flush().unwrap();
+    // What a SIGKILL leaves: the flushed chunks and no summary (the writer is never finished).
+    std::mem::forget(w);
+    let (trace, truncated) = read_trace(&path).unwrap();
+    assert!(truncated);
+    assert_eq!(trace.topics["/a"].len(), 5_000);
+    assert_eq!(trace.metadata["robot"], "tekken2");
+    assert_eq!(trace.metadata["scenario"], "short");
+    assert!(
+        trace
+            .warnings
+            .iter()
+            .any(|w| w.contains("no readable summary")),
+        "{:?}",
+        trace.warnings
+    );
+    // Cut inside a chunk as well.
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let (partial, truncated) = read_trace(&cut).unwrap();
+    assert!(truncated && partial.metadata["robot"] == "tekken2");
+    std::fs::remove_dir_all(&dir).ok();
+}
