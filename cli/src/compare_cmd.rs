@@ -1,4 +1,7 @@
 //! `spinal compare A.mcap B.mcap`: signal-by-signal comparison. Exit 0 pass, 1 fail, 2 unreadable input.
+//!
+//! A pass needs the comparison complete: a trace that covers less time than the other on a topic (a killed
+//! recorder, a run stopped early), or a channel or signal in one trace only, fails unless `--allow-partial`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,6 +27,11 @@ pub struct CompareArgs {
     /// Signals listed in the text report (the worst first).
     #[arg(long, default_value_t = 10)]
     show: usize,
+    /// Judge only what both traces share: pass although they cover different times on a topic (e.g. real-time
+    /// runs whose ends differ, a trace cut short) or a channel or signal is in one trace only. What was left out
+    /// is still printed. Without it, anything left out fails the comparison.
+    #[arg(long)]
+    allow_partial: bool,
 }
 
 pub fn execute(args: CompareArgs) -> ExitCode {
@@ -35,9 +43,12 @@ pub fn execute(args: CompareArgs) -> ExitCode {
         Ok((trace, truncated)) => {
             if truncated {
                 eprintln!(
-                    "spinal compare: {}: cut short; compared up to its last complete chunk",
+                    "spinal compare: {}: cut short (a killed writer?); read up to its last complete chunk",
                     p.display()
                 );
+            }
+            for w in &trace.warnings {
+                eprintln!("spinal compare: {}: {w}", p.display());
             }
             Ok(trace)
         }
@@ -51,7 +62,7 @@ pub fn execute(args: CompareArgs) -> ExitCode {
         }
     };
     let only = (!args.topics.is_empty()).then_some(args.topics.as_slice());
-    let report = compare(
+    let mut report = compare(
         &a,
         &b,
         Tolerance {
@@ -60,8 +71,17 @@ pub fn execute(args: CompareArgs) -> ExitCode {
         },
         only,
     );
+    if args.allow_partial {
+        report = report.allow_partial();
+    }
     if report.signals.is_empty() {
         eprintln!("spinal compare: the traces share no signal to compare");
+        for line in report.left_out(
+            &args.first.display().to_string(),
+            &args.second.display().to_string(),
+        ) {
+            eprintln!("left out: {line}");
+        }
         return ExitCode::from(2);
     }
     let mut worst: Vec<_> = report.signals.iter().collect();
@@ -84,27 +104,43 @@ pub fn execute(args: CompareArgs) -> ExitCode {
             first
         );
     }
-    for t in &report.only_in_first {
-        println!("only in {}: {t}", args.first.display());
+    let (first, second) = (
+        args.first.display().to_string(),
+        args.second.display().to_string(),
+    );
+    let left_out = report.left_out(&first, &second);
+    for line in &left_out {
+        println!("left out: {line}");
     }
-    for t in &report.only_in_second {
-        println!("only in {}: {t}", args.second.display());
-    }
-    for s in &report.mismatched_signals {
-        println!("in one trace's messages only: {s}");
-    }
+    println!(
+        "compared {:.1}% of {first}'s messages",
+        100.0 * report.compared_share
+    );
+    let partial = if left_out.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " ({} item(s) left out, allowed by --allow-partial)",
+            left_out.len()
+        )
+    };
     match report.first_divergence() {
         Some((signal, t)) => println!(
             "FAIL: first divergence at {t:.6} s on {signal} ({} signals compared)",
             report.signals.len()
         ),
         None if report.pass => println!(
-            "PASS: {} signals within |a − b| ≤ {} + {}·|a|",
+            "PASS: {} signals within |a − b| ≤ {} + {}·|a|{partial}",
             report.signals.len(),
             args.abs_tol,
             args.rel_tol
         ),
-        None => println!("FAIL: the traces' messages differ in their fields"),
+        None => println!(
+            "FAIL: the comparison is incomplete ({} item(s) left out, listed above; --allow-partial judges the \
+             common part alone): {}",
+            left_out.len(),
+            left_out.first().map_or("", String::as_str)
+        ),
     }
     if let Some(path) = &args.json
         && let Err(e) = std::fs::write(

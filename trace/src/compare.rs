@@ -4,6 +4,11 @@
 //! Topics whose messages sit on identical time stamps in both traces are aligned sample by sample (fixed-step
 //! runs); otherwise the second trace is resampled onto the first's stamps by linear interpolation (real-time runs).
 //! A sample is outside the tolerance tube when |a − b| > abs + rel·|a|; strings must match exactly.
+//!
+//! A comparison passes only when it is complete: both traces cover the same times on every compared topic, and
+//! every topic and signal is in both. A trace cut short (a killed recorder, a run that stopped early) or missing a
+//! channel fails, whatever its common part says; [`Report::allow_partial`] judges the common part alone, and the
+//! report still lists what was left out.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -40,11 +45,48 @@ pub struct SignalReport {
     pub first_divergence: Option<f64>,
 }
 
+/// How much of one topic was compared.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TopicCoverage {
+    pub topic: String,
+    pub alignment: Alignment,
+    /// Messages of the first trace on this topic, and how many of them were compared.
+    pub first_messages: usize,
+    pub compared: usize,
+    /// Time spans [from, to] (s) of the first trace's messages that were not compared: those outside the
+    /// second trace's time range on this topic.
+    pub first_not_compared: Vec<(f64, f64)>,
+    /// Messages of the second trace, and the spans of them outside the first trace's time range.
+    pub second_messages: usize,
+    pub second_not_compared: Vec<(f64, f64)>,
+}
+
+impl TopicCoverage {
+    /// Both traces cover the same times on this topic.
+    pub fn complete(&self) -> bool {
+        self.first_not_compared.is_empty() && self.second_not_compared.is_empty()
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Report {
     pub tolerance: Tolerance,
+    /// The verdict: `agrees`, and `complete` unless `allow_partial`.
     pub pass: bool,
+    /// Every compared sample is inside the tube, with at least one signal compared.
+    pub agrees: bool,
+    /// Nothing was left out: same time ranges on every common topic, no topic or signal in one trace only,
+    /// every requested topic found.
+    pub complete: bool,
+    /// The verdict ignores what was left out ([`Report::allow_partial`]).
+    pub allow_partial: bool,
+    /// Share of the first trace's messages (on the requested topics) that were compared.
+    pub compared_share: f64,
     pub signals: Vec<SignalReport>,
+    /// Per common topic, what was compared.
+    pub topics: Vec<TopicCoverage>,
+    /// Requested topics (`only`) that neither trace has.
+    pub not_found: Vec<String>,
     /// Topics present in only one of the traces (not compared).
     pub only_in_first: Vec<String>,
     pub only_in_second: Vec<String>,
@@ -53,6 +95,60 @@ pub struct Report {
 }
 
 impl Report {
+    /// Judges the common part alone: passes when it agrees, whatever was left out (still listed).
+    pub fn allow_partial(mut self) -> Report {
+        self.allow_partial = true;
+        self.pass = self.agrees;
+        self
+    }
+
+    /// What was left out of the comparison, one line per topic or signal with the reason (empty when complete).
+    pub fn left_out(&self, first: &str, second: &str) -> Vec<String> {
+        let spans = |v: &[(f64, f64)]| {
+            v.iter()
+                .map(|(a, b)| format!("{a:.6}–{b:.6} s"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let mut out = Vec::new();
+        for t in &self.only_in_first {
+            out.push(format!("{t}: channel only in {first}"));
+        }
+        for t in &self.only_in_second {
+            out.push(format!("{t}: channel only in {second}"));
+        }
+        for t in &self.not_found {
+            out.push(format!("{t}: channel in neither trace"));
+        }
+        for c in self.topics.iter().filter(|c| !c.complete()) {
+            let mut line = format!(
+                "{}: the traces cover different times; {} of {}'s {} messages compared ({:.1}%)",
+                c.topic,
+                c.compared,
+                first,
+                c.first_messages,
+                100.0 * c.compared as f64 / c.first_messages.max(1) as f64
+            );
+            if !c.first_not_compared.is_empty() {
+                line += &format!(
+                    "; not compared, in {first} only: {}",
+                    spans(&c.first_not_compared)
+                );
+            }
+            if !c.second_not_compared.is_empty() {
+                line += &format!(
+                    "; not compared, in {second} only: {}",
+                    spans(&c.second_not_compared)
+                );
+            }
+            out.push(line);
+        }
+        for s in &self.mismatched_signals {
+            out.push(format!("{s}: signal in one trace's messages only"));
+        }
+        out
+    }
+
     /// The earliest divergence over all signals, with its signal.
     pub fn first_divergence(&self) -> Option<(&str, f64)> {
         self.signals
@@ -157,16 +253,38 @@ fn interpolate(a: &Leaf, b: &Leaf, w: f64) -> Leaf {
     }
 }
 
-/// Compares the topics common to both traces (all of them, or those listed in `only`).
+/// The messages of `msgs` (sorted by time) stamped within [lo, hi].
+fn within<T>(msgs: &[(u64, T)], lo: u64, hi: u64) -> std::ops::Range<usize> {
+    msgs.partition_point(|(t, _)| *t < lo)..msgs.partition_point(|(t, _)| *t <= hi)
+}
+
+/// The spans (s) of `msgs` outside `kept`: before it and after it.
+fn spans_outside<T>(msgs: &[(u64, T)], kept: &std::ops::Range<usize>) -> Vec<(f64, f64)> {
+    let s = |i: usize| msgs[i].0 as f64 * 1e-9;
+    let mut spans = Vec::new();
+    if kept.start > 0 {
+        spans.push((s(0), s(kept.start.min(msgs.len()) - 1)));
+    }
+    if kept.end < msgs.len() {
+        spans.push((s(kept.end.max(kept.start)), s(msgs.len() - 1)));
+    }
+    spans
+}
+
+type Flat = Vec<(u64, BTreeMap<String, Leaf>)>;
+
+/// Compares the topics common to both traces (all of them, or those listed in `only`). `pass` needs the
+/// comparison complete (same time ranges, same topics and signals); [`Report::allow_partial`] relaxes that.
 pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[String]>) -> Report {
     let wanted = |t: &String| only.is_none_or(|list| list.iter().any(|w| w == t));
     let a_topics: BTreeSet<&String> = first.topics.keys().filter(|t| wanted(t)).collect();
     let b_topics: BTreeSet<&String> = second.topics.keys().filter(|t| wanted(t)).collect();
     let mut signals: BTreeMap<String, Accumulator> = BTreeMap::new();
     let mut mismatched = BTreeSet::new();
+    let mut coverage = Vec::new();
     for topic in a_topics.intersection(&b_topics) {
         let (ma, mb) = (&first.topics[*topic], &second.topics[*topic]);
-        let flat = |msgs: &Vec<(u64, Value)>| -> Vec<(u64, BTreeMap<String, Leaf>)> {
+        let flat = |msgs: &Vec<(u64, Value)>| -> Flat {
             msgs.iter()
                 .map(|(t, v)| {
                     let mut m = BTreeMap::new();
@@ -176,27 +294,34 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
                 .collect()
         };
         let (fa, fb) = (flat(ma), flat(mb));
-        let exact = fa.len() == fb.len() && fa.iter().zip(&fb).all(|(x, y)| x.0 == y.0);
+        // Only the overlap of the two time ranges is compared: the first's messages inside the second's range,
+        // the second's inside the first's. The rest is reported, and fails the comparison.
+        let range = |f: &Flat| f.first().zip(f.last()).map(|(x, y)| (x.0, y.0));
+        let (ra, rb) = match (range(&fa), range(&fb)) {
+            (Some((a0, an)), Some((b0, bn))) => (within(&fa, b0, bn), within(&fb, a0, an)),
+            _ => (0..0, 0..0),
+        };
+        let (oa, ob) = (&fa[ra.clone()], &fb[rb.clone()]);
+        // Identical stamps over the overlap (fixed-step runs, one of them perhaps cut short): sample by sample.
+        let exact = oa.len() == ob.len() && oa.iter().zip(ob).all(|(x, y)| x.0 == y.0);
         let alignment = if exact {
             Alignment::ExactTime
         } else {
             Alignment::Resampled
         };
         let mut k = 0;
-        for (t, leaves_a) in &fa {
+        for (i, (t, leaves_a)) in oa.iter().enumerate() {
             let time = *t as f64 * 1e-9;
-            let leaves_b: BTreeMap<String, Leaf> = if exact {
-                fb[k].1.clone()
+            let resampled;
+            let leaves_b: &BTreeMap<String, Leaf> = if exact {
+                &ob[i].1
             } else {
-                // Resample the second trace at this stamp, inside its own time range only.
+                // Linear interpolation of the second trace at this stamp (inside its range by construction).
                 while k + 1 < fb.len() && fb[k + 1].0 <= *t {
                     k += 1;
                 }
-                if fb.is_empty() || *t < fb[0].0 || *t > fb[fb.len() - 1].0 {
-                    continue;
-                }
                 let (t0, l0) = &fb[k];
-                match fb.get(k + 1) {
+                resampled = match fb.get(k + 1) {
                     Some((t1, l1)) if *t1 > *t0 => {
                         let w = (*t - *t0) as f64 / (*t1 - *t0) as f64;
                         l0.iter()
@@ -206,11 +331,9 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
                             .collect()
                     }
                     _ => l0.clone(),
-                }
+                };
+                &resampled
             };
-            if exact {
-                k += 1;
-            }
             for (name, a) in leaves_a {
                 match leaves_b.get(name) {
                     Some(b) => signals
@@ -226,6 +349,15 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
                 mismatched.insert(name.clone());
             }
         }
+        coverage.push(TopicCoverage {
+            topic: topic.to_string(),
+            alignment,
+            first_messages: fa.len(),
+            compared: oa.len(),
+            first_not_compared: spans_outside(&fa, &ra),
+            second_messages: fb.len(),
+            second_not_compared: spans_outside(&fb, &rb),
+        });
     }
     let reports: Vec<SignalReport> = signals
         .into_iter()
@@ -248,21 +380,44 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
             first_divergence: acc.first,
         })
         .collect();
-    let pass = mismatched.is_empty()
-        && !reports.is_empty()
-        && reports.iter().all(|s| s.first_divergence.is_none());
+    let only_in_first: Vec<String> = a_topics
+        .difference(&b_topics)
+        .map(|t| t.to_string())
+        .collect();
+    let only_in_second: Vec<String> = b_topics
+        .difference(&a_topics)
+        .map(|t| t.to_string())
+        .collect();
+    let not_found: Vec<String> = only
+        .unwrap_or_default()
+        .iter()
+        .filter(|t| !first.topics.contains_key(*t) && !second.topics.contains_key(*t))
+        .cloned()
+        .collect();
+    let first_messages: usize = a_topics.iter().map(|t| first.topics[*t].len()).sum();
+    let compared: usize = coverage.iter().map(|c| c.compared).sum();
+    let agrees = !reports.is_empty() && reports.iter().all(|s| s.first_divergence.is_none());
+    let complete = only_in_first.is_empty()
+        && only_in_second.is_empty()
+        && not_found.is_empty()
+        && mismatched.is_empty()
+        && coverage.iter().all(TopicCoverage::complete);
     Report {
         tolerance: tol,
-        pass,
+        pass: agrees && complete,
+        agrees,
+        complete,
+        allow_partial: false,
+        compared_share: if first_messages > 0 {
+            compared as f64 / first_messages as f64
+        } else {
+            0.0
+        },
         signals: reports,
-        only_in_first: a_topics
-            .difference(&b_topics)
-            .map(|t| t.to_string())
-            .collect(),
-        only_in_second: b_topics
-            .difference(&a_topics)
-            .map(|t| t.to_string())
-            .collect(),
+        topics: coverage,
+        not_found,
+        only_in_first,
+        only_in_second,
         mismatched_signals: mismatched.into_iter().collect(),
     }
 }
@@ -336,5 +491,93 @@ mod tests {
         assert!(!r.pass);
         assert_eq!(r.only_in_first, vec!["/a"]);
         assert_eq!(r.only_in_second, vec!["/b"]);
+        assert!(
+            !r.allow_partial().pass,
+            "nothing common fails even when partial is allowed"
+        );
+    }
+
+    fn ms(range: std::ops::RangeInclusive<u64>) -> Vec<(u64, f64)> {
+        range.map(|k| (k * 1_000_000, k as f64)).collect()
+    }
+
+    const EXACT: Tolerance = Tolerance { abs: 0.0, rel: 0.0 };
+
+    #[test]
+    fn a_trace_that_stops_early_fails_and_says_which_times_were_not_compared() {
+        // A fixed-step run and the same run stopped (or its recorder killed) after 5 ms: equal where both exist.
+        let full = trace("/s", &ms(0..=10));
+        let early = trace("/s", &ms(0..=5));
+        let r = compare(&full, &early, EXACT, None);
+        assert!(r.agrees && !r.complete && !r.pass, "{r:?}");
+        let c = &r.topics[0];
+        assert_eq!(
+            c.alignment,
+            Alignment::ExactTime,
+            "identical stamps on the overlap"
+        );
+        assert_eq!((c.first_messages, c.compared), (11, 6));
+        assert_eq!(c.first_not_compared, vec![(0.006, 0.010)]);
+        assert!(c.second_not_compared.is_empty());
+        assert!((r.compared_share - 6.0 / 11.0).abs() < 1e-12);
+        let left = r.left_out("A", "B");
+        assert_eq!(left.len(), 1, "{left:?}");
+        assert!(
+            left[0].starts_with("/s: the traces cover different times; 6 of A's 11 messages")
+                && left[0].contains("in A only: 0.006000–0.010000 s"),
+            "{}",
+            left[0]
+        );
+        // The other way round: the second trace's extra times are named.
+        let r = compare(&early, &full, EXACT, None);
+        assert!(!r.pass && r.topics[0].second_not_compared == vec![(0.006, 0.010)]);
+        assert!(r.left_out("A", "B")[0].contains("in B only: 0.006000–0.010000 s"));
+        // Resampled (different stamps), one trace starting late: the first's early samples are not compared.
+        let late = trace(
+            "/s",
+            &[(2_500_000, 2.5), (7_500_000, 7.5), (10_000_000, 10.0)],
+        );
+        let r = compare(&full, &late, EXACT, None);
+        assert_eq!(r.topics[0].alignment, Alignment::Resampled);
+        assert!(r.agrees && !r.pass);
+        assert_eq!(r.topics[0].first_not_compared, vec![(0.0, 0.002)]);
+        // Asked for explicitly, the common part alone decides, and what was left out is still listed.
+        let r = compare(&full, &early, EXACT, None).allow_partial();
+        assert!(r.pass && r.allow_partial && !r.left_out("A", "B").is_empty());
+        let wrong = trace("/s", &[(0, 0.0), (1_000_000, 1.5)]);
+        assert!(!compare(&full, &wrong, EXACT, None).allow_partial().pass);
+    }
+
+    #[test]
+    fn a_channel_or_signal_in_one_trace_only_fails_unless_partial_is_allowed() {
+        let a = trace("/s", &ms(0..=3));
+        let mut with_commands = a.clone();
+        with_commands
+            .topics
+            .insert("/commands".into(), a.topics["/s"].clone());
+        let r = compare(&with_commands, &a, EXACT, None);
+        assert!(r.agrees && !r.pass);
+        assert_eq!(r.left_out("A", "B"), vec!["/commands: channel only in A"]);
+        assert!((r.compared_share - 0.5).abs() < 1e-12);
+        assert!(r.allow_partial().pass);
+        let r = compare(&a, &with_commands, EXACT, None);
+        assert_eq!(r.left_out("A", "B"), vec!["/commands: channel only in B"]);
+        // A field missing from the second trace's messages.
+        let mut fewer = a.clone();
+        for (_, m) in fewer.topics.get_mut("/s").unwrap() {
+            m.as_object_mut().unwrap().remove("ok");
+        }
+        let r = compare(&a, &fewer, EXACT, None);
+        assert!(!r.pass);
+        assert_eq!(
+            r.left_out("A", "B"),
+            vec!["/s/ok: signal in one trace's messages only"]
+        );
+        // A requested topic that neither trace has.
+        let only = ["/s".to_string(), "/cpg".to_string()];
+        let r = compare(&a, &a, EXACT, Some(&only));
+        assert!(!r.pass);
+        assert_eq!(r.left_out("A", "B"), vec!["/cpg: channel in neither trace"]);
+        assert!(compare(&a, &a, EXACT, Some(&only[..1])).pass);
     }
 }
