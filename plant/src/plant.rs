@@ -88,6 +88,47 @@ impl Default for PlantConfig {
     }
 }
 
+impl PlantConfig {
+    /// Every setting in its range, checked before anything runs; the key is the scenario file's (`plant.noise.gyro`).
+    /// Out of range they do not fail loudly later: a negative σ flips the noise sample's sign, a NaN one makes
+    /// every reading NaN, a negative limit stiffness pushes joints out past their limits, a negative foot-switch
+    /// threshold closes the switch on any contact.
+    pub fn check(&self) -> Result<(), KeyError> {
+        let h = self.internal_step;
+        if !(h > 0.0 && h <= 1e-2) {
+            return Err(KeyError::new(
+                "plant.internal_step",
+                format!("must be in (0, 0.01] s, got {h}"),
+            ));
+        }
+        if self.gravity.iter().any(|g| !g.is_finite()) {
+            return Err(KeyError::new(
+                "plant.gravity",
+                format!("must be finite, got {:?}", self.gravity),
+            ));
+        }
+        let n = &self.noise;
+        for (key, v) in [
+            ("plant.joint_limit_stiffness", self.joint_limit_stiffness),
+            ("plant.joint_limit_damping", self.joint_limit_damping),
+            ("plant.foot_switch_threshold", self.foot_switch_threshold),
+            ("plant.noise.joint_angle", n.joint_angle),
+            ("plant.noise.joint_rate", n.joint_rate),
+            ("plant.noise.gyro", n.gyro),
+            ("plant.noise.inclinometer", n.inclinometer),
+            ("plant.noise.foot_load", n.foot_load),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(KeyError::new(
+                    key,
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Everything that evolves: what a save/restore must carry to resume bit-identically.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlantSnapshot {
@@ -182,6 +223,9 @@ pub enum PlantError {
     Input(#[from] KeyError),
     #[error(transparent)]
     Diverged(#[from] Divergence),
+    /// An `advance` after a divergence: the diverged state is kept for inspection, not stepped on.
+    #[error("{0}; the plant stays stopped there until a snapshot is restored or a state is set")]
+    Stopped(Divergence),
 }
 
 fn check_trunk_force(force: [f64; 3]) -> Result<(), KeyError> {
@@ -217,6 +261,9 @@ pub struct Plant {
     bare_trunk: RigidInertia,
     /// The contact forces plus the push, rebuilt at each evaluation while a push is held.
     pushed: Vec<Force>,
+    /// The divergence that stopped the plant: its state is not stepped on (a NaN would reach the dynamics) until
+    /// `restore` or `set_state` gives it a sound one.
+    diverged: Option<Divergence>,
 }
 
 /// The trunk's attitude on a surface of gradient (∂h/∂x, ∂h/∂y), heading along x, and the surface's unit normal.
@@ -236,19 +283,7 @@ impl Plant {
     /// The robot in its standing pose, toes just touching the terrain under the origin,
     /// the trunk tilted with the ground there.
     pub fn new(robot: Robot, terrain: Terrain, config: PlantConfig) -> Result<Plant, KeyError> {
-        let h = config.internal_step;
-        if !(h > 0.0 && h <= 1e-2) {
-            return Err(KeyError {
-                key: "plant.internal_step".into(),
-                reason: format!("must be in (0, 0.01] s, got {h}"),
-            });
-        }
-        if config.gravity.iter().any(|g| !g.is_finite()) {
-            return Err(KeyError {
-                key: "plant.gravity".into(),
-                reason: "must be finite".into(),
-            });
-        }
+        config.check()?;
         let model = &robot.model;
         let mut state = State::zero(model);
         state.q.clone_from(&robot.standing_pose);
@@ -296,6 +331,7 @@ impl Plant {
             entries: vec![None; n_contacts],
             bare_trunk: model.bodies[model.root_body()].inertia,
             pushed: vec![Force::zeros(); n_bodies],
+            diverged: None,
             gravity: Vector3::from(config.gravity),
             now: PlantSnapshot {
                 time: 0.0,
@@ -351,9 +387,15 @@ impl Plant {
     /// Resumes from a snapshot of the same robot.
     pub fn restore(&mut self, mut snapshot: PlantSnapshot) -> Result<(), KeyError> {
         let n = self.robot.model.joint_count();
-        if snapshot.state.q.len() != n
-            || snapshot.state.qd.len() != n
-            || snapshot.command.len() != n
+        let in_snapshot = |mut e: KeyError| {
+            e.key = format!("plant snapshot: {}", e.key);
+            e
+        };
+        snapshot
+            .state
+            .check(&self.robot.model)
+            .map_err(|e| in_snapshot(e.under("state")))?;
+        if snapshot.command.len() != n
             || snapshot.anchors.len() != self.contacts.len()
             || !(snapshot.entries.is_empty() || snapshot.entries.len() == self.contacts.len())
         {
@@ -362,10 +404,28 @@ impl Plant {
                 reason: format!("is for a different robot than '{}'", self.robot.name),
             });
         }
-        let in_snapshot = |mut e: KeyError| {
-            e.key = format!("plant snapshot: {}", e.key);
-            e
-        };
+        if !snapshot.time.is_finite() {
+            return Err(in_snapshot(KeyError::new(
+                "time",
+                format!("not finite ({})", snapshot.time),
+            )));
+        }
+        if let Some(j) = snapshot.command.iter().position(|c| !c.is_finite()) {
+            return Err(in_snapshot(KeyError::new(
+                format!("command[{j}]"),
+                format!("not finite ({})", snapshot.command[j]),
+            )));
+        }
+        if let Some(k) = snapshot
+            .anchors
+            .iter()
+            .position(|a| a.is_some_and(|a| a.iter().any(|v| !v.is_finite())))
+        {
+            return Err(in_snapshot(KeyError::new(
+                format!("anchors[{k}]"),
+                "not finite",
+            )));
+        }
         check_trunk_force(snapshot.trunk_force).map_err(in_snapshot)?;
         for load in &snapshot.trunk_loads {
             load.check().map_err(in_snapshot)?;
@@ -375,23 +435,23 @@ impl Plant {
         self.anchors.clone_from(&snapshot.anchors);
         self.entries.clone_from(&snapshot.entries);
         self.now = snapshot;
+        // A hand-made snapshot's commands get the limits held commands always have (a no-op for a saved one).
+        self.limit_command();
         if reload {
             self.fit_trunk_loads();
         }
+        self.diverged = None;
         self.sense_contacts();
         Ok(())
     }
 
     /// Sets the joint state directly (for tests and initial conditions); contacts restart.
     pub fn set_state(&mut self, state: State) -> Result<(), KeyError> {
-        let n = self.robot.model.joint_count();
-        if state.q.len() != n || state.qd.len() != n {
-            return Err(KeyError {
-                key: "state".into(),
-                reason: format!("needs {n} joint positions and rates"),
-            });
-        }
+        state
+            .check(&self.robot.model)
+            .map_err(|e| e.under("state"))?;
         self.now.state = state;
+        self.diverged = None;
         self.anchors.iter_mut().for_each(|a| *a = None);
         self.entries.iter_mut().for_each(|e| *e = None);
         self.sense_contacts();
@@ -505,12 +565,18 @@ impl Plant {
             }
             .into());
         }
+        if let Some(d) = &self.diverged {
+            return Err(PlantError::Stopped(d.clone()));
+        }
         let n = spinal_msgs::elapsed::steps_to_cover(duration, self.config.internal_step).max(1)
             as usize;
         let h = duration / n as f64;
         let start = self.now.time;
         for k in 0..n {
-            self.substep(h)?;
+            if let Err(d) = self.substep(h) {
+                self.diverged = Some(d.clone());
+                return Err(d.into());
+            }
             // Time from the count, not a running sum, so long runs stay on the grid.
             self.now.time = start + duration * (k + 1) as f64 / n as f64;
         }
@@ -522,16 +588,16 @@ impl Plant {
         match self.config.integrator {
             Integrator::ImplicitDamping => {
                 self.actuate();
-                self.accelerate();
+                self.accelerate()?;
                 self.damp_implicitly(h);
                 self.integrate_semi_implicit(h);
             }
             Integrator::SemiImplicitEuler => {
                 self.actuate();
-                self.accelerate();
+                self.accelerate()?;
                 self.integrate_semi_implicit(h);
             }
-            Integrator::Rk4 => self.integrate_rk4(h),
+            Integrator::Rk4 => self.integrate_rk4(h)?,
         }
         self.sense_contacts();
         self.check_divergence()
@@ -559,7 +625,7 @@ impl Plant {
         }
     }
 
-    fn accelerate(&mut self) {
+    fn accelerate(&mut self) -> Result<(), Divergence> {
         // The push joins the contact forces here, where it is used, so it acts from the first internal step after
         // it is held.
         let external = if self.now.trunk_force == [0.0; 3] {
@@ -573,14 +639,22 @@ impl Plant {
             self.pushed[trunk] += spatial(com.cross(&f_body), f_body);
             &self.pushed
         };
-        self.aba.forward(
-            &self.robot.model,
-            &self.kin,
-            &self.tau,
-            external,
-            &self.gravity,
-            &mut self.acc,
-        );
+        self.aba
+            .try_forward(
+                &self.robot.model,
+                &self.kin,
+                &self.tau,
+                external,
+                &self.gravity,
+                &mut self.acc,
+            )
+            .map_err(|singular| Divergence {
+                time: self.now.time,
+                body: self.robot.model.bodies[singular.body].name.clone(),
+                quantity: "articulated inertia (smallest diagonal entry)".into(),
+                value: singular.smallest_diagonal,
+                reason: "not positive definite: no acceleration solves the dynamics".into(),
+            })
     }
 
     /// The explicit acceleration becomes the one that takes every damper at the end of the step.
@@ -627,21 +701,21 @@ impl Plant {
         }
     }
 
-    fn integrate_rk4(&mut self, h: f64) {
+    fn integrate_rk4(&mut self, h: f64) -> Result<(), Divergence> {
         let start = self.now.state.clone();
         let floating = self.robot.model.is_floating();
-        let rates = |plant: &mut Plant, state: &State| -> Derivative {
+        let rates = |plant: &mut Plant, state: &State| -> Result<Derivative, Divergence> {
             plant.now.state = state.clone();
             plant.kin.update(&plant.robot.model, &plant.now.state);
             plant.contact_forces(false);
             plant.actuate();
-            plant.accelerate();
-            Derivative::of(state, &plant.acc, floating)
+            plant.accelerate()?;
+            Ok(Derivative::of(state, &plant.acc, floating))
         };
-        let k1 = rates(self, &start);
-        let k2 = rates(self, &k1.apply(&start, h / 2.0));
-        let k3 = rates(self, &k2.apply(&start, h / 2.0));
-        let k4 = rates(self, &k3.apply(&start, h));
+        let k1 = rates(self, &start)?;
+        let k2 = rates(self, &k1.apply(&start, h / 2.0))?;
+        let k3 = rates(self, &k2.apply(&start, h / 2.0))?;
+        let k4 = rates(self, &k3.apply(&start, h))?;
         let sum = Derivative::weighted(&[
             (&k1, 1.0 / 6.0),
             (&k2, 1.0 / 3.0),
@@ -649,6 +723,7 @@ impl Plant {
             (&k4, 1.0 / 6.0),
         ]);
         self.now.state = sum.apply(&start, h);
+        Ok(())
     }
 
     /// Kinematics and contact springs of the current state; the contact anchors move on.

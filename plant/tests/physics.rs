@@ -773,3 +773,148 @@ fn a_robot_is_set_down_along_a_tilted_ground() {
         }
     }
 }
+
+/// A state the dynamics cannot step is refused where it comes in, naming the field: a NaN let in used to surface
+/// a step later as a panic in the articulated inertia's Cholesky factorization.
+#[test]
+fn a_state_or_snapshot_that_is_not_finite_is_refused_naming_its_field() {
+    let mut plant = floating_tekken2();
+    let n = plant.robot().model.joint_count();
+    let good = plant.state().clone();
+
+    let mut s = good.clone();
+    s.q[3] = f64::NAN;
+    let e = plant.set_state(s).unwrap_err();
+    assert_eq!(e.to_string(), "state.q[3]: not finite (NaN)");
+    let mut s = good.clone();
+    s.qd.truncate(n - 4);
+    let e = plant.set_state(s).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        format!("state.qd: {} values for a robot with {n} joints", n - 4)
+    );
+    let mut s = good.clone();
+    s.twist[4] = f64::INFINITY;
+    assert_eq!(plant.set_state(s).unwrap_err().key, "state.twist[4]");
+    let mut s = good.clone();
+    s.orientation =
+        nalgebra::UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(1.0, 0.1, 0.0, 0.0));
+    let e = plant.set_state(s).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("state.orientation: must be a unit quaternion"),
+        "{e}"
+    );
+    assert_eq!(plant.state(), &good, "a refused state changes nothing");
+
+    let saved = plant.snapshot();
+    let mut bad = saved.clone();
+    bad.state.q[3] = f64::NAN;
+    let e = plant.restore(bad).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "plant snapshot: state.q[3]: not finite (NaN)"
+    );
+    let mut bad = saved.clone();
+    bad.command[0] = f64::NAN;
+    assert_eq!(
+        plant.restore(bad).unwrap_err().key,
+        "plant snapshot: command[0]"
+    );
+    let mut bad = saved.clone();
+    bad.time = f64::NAN;
+    assert_eq!(plant.restore(bad).unwrap_err().key, "plant snapshot: time");
+    // A snapshot's commands get the same limit to each motor's effort as held ones.
+    let j = (0..n)
+        .find(|&j| plant.robot().model.joint(j).actuated)
+        .unwrap();
+    let effort = plant.robot().model.joint(j).effort;
+    let mut strong = saved;
+    strong.command[j] = 10.0 * effort;
+    plant.restore(strong).unwrap();
+    assert_eq!(plant.snapshot().command[j], effort);
+}
+
+/// After a divergence the plant is not stepped on from the diverged state (whose NaN would reach the dynamics)
+/// until it gets a sound one.
+#[test]
+fn a_diverged_plant_refuses_to_advance_until_it_gets_a_sound_state() {
+    let mut plant = floating_tekken2();
+    let start = plant.state().clone();
+    let mut s = start.clone();
+    s.twist[5] = -1e200;
+    plant.set_state(s).unwrap();
+    let PlantError::Diverged(first) = plant.advance(0.01).unwrap_err() else {
+        panic!("expected a divergence")
+    };
+    let diverged = plant.state().clone();
+    // Diverged to NaN: stepping on from here is what hit the articulated inertia's Cholesky `expect`.
+    assert!(first.value.is_nan(), "{first}");
+    let again = plant.advance(0.01).unwrap_err();
+    let PlantError::Stopped(same) = &again else {
+        panic!("{again}")
+    };
+    assert_eq!(same.to_string(), first.to_string());
+    assert!(
+        again.to_string().ends_with(
+            "the plant stays stopped there until a snapshot is restored or a state is set"
+        ),
+        "{again}"
+    );
+    assert_eq!(
+        plant.time(),
+        first.time,
+        "a refused advance changes nothing"
+    );
+    assert_eq!(format!("{:?}", plant.state()), format!("{diverged:?}"));
+    plant.set_state(start).unwrap();
+    plant.advance(0.01).unwrap();
+}
+
+/// Every plant setting is checked when the plant is built: out of range they did not fail, they misbehaved (a
+/// negative σ flipped the noise sample's sign, NaN made every reading NaN, a negative limit stiffness pushed
+/// joints out, a negative threshold closed the foot switch on any contact).
+#[test]
+fn plant_settings_out_of_range_are_refused_naming_their_key() {
+    let build = |config: PlantConfig| {
+        Plant::new(
+            Robot::builtin("tekken2").unwrap(),
+            Terrain::default(),
+            config,
+        )
+        .map(|_| ())
+        .unwrap_err()
+        .to_string()
+    };
+    let mut c = PlantConfig::default();
+    c.noise.gyro = -0.01;
+    assert_eq!(
+        build(c),
+        "plant.noise.gyro: must be finite and ≥ 0, got -0.01"
+    );
+    let mut c = PlantConfig::default();
+    c.noise.foot_load = f64::NAN;
+    assert_eq!(
+        build(c),
+        "plant.noise.foot_load: must be finite and ≥ 0, got NaN"
+    );
+    let c = PlantConfig {
+        joint_limit_stiffness: -50.0,
+        ..PlantConfig::default()
+    };
+    assert!(build(c).starts_with("plant.joint_limit_stiffness: "));
+    let c = PlantConfig {
+        foot_switch_threshold: -0.2,
+        ..PlantConfig::default()
+    };
+    assert!(build(c).starts_with("plant.foot_switch_threshold: "));
+    let c = PlantConfig {
+        gravity: [0.0, 0.0, f64::INFINITY],
+        ..PlantConfig::default()
+    };
+    assert_eq!(
+        build(c),
+        "plant.gravity: must be finite, got [0.0, 0.0, inf]"
+    );
+    PlantConfig::default().check().unwrap();
+}

@@ -154,6 +154,7 @@ impl Scenario {
             late.check()
                 .map_err(|e| self.here(e.under("late_commands")))?;
         }
+        self.plant_config().check().map_err(|e| self.here(e))?;
         build_terrain(&self.terrain(), &self.source)?;
         let mut params = self.controller_params()?;
         for (i, event) in self.events.iter().enumerate() {

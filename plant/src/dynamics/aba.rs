@@ -46,7 +46,9 @@ impl ArticulatedBodies {
     }
 
     /// Forward dynamics: accelerations from joint forces `tau` (model joint order), external forces on each body
-    /// (`external[i]` in body `i` coordinates about its origin; empty slice for none) and world gravity.
+    /// (`external[i]` in body `i` coordinates about its origin; empty slice for none) and world gravity. A
+    /// singular articulated inertia (a state or force that is not finite) leaves NaN accelerations, which the
+    /// caller's own checks meet; [`ArticulatedBodies::try_forward`] says which body.
     pub fn forward(
         &mut self,
         model: &Model,
@@ -56,6 +58,26 @@ impl ArticulatedBodies {
         gravity: &Vector3<f64>,
         out: &mut Acceleration,
     ) {
+        if self
+            .try_forward(model, kin, tau, external, gravity, out)
+            .is_err()
+        {
+            out.base = Motion::repeat(f64::NAN);
+            out.qdd.iter_mut().for_each(|a| *a = f64::NAN);
+        }
+    }
+
+    /// [`ArticulatedBodies::forward`], or the body whose articulated inertia is not positive definite (then `out`
+    /// is not a solution).
+    pub fn try_forward(
+        &mut self,
+        model: &Model,
+        kin: &Kinematics,
+        tau: &[f64],
+        external: &[Force],
+        gravity: &Vector3<f64>,
+        out: &mut Acceleration,
+    ) -> Result<(), SingularInertia> {
         let n = model.bodies.len();
         for i in 0..n {
             let inertia = &self.rigid[i];
@@ -98,9 +120,14 @@ impl ArticulatedBodies {
             let body = &model.bodies[i];
             match body.parent {
                 None if body.joint.is_none() => {
-                    let chol = self.inertia[i].cholesky().expect(
-                        "a free base with mass has a positive-definite articulated inertia",
-                    );
+                    // A free base with mass has a positive-definite articulated inertia; a NaN or infinite
+                    // state does not.
+                    let Some(chol) = self.inertia[i].cholesky() else {
+                        return Err(SingularInertia {
+                            body: i,
+                            smallest_diagonal: self.inertia[i].diagonal().min(),
+                        });
+                    };
                     self.acc[i] = -chol.solve(&self.bias_force[i]);
                     out.base = self.acc[i];
                 }
@@ -115,5 +142,15 @@ impl ArticulatedBodies {
                 }
             }
         }
+        Ok(())
     }
+}
+
+/// The articulated inertia of a free base that is not positive definite, so no acceleration solves the dynamics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingularInertia {
+    /// Index of the body in [`Model::bodies`].
+    pub body: usize,
+    /// The inertia's smallest diagonal entry (NaN for a state that is not finite).
+    pub smallest_diagonal: f64,
 }

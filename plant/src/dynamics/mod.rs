@@ -9,13 +9,14 @@ mod crba;
 mod damping;
 mod kinematics;
 
-pub use aba::{Acceleration, ArticulatedBodies};
+pub use aba::{Acceleration, ArticulatedBodies, SingularInertia};
 pub use crba::{bias_forces, column_of_joint, forward_dynamics_crba, mass_matrix};
 pub use damping::ImplicitDamping;
 pub use kinematics::{Kinematics, Pose};
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+use crate::error::KeyError;
 use crate::model::{JointKind, Model};
 use crate::spatial::{Motion, Transform, axis_angle, spatial};
 
@@ -44,7 +45,50 @@ impl State {
             qd: vec![0.0; model.joint_count()],
         }
     }
+
+    /// Whether the dynamics can step from this state: `model`'s count of joint positions and rates, every value
+    /// finite and the orientation a unit quaternion (within [`UNIT_QUATERNION_TOLERANCE`]). A NaN that got in
+    /// would only show a step later, as a singular articulated inertia. The key names the field (`q[3]`).
+    pub fn check(&self, model: &Model) -> Result<(), KeyError> {
+        let n = model.joint_count();
+        for (key, values) in [("q", &self.q), ("qd", &self.qd)] {
+            if values.len() != n {
+                return Err(KeyError::new(
+                    key,
+                    format!("{} values for a robot with {n} joints", values.len()),
+                ));
+            }
+        }
+        let base: [(&str, &[f64]); 3] = [
+            ("position", self.position.as_slice()),
+            ("orientation", self.orientation.coords.as_slice()),
+            ("twist", self.twist.as_slice()),
+        ];
+        for (key, values) in base
+            .into_iter()
+            .chain([("q", &self.q[..]), ("qd", &self.qd[..])])
+        {
+            if let Some(k) = values.iter().position(|v| !v.is_finite()) {
+                return Err(KeyError::new(
+                    format!("{key}[{k}]"),
+                    format!("not finite ({})", values[k]),
+                ));
+            }
+        }
+        let norm = self.orientation.coords.norm();
+        if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+            return Err(KeyError::new(
+                "orientation",
+                format!("must be a unit quaternion, its norm is {norm}"),
+            ));
+        }
+        Ok(())
+    }
 }
+
+/// How far a state's orientation quaternion may be from unit length: far above the rounding a long run's
+/// integration accumulates (≈ 1e-16 per step), far below a hand-written or corrupted quaternion.
+pub const UNIT_QUATERNION_TOLERANCE: f64 = 1e-6;
 
 /// The motion subspace of a single-DoF joint, in the child's coordinates.
 pub fn motion_subspace(kind: JointKind, axis: &Vector3<f64>) -> Motion {

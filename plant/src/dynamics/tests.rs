@@ -194,3 +194,38 @@ fn a_free_body_falls_with_gravity_and_spins_by_euler() {
         assert_close(out.base[3 + k], g_body[k], 1e-12, "v̇");
     }
 }
+
+/// A state that is not finite gives a singular articulated inertia: reported with its body, or NaN accelerations
+/// from `forward`, never a panic.
+#[test]
+fn a_state_that_is_not_finite_names_the_singular_body_instead_of_panicking() {
+    let link = |name: &str| {
+        format!(
+            r#"<link name="{name}"><inertial><mass value="2"/><inertia ixx="0.1" iyy="0.2" izz="0.3" ixy="0" ixz="0" iyz="0"/></inertial></link>"#
+        )
+    };
+    let urdf = format!(
+        r#"<robot name="b">{}{}<joint name="hinge" type="revolute"><parent link="trunk"/><child link="leg"/><origin xyz="0.1 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint></robot>"#,
+        link("trunk"),
+        link("leg")
+    );
+    let model = Model::from_urdf(&urdf, "b.urdf", Base::Floating).unwrap();
+    let mut state = State::zero(&model);
+    state.q[0] = f64::NAN;
+    let e = state.check(&model).unwrap_err();
+    assert_eq!(e.to_string(), "q[0]: not finite (NaN)");
+    let mut kin = Kinematics::new(&model);
+    kin.update(&model, &state);
+    let mut aba = ArticulatedBodies::new(&model);
+    let mut out = Acceleration {
+        base: Motion::zeros(),
+        qdd: vec![0.0],
+    };
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let singular = aba
+        .try_forward(&model, &kin, &[0.0], &[], &g, &mut out)
+        .unwrap_err();
+    assert_eq!(model.bodies[singular.body].name, "trunk");
+    aba.forward(&model, &kin, &[0.0], &[], &g, &mut out);
+    assert!(out.base.iter().chain(&out.qdd).all(|a| a.is_nan()));
+}
