@@ -131,7 +131,8 @@ struct Pebble {
     radius: f64,
 }
 
-/// A uniform grid over a rectangle, for finding the pebbles or tiles near a point.
+/// A uniform grid over a rectangle, for finding the pebbles or tiles near a point: each item is filed under the
+/// cell of its centre.
 #[derive(Clone, Debug, PartialEq)]
 struct Buckets {
     x0: f64,
@@ -139,11 +140,13 @@ struct Buckets {
     cell: f64,
     nx: usize,
     ny: usize,
+    /// How far an item reaches from its centre along x or y: the largest pebble's radius, a tile's half side.
+    extent: f64,
     items: Vec<Vec<u32>>,
 }
 
 impl Buckets {
-    fn new(x: [f64; 2], y: [f64; 2], cell: f64) -> Buckets {
+    fn new(x: [f64; 2], y: [f64; 2], cell: f64, extent: f64) -> Buckets {
         let nx = (((x[1] - x[0]) / cell).ceil() as usize).max(1);
         let ny = (((y[1] - y[0]) / cell).ceil() as usize).max(1);
         Buckets {
@@ -152,6 +155,7 @@ impl Buckets {
             cell,
             nx,
             ny,
+            extent,
             items: vec![Vec::new(); nx * ny],
         }
     }
@@ -170,20 +174,23 @@ impl Buckets {
         }
     }
 
-    /// Items in the 3×3 cells around a point.
-    fn near(&self, x: f64, y: f64) -> impl Iterator<Item = u32> + '_ {
+    /// Every item that may touch a sphere of `radius` centred over (x, y): those whose centre is within
+    /// `radius` + `extent` along x and y, filed in the ⌈reach / cell⌉ rings of cells around the sphere's (a fixed
+    /// 3×3 reached one cell only, and a sphere wider than the pebbles missed the far ones until one appeared in a
+    /// single step, deep).
+    fn near(&self, x: f64, y: f64, radius: f64) -> impl Iterator<Item = u32> + '_ {
+        let reach = radius + self.extent;
+        let rings = ((reach / self.cell).ceil() as i64).max(1);
         let (ci, cj) = self.cell_of(x, y);
-        (cj - 1..=cj + 1)
-            .flat_map(move |j| (ci - 1..=ci + 1).map(move |i| (i, j)))
-            .flat_map(move |(i, j)| {
-                let inside = i >= 0 && j >= 0 && (i as usize) < self.nx && (j as usize) < self.ny;
-                let slot: &[u32] = if inside {
-                    &self.items[j as usize * self.nx + i as usize]
-                } else {
-                    &[]
-                };
-                slot.iter().copied()
-            })
+        // Only the cells of the grid: a sphere far outside gets an empty range, however large its reach.
+        let span = |c: i64, n: usize| {
+            let lo = c.saturating_sub(rings).max(0);
+            let hi = c.saturating_add(rings).min(n as i64 - 1);
+            lo..hi + 1
+        };
+        let (is, js) = (span(ci, self.nx), span(cj, self.ny));
+        js.flat_map(move |j| is.clone().map(move |i| (i as usize, j as usize)))
+            .flat_map(move |(i, j)| self.items[j * self.nx + i].iter().copied())
     }
 }
 
@@ -229,6 +236,13 @@ impl Material {
 
 impl Ground {
     fn check(&self) -> Result<(), KeyError> {
+        // A NaN height would only show as a "trunk position: not finite" divergence one step in.
+        if !self.height.is_finite() {
+            return Err(KeyError::new(
+                "ground.height",
+                format!("must be finite, got {}", self.height),
+            ));
+        }
         for (key, v) in [
             ("ground.pitch_deg", self.pitch_deg),
             ("ground.roll_deg", self.roll_deg),
@@ -367,23 +381,67 @@ impl Feature {
                 cols,
                 heights,
             } => {
-                if *rows < 2 || *cols < 2 || heights.len() != rows * cols {
+                for (field, n) in [("rows", *rows), ("cols", *cols)] {
+                    if !(2..=MAX_HEIGHTFIELD_SIDE).contains(&n) {
+                        return Err(KeyError::new(
+                            key(field),
+                            format!("must be in [2, {MAX_HEIGHTFIELD_SIDE}], got {n}"),
+                        ));
+                    }
+                }
+                // Both sides are capped, so the product cannot overflow; checked all the same.
+                let count = rows.checked_mul(*cols);
+                if count != Some(heights.len()) {
                     return Err(KeyError::new(
                         key("heights"),
                         format!(
-                            "need rows, cols ≥ 2 and rows × cols = {} heights, got {}",
-                            rows * cols,
+                            "need rows × cols = {rows} × {cols} = {} values, got {}",
+                            count.map_or("too many".to_string(), |c| c.to_string()),
                             heights.len()
                         ),
                     ));
                 }
-                if !(*spacing > 0.0)
-                    || origin.iter().any(|o| !o.is_finite())
-                    || heights.iter().any(|h| !h.is_finite())
-                {
+                if !(*spacing > 0.0 && spacing.is_finite()) {
                     return Err(KeyError::new(
                         key("spacing"),
-                        "spacing must be > 0 and all values finite",
+                        format!("must be > 0 and finite, got {spacing}"),
+                    ));
+                }
+                if origin.iter().any(|o| !o.is_finite()) {
+                    return Err(KeyError::new(
+                        key("origin"),
+                        format!("must be finite, got {origin:?}"),
+                    ));
+                }
+                if let Some(k) = heights.iter().position(|h| !h.is_finite()) {
+                    return Err(KeyError::new(
+                        key("heights"),
+                        format!(
+                            "must be finite, got {} at row {}, col {}",
+                            heights[k],
+                            k / cols,
+                            k % cols
+                        ),
+                    ));
+                }
+                // The field is added to the surface inside its grid only: a border height other than 0 is a
+                // vertical cliff, and the smooth surface has no side faces to meet a foot crossing it.
+                let border = (0..heights.len()).find(|&k| {
+                    let (r, c) = (k / cols, k % cols);
+                    (r == 0 || r == rows - 1 || c == 0 || c == cols - 1) && heights[k] != 0.0
+                });
+                if let Some(k) = border {
+                    let h = heights[k];
+                    return Err(KeyError::new(
+                        key("heights"),
+                        format!(
+                            "the border (first and last row and column) must be 0, got {h} at row {}, col {}: the \
+                             field is added to the surface and has no side faces: a foot crossing this border \
+                             would find itself {:.3} m deep",
+                            k / cols,
+                            k % cols,
+                            h.abs()
+                        ),
                     ));
                 }
             }
@@ -391,6 +449,10 @@ impl Feature {
         Ok(())
     }
 }
+
+/// The most rows or columns a heightfield may have: a 10 000 m² region (the pebbles' and tiles' cap) at 0.1 m
+/// spacing, and far below where `rows × cols` could overflow.
+pub const MAX_HEIGHTFIELD_SIDE: usize = 10_000;
 
 impl Default for Terrain {
     fn default() -> Self {
@@ -450,7 +512,7 @@ impl Terrain {
             } => {
                 let mut rng = ChaCha8Rng::seed_from_u64(*seed);
                 let count = (density * (x[1] - x[0]) * (y[1] - y[0])).round() as usize;
-                let mut buckets = Buckets::new(*x, *y, *max_size);
+                let mut buckets = Buckets::new(*x, *y, *max_size, max_size / 2.0);
                 for _ in 0..count {
                     let (px, py) = (rng.random_range(x[0]..x[1]), rng.random_range(y[0]..y[1]));
                     let radius = 0.5 * rng.random_range(*min_size..=*max_size);
@@ -471,7 +533,7 @@ impl Terrain {
                 seed,
             } => {
                 let mut rng = ChaCha8Rng::seed_from_u64(*seed);
-                let mut buckets = Buckets::new(*x, *y, *cell);
+                let mut buckets = Buckets::new(*x, *y, *cell, cell / 2.0);
                 let first = self.tiles.len();
                 for j in 0..buckets.ny {
                     for i in 0..buckets.nx {
@@ -674,7 +736,7 @@ impl Terrain {
         // was pushed up by the ground in one step and back by the face in the next, with the face absent every
         // other step, and it worked its way 10 mm into the face until its centre was inside.
         let mut solid: Option<(Touch, Face)> = None;
-        for s in self.nearby_solids(center) {
+        for s in self.nearby_solids(center, radius) {
             let (t, face) = sphere_vs_box(center, radius, s, entry);
             if t.depth > 0.0 && solid.is_none_or(|(b, _)| t.depth > b.depth) {
                 solid = Some((t, face));
@@ -686,7 +748,7 @@ impl Terrain {
             None => offer(ground),
         }
         for b in &self.pebble_buckets {
-            for id in b.near(center.x, center.y) {
+            for id in b.near(center.x, center.y, radius) {
                 let p = &self.pebbles[id as usize];
                 let d = center - p.center;
                 let dist = d.norm();
@@ -743,9 +805,10 @@ impl Terrain {
     fn nearby_solids<'a>(
         &'a self,
         center: &'a Vector3<f64>,
+        radius: f64,
     ) -> impl Iterator<Item = &'a Solid> + 'a {
         let tiles = self.tile_buckets.iter().flat_map(move |(first, b)| {
-            b.near(center.x, center.y)
+            b.near(center.x, center.y, radius)
                 .map(move |id| &self.tiles[first + id as usize])
         });
         self.boxes.iter().chain(tiles)
@@ -1127,16 +1190,17 @@ mod tests {
             Feature::Heightfield {
                 origin: [10.0, 0.0],
                 spacing: 1.0,
-                rows: 2,
-                cols: 2,
-                heights: vec![0.0, 1.0, 0.0, 1.0],
+                rows: 3,
+                cols: 3,
+                heights: vec![0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
             },
         ]);
         assert!((t.surface(1.5, 0.0).0 - 0.5).abs() < 1e-12);
         assert!((t.surface(3.0, 0.0).0 - 1.0).abs() < 1e-12);
         assert!((t.surface(5.0, 0.0).0 - 1.02).abs() < 1e-12);
-        let (h, g) = t.surface(10.25, 0.5);
-        assert!((h - 1.25).abs() < 1e-12 && (g[0] - 1.0).abs() < 1e-12);
+        let (h, g) = t.surface(10.5, 0.5);
+        assert!((h - 1.25).abs() < 1e-12 && (g[0] - 0.5).abs() < 1e-12);
+        assert!((t.surface(11.0, 1.0).0 - 2.0).abs() < 1e-12, "the peak");
         let roll = Terrain::new(TerrainSpec {
             ground: Ground {
                 roll_deg: 10.0,
@@ -1206,5 +1270,128 @@ mod tests {
         let mut spec = TerrainSpec::default();
         spec.material.stiffness = f64::NAN;
         assert_eq!(Terrain::new(spec).unwrap_err().key, "material.stiffness");
+    }
+
+    fn refused(features: Vec<Feature>) -> KeyError {
+        Terrain::new(TerrainSpec {
+            features,
+            ..Default::default()
+        })
+        .unwrap_err()
+    }
+
+    fn field(rows: usize, cols: usize, heights: Vec<f64>) -> Feature {
+        Feature::Heightfield {
+            origin: [0.0, -1.0],
+            spacing: 1.0,
+            rows,
+            cols,
+            heights,
+        }
+    }
+
+    /// A heightfield is added to the surface inside its grid only, so a border height other than 0 is a cliff the
+    /// smooth-surface contact cannot meet (E17's outer rows of ±0.105 m put a toe 8 cm deep).
+    #[test]
+    fn a_heightfield_whose_border_is_not_zero_is_refused() {
+        let e = refused(vec![field(
+            3,
+            3,
+            vec![0.0, 0.105, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0],
+        )]);
+        assert_eq!(e.key, "terrain.feature[0].heights");
+        assert!(e.reason.contains("got 0.105 at row 0, col 1"), "{e}");
+        assert!(e.reason.contains("would find itself 0.105 m deep"), "{e}");
+        let e = refused(vec![field(
+            3,
+            3,
+            vec![0.0, 0.0, 0.0, 0.0, 0.3, -0.02, 0.0, 0.0, 0.0],
+        )]);
+        assert!(e.reason.contains("got -0.02 at row 1, col 2"), "{e}");
+        Terrain::new(TerrainSpec {
+            features: vec![field(
+                3,
+                3,
+                vec![0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0],
+            )],
+            ..Default::default()
+        })
+        .unwrap();
+    }
+
+    /// Each fault of a heightfield under its own key, and a grid whose size overflows refused, not wrapped (it
+    /// passed with no heights in a release build and panicked on the first lookup).
+    #[test]
+    fn heightfield_faults_name_their_own_key() {
+        let key = |f: Feature| refused(vec![f]).key;
+        assert_eq!(key(field(1, 3, vec![0.0; 3])), "terrain.feature[0].rows");
+        assert_eq!(
+            key(field(1 << 32, 1 << 32, vec![])),
+            "terrain.feature[0].rows"
+        );
+        let e = refused(vec![field(3, 3, vec![0.0; 8])]);
+        assert_eq!(e.key, "terrain.feature[0].heights");
+        assert!(e.reason.contains("3 × 3 = 9 values, got 8"), "{e}");
+        let mut nan = vec![0.0; 9];
+        nan[4] = f64::NAN;
+        let e = refused(vec![field(3, 3, nan)]);
+        assert_eq!(e.key, "terrain.feature[0].heights");
+        assert!(e.reason.contains("NaN at row 1, col 1"), "{e}");
+        let mut f = field(3, 3, vec![0.0; 9]);
+        if let Feature::Heightfield { origin, .. } = &mut f {
+            origin[1] = f64::INFINITY;
+        }
+        assert_eq!(key(f), "terrain.feature[0].origin");
+        let mut f = field(3, 3, vec![0.0; 9]);
+        if let Feature::Heightfield { spacing, .. } = &mut f {
+            *spacing = 0.0;
+        }
+        assert_eq!(key(f), "terrain.feature[0].spacing");
+        let mut spec = TerrainSpec::default();
+        spec.ground.height = f64::NAN;
+        let e = Terrain::new(spec).unwrap_err();
+        assert_eq!(e.to_string(), "ground.height: must be finite, got NaN");
+    }
+
+    /// A sphere wider than the pebbles reaches past the next cell of the pebble grid (cell = the largest
+    /// diameter): a pebble at the far edge of that cell touches it and must be found.
+    #[test]
+    fn a_sphere_wider_than_the_pebbles_finds_one_beyond_the_next_cell() {
+        let mut t = terrain(vec![Feature::Pebbles {
+            x: [0.0, 0.1],
+            y: [0.0, 0.01],
+            density: 0.0,
+            min_size: 0.01,
+            max_size: 0.01,
+            seed: 0,
+        }]);
+        // One pebble of radius 5 mm at x = 20.1 mm (cell 2), a 20 mm sphere over x = 9.9 mm (cell 0), just clear of
+        // the ground: 22.5 mm apart, 25 mm of radii.
+        t.pebbles.push(Pebble {
+            center: Vector3::new(0.0201, 0.005, 0.0),
+            radius: 0.005,
+        });
+        t.pebble_buckets[0].insert(0.0201, 0.005, 0);
+        let center = Vector3::new(0.0099, 0.005, 0.0201);
+        let d = (center - t.pebbles[0].center).norm();
+        assert!(d < 0.025);
+        let touch = t.touch(&center, 0.02).expect("the pebble touches");
+        assert!((touch.depth - (0.025 - d)).abs() < 1e-12, "{touch:?}");
+    }
+
+    /// Likewise a sphere wider than the HC tiles' half side reaches tiles two cells away.
+    #[test]
+    fn a_sphere_wider_than_half_a_tile_finds_the_tile_beyond_the_next() {
+        let t = terrain(vec![Feature::Hc {
+            x: [0.0, 0.1],
+            y: [0.0, 0.02],
+            cell: 0.02,
+            max_height: 0.0,
+            seed: 0,
+        }]);
+        // A 35 mm sphere over tile 0's centre reaches 35 mm along x: into tile 2 (from x = 0.04), whose centre is
+        // two cells away.
+        let near: Vec<u32> = t.tile_buckets[0].1.near(0.01, 0.01, 0.035).collect();
+        assert!(near.contains(&2), "{near:?}");
     }
 }

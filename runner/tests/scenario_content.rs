@@ -206,6 +206,38 @@ fn bad_events_and_overrides_name_file_key_and_reason() {
             "controller.reflex.nope",
             "no 'nope'",
         ),
+        // The plant's settings, refused before anything runs: a negative σ used to flip the sample's sign, a
+        // negative limit stiffness push joints out, a negative threshold close the foot switch on any contact.
+        (
+            "[plant.noise]\ngyro = -0.01\n",
+            "plant.noise.gyro",
+            "must be finite and ≥ 0, got -0.01",
+        ),
+        (
+            "[plant.noise]\ninclinometer = nan\n",
+            "plant.noise.inclinometer",
+            "got NaN",
+        ),
+        (
+            "[plant]\njoint_limit_stiffness = -50\n",
+            "plant.joint_limit_stiffness",
+            "≥ 0",
+        ),
+        (
+            "[plant]\nfoot_switch_threshold = -0.2\n",
+            "plant.foot_switch_threshold",
+            "≥ 0",
+        ),
+        (
+            "[terrain.ground]\nheight = nan\n",
+            "terrain.ground.height",
+            "must be finite",
+        ),
+        (
+            "[[terrain.feature]]\nkind = \"heightfield\"\norigin = [1, -1]\nspacing = 1\nrows = 2\ncols = 2\nheights = [0, 0.1, 0, 0]\n",
+            "terrain.feature[0].heights",
+            "would find itself 0.100 m deep",
+        ),
     ];
     for (extra, key, reason) in cases {
         let e = err(extra);
