@@ -48,10 +48,10 @@ pub struct SensorNoise {
     pub seed: u64,
 }
 
-/// Simulation settings of the plant.
 /// Gravity along −z, m/s²: the plant's default, and the one the MJCF and the Pinocchio dynamics contract use.
 pub const STANDARD_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
+/// Simulation settings of the plant.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
