@@ -142,10 +142,23 @@ fn rate(seconds: f64, mut f: impl FnMut()) -> f64 {
             return n as f64 / dt;
         }
         n = (n as f64 * (1.2 * seconds / dt.max(1e-6)).clamp(2.0, 100.0)) as u64;
+        debug_assert!(n > 0, "seconds {seconds} must be checked (check_seconds)");
+    }
+}
+
+/// `--seconds` of `plant bench`: NaN made the batch size 0 for good, and `rate` never returned.
+fn check_seconds(seconds: f64) -> Result<(), String> {
+    if seconds > 0.0 && seconds <= 3600.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "--seconds {seconds}: must be a number of seconds in (0, 3600]"
+        ))
     }
 }
 
 fn bench(robot_name: &str, seconds: f64, json: bool) -> Result<(), String> {
+    check_seconds(seconds)?;
     let mut robot = Robot::load(robot_name, Some(Base::Floating)).map_err(|e| e.to_string())?;
     // The same standing springs as the MuJoCo side of bench/plant_vs_peers.py: 100 N m/rad to the standing pose,
     // damping at least 1 N m s/rad, on every actuated joint.
@@ -225,4 +238,20 @@ fn bench(robot_name: &str, seconds: f64, json: bool) -> Result<(), String> {
         println!("ABA (with kinematics): {aba_rate:.0} calls/s");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bench_seconds_must_be_in_range() {
+        for ok in [0.01, 2.0, 3600.0] {
+            assert_eq!(check_seconds(ok), Ok(()));
+        }
+        for bad in [f64::NAN, 0.0, -1.0, 3600.5, f64::INFINITY] {
+            let e = check_seconds(bad).expect_err("refused");
+            assert!(e.starts_with("--seconds "), "{e}");
+        }
+    }
 }

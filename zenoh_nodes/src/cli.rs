@@ -100,6 +100,34 @@ pub struct Common {
     pub tls: Option<PathBuf>,
 }
 
+impl Common {
+    /// The checked numbers: `--timeout` and `--stale-after` as durations, the safe gains finite and >= 0.
+    pub fn durations(&self) -> Result<(Duration, Duration), String> {
+        for (flag, value) in [("--safe-kp", self.safe_kp), ("--safe-kd", self.safe_kd)] {
+            if !value.is_finite() || value < 0.0 {
+                return Err(format!("{flag} {value}: must be a finite number >= 0"));
+            }
+        }
+        Ok((
+            seconds("--timeout", self.timeout)?,
+            seconds("--stale-after", self.stale_after)?,
+        ))
+    }
+}
+
+/// A flag's seconds as a duration: > 0 and within what a `Duration` holds (`Duration::from_secs_f64` panics on
+/// infinity and past 2^64 s; NaN fails the comparison).
+fn seconds(flag: &str, value: f64) -> Result<Duration, String> {
+    let fail =
+        || format!("{flag} {value}: must be a finite number of seconds > 0 (at most 1.8e19)");
+    // Negated so that NaN is refused too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    if !(value > 0.0) {
+        return Err(fail());
+    }
+    Duration::try_from_secs_f64(value).map_err(|_| fail())
+}
+
 #[derive(Clone, Debug, clap::Args)]
 pub struct NodeArgs {
     pub role: Role,
@@ -281,26 +309,7 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
 
 /// `spinal node ROLE …`.
 pub fn node(args: NodeArgs) -> Result<(), String> {
-    let c = &args.common;
-    for (name, value) in [
-        ("--stale-after", c.stale_after),
-        ("--safe-kp", c.safe_kp),
-        ("--safe-kd", c.safe_kd),
-    ] {
-        if !value.is_finite() || value < 0.0 || (name == "--stale-after" && value == 0.0) {
-            return Err(format!(
-                "{name} {value}: must be a finite number > 0 (>= 0 for gains)"
-            ));
-        }
-    }
-    // Negated so that NaN is refused too.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    if !(args.common.timeout > 0.0) {
-        return Err(format!(
-            "--timeout {}: must be a number > 0",
-            args.common.timeout
-        ));
-    }
+    let (timeout, stale_after) = args.common.durations()?;
     let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
     if let Some(file) = &args.common.credentials {
         authenticate(&mut zenoh, file, args.role.name())?;
@@ -316,13 +325,13 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
         keys: Keys::new(&args.common.robot)?,
         scenario: scenario(args.common.scenario.as_deref())?,
         zenoh,
-        timeout: Duration::from_secs_f64(args.common.timeout),
+        timeout,
         wait_for: args.common.wait_for.clone(),
         combined: args.common.combined,
         mode: args.common.mode,
         recorder_nice: args.common.recorder_nice,
         watchdog: nodes::Watchdog {
-            stale_after: Duration::from_secs_f64(args.common.stale_after),
+            stale_after,
             kp: args.common.safe_kp,
             kd: args.common.safe_kd,
         },
@@ -405,6 +414,8 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
 /// after `zenohd` if the deployment starts its router, their output forwarded line by line behind their names;
 /// when one fails the others are stopped, and the router goes when the nodes are done.
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
+    // The nodes would refuse them one by one; refused here before anything starts.
+    args.common.durations()?;
     let nodes = deployment(args.common.combined);
     if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
         return Err(format!(
@@ -526,5 +537,70 @@ fn stop<'c>(children: impl Iterator<Item = &'c mut Child>) {
     for c in children {
         let _ = c.kill();
         let _ = c.wait();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        common: Common,
+    }
+
+    fn durations(args: &[&str]) -> Result<(Duration, Duration), String> {
+        let cli = Cli::try_parse_from(std::iter::once("node").chain(args.iter().copied()))
+            .map_err(|e| e.to_string())?;
+        cli.common.durations()
+    }
+
+    #[test]
+    fn the_defaults_are_durations() {
+        assert_eq!(
+            durations(&[]),
+            Ok((Duration::from_secs(30), Duration::from_secs_f64(0.1)))
+        );
+        assert_eq!(
+            durations(&["--timeout", "0.5", "--stale-after", "2"]),
+            Ok((Duration::from_millis(500), Duration::from_secs(2)))
+        );
+    }
+
+    /// `inf` passed `> 0` and 1e20 passed `is_finite`, and both then panicked in `Duration::from_secs_f64`.
+    #[test]
+    fn seconds_a_duration_cannot_hold_are_refused_by_name() {
+        for (flag, value) in [
+            ("--timeout", "inf"),
+            ("--timeout", "1e20"),
+            ("--timeout", "NaN"),
+            ("--timeout", "0"),
+            ("--timeout", "-1"),
+            ("--stale-after", "1e20"),
+            ("--stale-after", "inf"),
+            ("--stale-after", "0"),
+            ("--stale-after", "nan"),
+        ] {
+            let e = durations(&[&format!("{flag}={value}")]).expect_err(&format!("{flag} {value}"));
+            assert!(
+                e.starts_with(&format!("{flag} ")) && e.contains("seconds > 0"),
+                "{flag} {value}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn safe_gains_must_be_finite_and_not_negative() {
+        assert!(durations(&["--safe-kp", "0", "--safe-kd", "0"]).is_ok());
+        for (flag, value) in [
+            ("--safe-kp", "-1"),
+            ("--safe-kd", "inf"),
+            ("--safe-kp", "nan"),
+        ] {
+            let e = durations(&[&format!("{flag}={value}")]).expect_err(flag);
+            assert!(e.starts_with(flag), "{e}");
+        }
     }
 }
