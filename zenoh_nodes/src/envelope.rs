@@ -98,43 +98,106 @@ pub struct RealtimeReport {
     pub latency_max: Option<f64>,
 }
 
-/// Decodes envelopes and keeps count of what it dropped: a malformed or wrong-version payload is counted, logged
-/// once per kind and dropped, never a crash.
+/// Why [`Decoder::try_decode`] dropped a message.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Dropped {
+    /// `malformed`, `wrong version`, `wrong schema`, `wrong robot` or `malformed data`.
+    pub kind: &'static str,
+    /// The period of a message whose header was this key's own (schema, version and robot) and only whose data
+    /// did not decode: it was that period's message. `None` when the header itself was not this key's.
+    pub seq: Option<u64>,
+    /// The JSON error, if there was one.
+    pub reason: String,
+}
+
+/// The envelope with its data left as text: the header is read once, and the data decodes straight from its own
+/// bytes into the message type (through `serde_json::Value` a float would not keep its bits).
+#[derive(Deserialize)]
+struct Raw<'a> {
+    schema: String,
+    version: u32,
+    robot: String,
+    seq: u64,
+    #[serde(borrow)]
+    data: &'a serde_json::value::RawValue,
+}
+
+/// Decodes envelopes and keeps count of what it dropped: a malformed or wrong-version payload, another schema's
+/// or another robot's, is counted, logged once per kind and dropped, never a crash.
 #[derive(Debug, Default)]
 pub struct Decoder {
     pub dropped: BTreeMap<String, u64>,
     node: String,
+    /// The robot of the keys this node subscribes to: an envelope must name the same.
+    robot: String,
 }
 
 impl Decoder {
-    pub fn new(node: &str) -> Decoder {
+    pub fn new(node: &str, robot: &str) -> Decoder {
         Decoder {
             dropped: BTreeMap::new(),
             node: node.to_string(),
+            robot: robot.to_string(),
         }
     }
 
+    /// The envelope on `key`, if it decodes as `schema`; what does not is counted and logged as [`Dropped`].
     pub fn decode<T: DeserializeOwned>(
         &mut self,
         key: &str,
         schema: &str,
         payload: &[u8],
     ) -> Option<Envelope<T>> {
-        let kind = match serde_json::from_slice::<Envelope<serde_json::Value>>(payload) {
-            Err(_) => "malformed",
-            Ok(e) if e.version != SCHEMA_VERSION => "wrong version",
-            Ok(e) if e.schema != schema => "wrong schema",
-            Ok(e) => match serde_json::from_value::<T>(e.data) {
-                // Decode again from the bytes: going through `Value` would not keep every float's bits.
-                Ok(_) => match serde_json::from_slice::<Envelope<T>>(payload) {
-                    Ok(e) => return Some(e),
-                    Err(_) => "malformed",
+        self.try_decode(key, schema, payload).ok()
+    }
+
+    /// [`Decoder::decode`] that says why it dropped a message.
+    pub fn try_decode<T: DeserializeOwned>(
+        &mut self,
+        key: &str,
+        schema: &str,
+        payload: &[u8],
+    ) -> Result<Envelope<T>, Dropped> {
+        let dropped = match serde_json::from_slice::<Raw>(payload) {
+            Err(e) => Dropped {
+                kind: "malformed",
+                seq: None,
+                reason: e.to_string(),
+            },
+            Ok(e) if e.version != SCHEMA_VERSION => Dropped {
+                kind: "wrong version",
+                seq: None,
+                reason: format!("version {}, not {SCHEMA_VERSION}", e.version),
+            },
+            Ok(e) if e.schema != schema => Dropped {
+                kind: "wrong schema",
+                seq: None,
+                reason: format!("{}, not {schema}", e.schema),
+            },
+            Ok(e) if e.robot != self.robot => Dropped {
+                kind: "wrong robot",
+                seq: None,
+                reason: format!("robot '{}', not '{}'", e.robot, self.robot),
+            },
+            Ok(e) => match serde_json::from_str::<T>(e.data.get()) {
+                Ok(data) => {
+                    return Ok(Envelope {
+                        schema: e.schema,
+                        version: e.version,
+                        robot: e.robot,
+                        seq: e.seq,
+                        data,
+                    });
+                }
+                Err(why) => Dropped {
+                    kind: "malformed data",
+                    seq: Some(e.seq),
+                    reason: why.to_string(),
                 },
-                Err(_) => "malformed data",
             },
         };
-        self.count_dropped(key, kind, "");
-        None
+        self.count_dropped(key, dropped.kind, &format!(" ({})", dropped.reason));
+        Err(dropped)
     }
 
     /// Whether a decoded message passes a check of its content (`checked`); if not, it is dropped and counted
@@ -176,7 +239,7 @@ mod tests {
             -7.123456789012345e-5,
         ];
         let bytes = Envelope::new("x", "r", 3, values.clone()).encode();
-        let mut d = Decoder::new("test");
+        let mut d = Decoder::new("test", "r");
         let back: Envelope<Vec<f64>> = d.decode("k", "x", &bytes).unwrap();
         for (a, b) in values.iter().zip(&back.data) {
             assert_eq!(a.to_bits(), b.to_bits());
@@ -187,8 +250,48 @@ mod tests {
         wrong.version += 1;
         assert!(d.decode::<Vec<f64>>("k", "x", &wrong.encode()).is_none());
         assert_eq!(d.dropped.values().sum::<u64>(), 3);
+        assert_eq!(d.dropped.get("k: wrong version"), Some(&1));
         assert!(d.accept("k", "law", Ok(())));
         assert!(!d.accept("k", "law", Err("rh.knee: limit is NaN".into())));
         assert_eq!(d.dropped.get("k: bad law"), Some(&1));
+    }
+
+    fn kind_of(d: &mut Decoder, payload: &[u8]) -> Result<Envelope<Vec<f64>>, Dropped> {
+        d.try_decode::<Vec<f64>>("k", "x", payload)
+    }
+
+    /// The robot field is checked against the key's robot, and only a message whose header is the key's own
+    /// carries its period in the drop (lock-step's plant ends the run on that).
+    #[test]
+    fn drops_say_their_kind_and_only_the_data_drop_names_its_period() {
+        let mut d = Decoder::new("test", "r1");
+        let other = Envelope::new("x", "r2", 4, vec![1.0]).encode();
+        let e = kind_of(&mut d, &other).unwrap_err();
+        assert_eq!((e.kind, e.seq), ("wrong robot", None));
+        assert_eq!(e.reason, "robot 'r2', not 'r1'");
+        assert_eq!(d.dropped.get("k: wrong robot"), Some(&1));
+
+        let v = SCHEMA_VERSION;
+        let bad_data = format!(
+            r#"{{"schema": "x", "version": {v}, "robot": "r1", "seq": 7, "data": {{"no": 1}}}}"#
+        );
+        let e = kind_of(&mut d, bad_data.as_bytes()).unwrap_err();
+        assert_eq!((e.kind, e.seq), ("malformed data", Some(7)));
+        assert!(e.reason.contains("expected a sequence"), "{}", e.reason);
+
+        // No seq at all: not any period's message.
+        let no_seq = format!(r#"{{"schema": "x", "version": {v}, "robot": "r1", "data": []}}"#);
+        let e = kind_of(&mut d, no_seq.as_bytes()).unwrap_err();
+        assert_eq!((e.kind, e.seq), ("malformed", None));
+        let e = kind_of(&mut d, b"\x00garbage{").unwrap_err();
+        assert_eq!((e.kind, e.seq), ("malformed", None));
+
+        // Fields in another order, and escapes in the header, still decode.
+        let reordered = format!(
+            r#"{{"data": [0.1, -0.0], "seq": 2, "robot": "r\u0031", "version": {v}, "schema": "x"}}"#
+        );
+        let e = kind_of(&mut d, reordered.as_bytes()).unwrap();
+        assert_eq!((e.seq, e.robot.as_str()), (2, "r1"));
+        assert_eq!(e.data[1].to_bits(), (-0.0f64).to_bits());
     }
 }

@@ -43,8 +43,11 @@
 //!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client
 //! decodes it with the standard `json` module (`json.loads(sample.payload.to_bytes())`). A payload that is not an
-//! envelope, has another schema version or schema, or data that does not decode is dropped, counted per key and
-//! kind, logged once per kind, and the counts are printed when the node ends ([`Decoder`]): the run goes on.
+//! envelope, has another schema version, schema or robot, or data that does not decode is dropped, counted per key
+//! and kind, logged once per kind, and the counts are printed when the node ends ([`Decoder`]): the run goes on.
+//! One exception: in lock-step, `Commands_k` whose header is the period's own (schema, version, robot, seq k) but
+//! whose data does not decode will not come again, and the plant ends the run at once, naming the key and the
+//! JSON error (waiting would end in the timeout, blamed on a lost peer). A timeout's error carries the drop counts.
 //!
 //! **Parameters** at run time: `spinal/<robot>/parameters` is answered by the node that emits the commands
 //! (reflex, or the combined controller). A get returns the controller parameters as JSON; a get with `KEY=VALUE`

@@ -24,7 +24,7 @@ use spinal_msgs::{Attitude, Commands, Leg, LegJoint, Reflex, Sensors, ServoLaw};
 use spinal_plant::{Plant, PlantSnapshot};
 use spinal_runner::{Period, RunRecorder, Scenario, Schedule};
 
-use crate::envelope::{Decoder, Envelope, RealtimeReport, RunEvent, schema};
+use crate::envelope::{Decoder, Dropped, Envelope, RealtimeReport, RunEvent, schema};
 use crate::keys::{self, Keys};
 
 /// What every node is started with.
@@ -382,12 +382,14 @@ impl<'a> Stage<'a> {
     ) -> Result<(), String> {
         let (setup, node) = (self.setup, self.node);
         let presence = announce(&self.session, setup, node)?;
-        let mut decoder = Decoder::new(node);
+        let mut decoder = Decoder::new(node, &setup.keys.robot);
         let events = setup.keys.events();
         let mut queued = std::collections::VecDeque::new();
         loop {
             if queued.is_empty() {
-                queued.push_back(recv(&self.rx, setup, node, "inputs")?);
+                queued.push_back(
+                    recv(&self.rx, setup, node, "inputs").map_err(|e| with_drops(e, &decoder))?,
+                );
                 if setup.mode == Mode::Realtime {
                     queued.extend(self.rx.try_iter());
                     newest_inputs_only(&mut queued, &[&events, &self.params.changed]);
@@ -641,6 +643,15 @@ fn put<T: Serialize>(p: &Publisher<'_>, env: &Envelope<T>) -> Result<(), String>
     p.put(env.encode()).wait().map_err(err)
 }
 
+/// A receive error with what the decoder dropped so far, if it dropped anything.
+fn with_drops(e: String, decoder: &Decoder) -> String {
+    if decoder.dropped.is_empty() {
+        e
+    } else {
+        format!("{e} (dropped meanwhile: {:?})", decoder.dropped)
+    }
+}
+
 fn recv(rx: &Receiver<Input>, setup: &NodeSetup, node: &str, what: &str) -> Result<Input, String> {
     rx.recv_timeout(setup.timeout).map_err(|e| match e {
         RecvTimeoutError::Timeout => {
@@ -703,7 +714,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             }
         ),
     );
-    let mut decoder = Decoder::new(NODE);
+    let mut decoder = Decoder::new(NODE, &setup.keys.robot);
     let started = Instant::now();
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
@@ -825,16 +836,33 @@ fn plant_lockstep(
             &Envelope::new(schema::SENSORS, robot, k, &sensors),
         )?;
         let commands = loop {
-            let Input::Sample(key, bytes) = recv(rx, setup, NODE, "commands")? else {
+            // A peer that is gone and one whose messages were all dropped look alike from here: the counts say.
+            let input = recv(rx, setup, NODE, "commands").map_err(|e| with_drops(e, decoder))?;
+            let Input::Sample(key, bytes) = input else {
                 continue;
             };
-            match decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes) {
-                Some(e) if e.seq == k => break e.data,
-                Some(e) => log(
+            match decoder.try_decode::<Commands>(&key, schema::COMMANDS, &bytes) {
+                Ok(e) if e.seq == k => break e.data,
+                Ok(e) => log(
                     NODE,
                     &format!("ignored commands of period {} at {k}", e.seq),
                 ),
-                None => {}
+                // This period's own commands that do not decode will not come again: waiting for them would
+                // only end in the timeout, blamed on a lost peer. Messages that are not this period's (garbage,
+                // another version, schema or robot, another period) are dropped and the wait goes on.
+                Err(Dropped {
+                    kind,
+                    seq: Some(seq),
+                    reason,
+                }) if seq == k => {
+                    return Ok((
+                        k,
+                        Some(format!(
+                            "the commands of period {k} on {key} were dropped as {kind}: {reason}"
+                        )),
+                    ));
+                }
+                Err(_) => {}
             }
         };
         if let Err(e) = plant.hold_commands(&commands) {
@@ -1325,7 +1353,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     if setup.mode == Mode::Realtime {
         yield_to_the_loop(NODE, setup.recorder_nice);
     }
-    let mut decoder = Decoder::new(NODE);
+    let mut decoder = Decoder::new(NODE, &setup.keys.robot);
     let mut periods: Gather<Partial> = Gather::new(setup.mode);
     let mut end = None;
     while end.is_none_or(|n| periods.next < n) {

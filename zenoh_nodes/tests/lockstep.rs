@@ -216,6 +216,77 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `Commands_0` with the period's own header but data that does not decode, queued at the plant before step 0 (so
+/// it comes before the reflex's): the plant ends the run at once, naming the key and the JSON error. It used to
+/// drop it and wait for commands that would not come again, until the timeout ("no commands for 60s: a peer is
+/// gone"). Garbage that is no period's message goes on being dropped (the test above).
+#[test]
+fn malformed_commands_of_the_awaited_period_end_the_run_at_once() {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    use zenoh::Wait;
+
+    let dir = temp_dir("bad-commands");
+    let scenario = short_scenario(&dir, "short", 0.5);
+    let port = ports(9);
+    let robot = "badcommands";
+    let started = Instant::now();
+    let launch = launch(robot, port, &scenario, &dir.join("lockstep.mcap"))
+        .args(["--wait-for", "probe"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let session = probe_session(port, 5);
+    // The plant subscribes before it declares its token: once the token is seen, the plant gets what is put.
+    let plant = session
+        .liveliness()
+        .declare_subscriber(format!("spinal/{robot}/alive/plant"))
+        .history(true)
+        .wait()
+        .unwrap();
+    plant
+        .recv_timeout(Duration::from_secs(60))
+        .unwrap()
+        .expect("the plant is up");
+    let key = format!("spinal/{robot}/commands");
+    let bad = serde_json::json!({
+        "schema": "spinal.Commands", "version": spinal_msgs::SCHEMA_VERSION, "robot": robot, "seq": 0,
+        "data": {"time": "not a number"}
+    });
+    // Another robot's commands of period 0 are not this run's: dropped, and the run would go on.
+    let mut strangers = bad.clone();
+    strangers["robot"] = "r2".into();
+    session
+        .put(&key, serde_json::to_vec(&strangers).unwrap())
+        .wait()
+        .unwrap();
+    session
+        .put(&key, serde_json::to_vec(&bad).unwrap())
+        .wait()
+        .unwrap();
+    let _probe = SensorProbe::join(&session, robot);
+    let out = launch.wait_with_output().unwrap();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the run went on:\n{log}");
+    assert!(
+        log.contains(&format!(
+            "the run stopped early: the commands of period 0 on {key} were dropped as malformed data: "
+        )),
+        "{log}"
+    );
+    assert!(
+        log.contains(&format!(
+            "dropped a wrong robot message on {key} (robot 'r2', not '{robot}')"
+        )),
+        "{log}"
+    );
+    assert!(!log.contains("a peer is gone"), "{log}");
+    // Well before the 60 s timeout `launch` gives the nodes.
+    assert!(started.elapsed() < Duration::from_secs(45), "{log}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Waits (on the liveliness events, not a clock) until `nodes` have their `ready` tokens up.
 fn wait_ready(session: &zenoh::Session, robot: &str, nodes: &[&str]) {
     use std::collections::BTreeSet;
