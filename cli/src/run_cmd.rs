@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use crate::progress::Progress;
-use spinal_runner::{RunRecorder, Scenario, Summary, run};
+use spinal_runner::{RunRecorder, Scenario, Summary, run_built};
 
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -44,9 +44,10 @@ pub fn scenario_with_sets(path: Option<&PathBuf>, sets: &[String]) -> Result<Sce
 
 pub fn execute(args: RunArgs) -> Result<(), String> {
     let scenario = scenario_with_sets(args.scenario.as_ref(), &args.sets)?;
+    // Built once: the trace and the plots take the plant (and the parameters) from the loop that then runs.
+    let lp = scenario.build().map_err(|e| e.to_string())?;
     let mut recorder = None;
     if !args.no_trace {
-        let lp = scenario.build().map_err(|e| e.to_string())?;
         let parameters = lp.controller.params().to_toml();
         recorder = Some(
             RunRecorder::create(&args.out, &scenario, &lp.plant, &parameters)
@@ -56,18 +57,15 @@ pub fn execute(args: RunArgs) -> Result<(), String> {
     let mut failure = None;
     // About 4000 points per curve: finer than any screen, a small share of a long run's memory.
     let mut traces = match &args.plots {
-        Some(_) => {
-            let lp = scenario.build().map_err(|e| e.to_string())?;
-            Some(spinal_runner::plot::Traces::new(
-                scenario.periods(),
-                4000,
-                spinal_runner::metrics::body_width(&lp.plant),
-            ))
-        }
+        Some(_) => Some(spinal_runner::plot::Traces::new(
+            scenario.periods(),
+            4000,
+            spinal_runner::metrics::body_width(&lp.plant),
+        )),
         None => None,
     };
     let mut progress = Progress::new(scenario.duration, "s simulated", "× real time", 1);
-    let summary = run(&scenario, |period, plant| {
+    let summary = run_built(&scenario, lp, |period, plant| {
         progress.update(period.sensors.time);
         if let Some(t) = traces.as_mut() {
             t.add(&period);

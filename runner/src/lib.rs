@@ -126,11 +126,17 @@ pub struct Summary {
 
 /// Runs a scenario to its end (or its first error) and summarizes it; `observe` sees every period, with the
 /// plant as it is after the period (at t_k + h).
-pub fn run(
+pub fn run(scenario: &Scenario, observe: impl FnMut(Period, &Plant)) -> Result<Summary, RunError> {
+    run_built(scenario, scenario.build()?, observe)
+}
+
+/// [`run`] of a closed loop already built from `scenario` (`scenario.build()`), for a caller that needed the
+/// plant or the controller before the run (say, to open a trace) and should not build the scenario twice.
+pub fn run_built(
     scenario: &Scenario,
+    mut lp: ClosedLoop,
     mut observe: impl FnMut(Period, &Plant),
 ) -> Result<Summary, RunError> {
-    let mut lp = scenario.build()?;
     let steps = scenario.periods();
     let mut metrics = metrics::MetricsAccumulator::new(&lp.plant, scenario.control_period);
     let mut stopped = None;

@@ -344,11 +344,7 @@ struct Stage<'a> {
 
 impl<'a> Stage<'a> {
     fn open(setup: &'a NodeSetup, node: &'static str, inputs: &[String]) -> Result<Self, String> {
-        let lp = setup.scenario.build().map_err(err)?;
-        let controller = ScheduledController {
-            controller: lp.controller,
-            schedule: lp.schedule,
-        };
+        let controller = ScheduledController::new(&setup.scenario)?;
         let session = open(setup, node)?;
         let k_ = &setup.keys;
         let mut subscribed = inputs.to_vec();
@@ -450,6 +446,18 @@ struct ScheduledController {
 }
 
 impl ScheduledController {
+    /// The scenario's controller and events alone: a controller-side node has no use for its plant (robot,
+    /// terrain, pebble field), which `Scenario::build` would make too.
+    fn new(scenario: &Scenario) -> Result<Self, String> {
+        let params = scenario.controller_params().map_err(err)?;
+        let controller =
+            Controller::new(params).map_err(|e| format!("{}: controller: {e}", scenario.source))?;
+        Ok(ScheduledController {
+            controller,
+            schedule: Schedule::new(&scenario.events, scenario.control_period),
+        })
+    }
+
     /// The controller as it is at period `k`, with the events due by then applied.
     fn at(&mut self, k: u64) -> Result<&mut Controller, String> {
         self.schedule.apply_to_controller(k, &mut self.controller)?;
@@ -1468,6 +1476,21 @@ fn yield_to_the_loop(node: &str, nice: i32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A controller-side node builds the controller and the schedule only: a robot the plant could not load is
+    /// the plant node's error, not the cpg's (`Scenario::build` would fail on it, building the plant too).
+    #[test]
+    fn a_controller_node_builds_no_plant() {
+        let mut scenario = Scenario::default_scenario();
+        scenario.robot = "no-such-robot".into();
+        assert!(scenario.build().is_err());
+        let c = ScheduledController::new(&scenario).unwrap();
+        let params = scenario.controller_params().unwrap();
+        assert_eq!(
+            c.controller.params().to_toml(),
+            Controller::new(params).unwrap().params().to_toml()
+        );
+    }
 
     /// A backlog of two periods' sensors and attitudes with an event and a parameter change between them: the
     /// newest sample of each input key is kept, every event and change too, in arrival order.
