@@ -6,12 +6,13 @@ use std::path::PathBuf;
 
 use spinal_controller::{Controller, PRESETS};
 use spinal_cpg::analysis::{mean_period, relative_phase, upward_crossings};
+use spinal_msgs::Leg;
 use spinal_trace::{TraceMeta, TraceWriter, topics};
 
 #[derive(clap::Args)]
 pub struct CpgArgs {
-    /// A controller preset.
-    #[arg(long, default_value = "tekken2-trot")]
+    /// A controller preset (default: the default run's).
+    #[arg(long, default_value = spinal_controller::DEFAULT_PRESET)]
     preset: String,
     /// Simulated time, s.
     #[arg(long, default_value_t = 5.0)]
@@ -83,10 +84,11 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
     match mean_period(&settled[0], cycles) {
         Some(period) => {
             println!("period  {period:.4} s (LF, last half of the run)");
-            for (leg, name) in ["LH", "RF", "RH"].iter().enumerate() {
-                match relative_phase(&settled[0], &settled[leg + 1], period) {
-                    Some(p) => println!("phase   {name} − LF = {p:.3} cycle"),
-                    None => println!("phase   {name}: no oscillation"),
+            // Leg::ALL begins with LF, the reference.
+            for leg in &Leg::ALL[1..] {
+                match relative_phase(&settled[0], &settled[leg.index()], period) {
+                    Some(p) => println!("phase   {leg:?} − LF = {p:.3} cycle"),
+                    None => println!("phase   {leg:?}: no oscillation"),
                 }
             }
         }

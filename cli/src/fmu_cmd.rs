@@ -17,10 +17,10 @@ pub struct BuildArgs {
     /// Output directory.
     #[arg(long, default_value = "target/fmu")]
     out: PathBuf,
-    /// Do not run cargo: take libNeuralController.so and libQuadrupedPlant.so from this directory (default: the
-    /// directory of the running `spinal` binary).
+    /// Do not run cargo: pack the libNeuralController.so and libQuadrupedPlant.so already built (from --lib-dir).
     #[arg(long)]
     no_build: bool,
+    /// Where the built cdylibs are (default: the directory of the running `spinal` binary); implies --no-build.
     #[arg(long)]
     lib_dir: Option<PathBuf>,
     /// Build the cdylibs with the dev profile instead of release.

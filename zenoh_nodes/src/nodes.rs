@@ -346,11 +346,11 @@ impl<'a> Stage<'a> {
     fn open(setup: &'a NodeSetup, node: &'static str, inputs: &[String]) -> Result<Self, String> {
         let controller = ScheduledController::new(&setup.scenario)?;
         let session = open(setup, node)?;
-        let k_ = &setup.keys;
+        let robot_keys = &setup.keys;
         let mut subscribed = inputs.to_vec();
-        subscribed.push(k_.events());
+        subscribed.push(robot_keys.events());
         if !Parameters::is_authority(node) {
-            subscribed.push(k_.parameters_changed());
+            subscribed.push(robot_keys.parameters_changed());
         }
         let (subscriptions, tx, rx) = subscribe(&session, &subscribed)?;
         let params = Parameters::declare(&session, setup, node, &tx)?;
@@ -497,11 +497,11 @@ impl Parameters {
         node: &'static str,
         tx: &Sender<Input>,
     ) -> Result<Parameters, String> {
-        let k_ = &setup.keys;
+        let robot_keys = &setup.keys;
         let authority = Parameters::is_authority(node);
-        let mut served = vec![k_.parameters_of(node)];
+        let mut served = vec![robot_keys.parameters_of(node)];
         if authority {
-            served.push(k_.parameters());
+            served.push(robot_keys.parameters());
         }
         let mut queryables = Vec::new();
         for key in served {
@@ -519,7 +519,7 @@ impl Parameters {
         let changed_pub = if authority {
             Some(publisher(
                 session,
-                k_.parameters_changed(),
+                robot_keys.parameters_changed(),
                 Carries::Occasional,
             )?)
         } else {
@@ -527,8 +527,8 @@ impl Parameters {
         };
         Ok(Parameters {
             node,
-            robot: k_.robot.clone(),
-            changed: k_.parameters_changed(),
+            robot: robot_keys.robot.clone(),
+            changed: robot_keys.parameters_changed(),
             changed_pub,
             _queryables: queryables,
         })
@@ -682,21 +682,21 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
         schedule: lp.schedule,
     };
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
+    let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let out = PlantOutputs {
-        sensors: publisher(&session, k_.sensors(), Carries::Loop)?,
-        state: publisher(&session, k_.plant_state(), Carries::Record)?,
-        events: publisher(&session, k_.events(), Carries::Occasional)?,
-        robot: k_.robot.clone(),
+        sensors: publisher(&session, robot_keys.sensors(), Carries::Loop)?,
+        state: publisher(&session, robot_keys.plant_state(), Carries::Record)?,
+        events: publisher(&session, robot_keys.events(), Carries::Occasional)?,
+        robot: robot_keys.robot.clone(),
     };
-    let (_subs, _tx, rx) = subscribe(&session, &[k_.commands()])?;
+    let (_subs, _tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
     // Declared before step 0, so every later change of the controller-side nodes' liveliness is an event here.
     let (alive_tx, alive_rx) = channel();
-    let alive_prefix = k_.alive("");
+    let alive_prefix = robot_keys.alive("");
     let _liveliness = session
         .liveliness()
-        .declare_subscriber(k_.alive_all())
+        .declare_subscriber(robot_keys.alive_all())
         .callback(move |s| {
             if let Some(name) = s.key_expr().as_str().strip_prefix(&alive_prefix) {
                 let _ = alive_tx.send((name.to_string(), s.kind() == SampleKind::Put));
@@ -1167,9 +1167,9 @@ fn plant_realtime(
 /// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
 pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let stage = Stage::open(setup, keys::VESTIBULAR, &[k_.sensors()])?;
-    let attitude_pub = stage.publisher(k_.attitude(), Carries::Loop)?;
+    let robot_keys = &setup.keys;
+    let stage = Stage::open(setup, keys::VESTIBULAR, &[robot_keys.sensors()])?;
+    let attitude_pub = stage.publisher(robot_keys.attitude(), Carries::Loop)?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
@@ -1177,7 +1177,7 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
             let attitude = controller.at(k)?.vestibular_stage(&sensors, h);
             put(
                 &attitude_pub,
-                &Envelope::new(schema::ATTITUDE, &k_.robot, k, attitude),
+                &Envelope::new(schema::ATTITUDE, &robot_keys.robot, k, attitude),
             )?;
         }
         Ok(())
@@ -1196,10 +1196,14 @@ struct CpgInputs {
 /// k out (`Controller::cpg_stage`).
 pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let inputs = [k_.sensors(), k_.attitude(), k_.feedback()];
+    let robot_keys = &setup.keys;
+    let inputs = [
+        robot_keys.sensors(),
+        robot_keys.attitude(),
+        robot_keys.feedback(),
+    ];
     let stage = Stage::open(setup, keys::CPG, &inputs)?;
-    let cpg_pub = stage.publisher(k_.cpg(), Carries::Loop)?;
+    let cpg_pub = stage.publisher(robot_keys.cpg(), Carries::Loop)?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
     let initial = stage.controller.controller.reflex_feedback();
@@ -1234,7 +1238,10 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
             let out = controller
                 .at(k)?
                 .cpg_stage(&sensors, &attitude, &feedback, h);
-            put(&cpg_pub, &Envelope::new(schema::CPG, &k_.robot, k, out))?;
+            put(
+                &cpg_pub,
+                &Envelope::new(schema::CPG, &robot_keys.robot, k, out),
+            )?;
         }
         Ok(())
     })
@@ -1251,13 +1258,17 @@ struct ReflexInputs {
 /// period k + 1 and `Commands_k` out (`Controller::reflex_stage`).
 pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let inputs = [k_.sensors(), k_.attitude(), k_.cpg()];
+    let robot_keys = &setup.keys;
+    let inputs = [
+        robot_keys.sensors(),
+        robot_keys.attitude(),
+        robot_keys.cpg(),
+    ];
     let stage = Stage::open(setup, keys::REFLEX, &inputs)?;
-    let feedback_pub = stage.publisher(k_.feedback(), Carries::Loop)?;
-    let commands_pub = stage.publisher(k_.commands(), Carries::Loop)?;
+    let feedback_pub = stage.publisher(robot_keys.feedback(), Carries::Loop)?;
+    let commands_pub = stage.publisher(robot_keys.commands(), Carries::Loop)?;
     let mut periods: Gather<ReflexInputs> = Gather::new(setup.mode);
-    let robot = &k_.robot;
+    let robot = &robot_keys.robot;
     stage.serve(|d, controller, key, bytes| {
         match inputs.iter().position(|t| t == key) {
             Some(0) => periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors),
@@ -1292,13 +1303,13 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
 /// (`Controller::step`, the stages composed in one process).
 pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let stage = Stage::open(setup, keys::CONTROLLER, &[k_.sensors()])?;
-    let commands_pub = stage.publisher(k_.commands(), Carries::Loop)?;
-    let attitude_pub = stage.publisher(k_.attitude(), Carries::Record)?;
-    let cpg_pub = stage.publisher(k_.cpg(), Carries::Record)?;
+    let robot_keys = &setup.keys;
+    let stage = Stage::open(setup, keys::CONTROLLER, &[robot_keys.sensors()])?;
+    let commands_pub = stage.publisher(robot_keys.commands(), Carries::Loop)?;
+    let attitude_pub = stage.publisher(robot_keys.attitude(), Carries::Record)?;
+    let cpg_pub = stage.publisher(robot_keys.cpg(), Carries::Record)?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
-    let robot = &k_.robot;
+    let robot = &robot_keys.robot;
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
         while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
@@ -1346,15 +1357,15 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     let parameters = lp.controller.params().to_toml();
     let mut recorder =
         RunRecorder::create(out, &setup.scenario, &plant, &parameters).map_err(err)?;
-    let k_ = &setup.keys;
+    let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let topics = [
-        k_.sensors(),
-        k_.attitude(),
-        k_.cpg(),
-        k_.commands(),
-        k_.plant_state(),
-        k_.events(),
+        robot_keys.sensors(),
+        robot_keys.attitude(),
+        robot_keys.cpg(),
+        robot_keys.commands(),
+        robot_keys.plant_state(),
+        robot_keys.events(),
     ];
     let (_subs, _tx, rx) = subscribe(&session, &topics)?;
     let presence = announce(&session, setup, NODE)?;
