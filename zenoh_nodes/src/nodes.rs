@@ -42,7 +42,7 @@ pub struct NodeSetup {
     pub mode: Mode,
     /// Real time: the niceness of the recorder's working thread (`--recorder-nice`).
     pub recorder_nice: i32,
-    pub watchdog: Watchdog,
+    pub watchdog: WatchdogConfig,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -53,12 +53,12 @@ pub enum Mode {
     Realtime,
 }
 
-/// The real-time plant's watchdog: when the newest commands are older than `stale_after`, or a controller-side
-/// node's liveliness token is gone, the joints are held by a damped PD at the robot's standing pose. Commands are
-/// as old as the sensors they answer (the start of their period), not as their arrival: a controller that keeps
-/// answering, but ever further behind, is as stale as one that stopped.
+/// The settings of the real-time plant's [`Watchdog`]: when the newest commands are older than `stale_after`, or
+/// a controller-side node's liveliness token is gone, the joints are held by a damped PD at the robot's standing
+/// pose. Commands are as old as the sensors they answer (the start of their period), not as their arrival: a
+/// controller that keeps answering, but ever further behind, is as stale as one that stopped.
 #[derive(Clone, Copy, Debug)]
-pub struct Watchdog {
+pub struct WatchdogConfig {
     pub stale_after: Duration,
     /// Stiffness toward the standing pose, N m/rad (N/m for prismatic joints).
     pub kp: f64,
@@ -909,12 +909,111 @@ impl Liveliness {
     }
 }
 
+/// The real-time plant's watchdog, without IO: the plant feeds it the commands that arrive ([`Watchdog::received`])
+/// and, at each period's deadline, the wall-clock time and the controller-side nodes whose liveliness is lost;
+/// [`Watchdog::decide`] says whether the period's own commands were late, what the period holds, and when the
+/// safe posture begins and ends. The plant only publishes and applies that.
+#[derive(Debug)]
+pub struct Watchdog {
+    config: WatchdogConfig,
+    /// The control period on the wall clock.
+    period: Duration,
+    /// The newest commands and the period they answer.
+    newest: Option<(u64, Commands)>,
+    safe: bool,
+}
+
+/// What the watchdog decided at one period's deadline.
+#[derive(Debug, PartialEq)]
+pub struct Decision {
+    /// The period's own commands had not arrived by its deadline.
+    pub late: bool,
+    /// The safe posture begins (`SafePosture`) or ends (`Resumed`) at this period: the event to publish.
+    pub event: Option<RunEvent>,
+    /// The newest commands and the period they answer, to hold (as `hold_newest` does); `None`: the safe
+    /// posture (also before any commands came, with no event).
+    pub hold: Option<(u64, Commands)>,
+}
+
+impl Watchdog {
+    pub fn new(config: WatchdogConfig, period: Duration) -> Watchdog {
+        Watchdog {
+            config,
+            period,
+            newest: None,
+            safe: false,
+        }
+    }
+
+    /// Commands that arrived, decoded and accepted; older ones than the newest are ignored.
+    pub fn received(&mut self, seq: u64, commands: Commands) {
+        if self
+            .newest
+            .as_ref()
+            .is_none_or(|(newest, _)| seq >= *newest)
+        {
+            self.newest = Some((seq, commands));
+        }
+    }
+
+    /// Period `k` at its deadline: `elapsed` is the wall-clock time since period 0 began, `time` the period's
+    /// simulated time (for the event), `lost` the controller-side nodes whose liveliness is gone.
+    pub fn decide(
+        &mut self,
+        k: u64,
+        time: f64,
+        elapsed: Duration,
+        lost: &BTreeSet<String>,
+    ) -> Decision {
+        let late = self.newest.as_ref().is_none_or(|(seq, _)| *seq != k);
+        // Commands are as old as the sensors they answer, which went out when their period began; before any
+        // commands, as old as the run.
+        let answered = self
+            .newest
+            .as_ref()
+            .map_or(Duration::ZERO, |(seq, _)| self.period * *seq as u32);
+        let age = elapsed.saturating_sub(answered);
+        let stale_after = self.config.stale_after;
+        let reason = if !lost.is_empty() {
+            Some(format!(
+                "the liveliness of {} is lost",
+                lost.iter().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        } else if age > stale_after {
+            Some(format!(
+                "the newest commands are {:.1} ms old, from the sensors they answer (> {:.1} ms)",
+                age.as_secs_f64() * 1e3,
+                stale_after.as_secs_f64() * 1e3
+            ))
+        } else {
+            None
+        };
+        let mut event = None;
+        if reason.is_some() != self.safe {
+            self.safe = reason.is_some();
+            event = Some(match reason {
+                Some(reason) => RunEvent::SafePosture {
+                    period: k,
+                    time,
+                    reason,
+                },
+                None => RunEvent::Resumed { period: k, time },
+            });
+        }
+        Decision {
+            late,
+            event,
+            hold: if self.safe { None } else { self.newest },
+        }
+    }
+}
+
 /// The damped safe posture: a PD on every actuated leg joint toward the robot's standing pose, from the sensors
 /// (what a real robot's bridge has too).
 pub fn safe_posture(
     robot: &spinal_plant::robot::Robot,
     sensors: &Sensors,
-    w: &Watchdog,
+    w: &WatchdogConfig,
 ) -> Commands {
     let mut c = Commands {
         time: sensors.time,
@@ -1045,12 +1144,9 @@ fn plant_realtime(
     let h = setup.scenario.control_period;
     let period = Duration::from_secs_f64(h);
     let robot = &out.robot;
-    let w = setup.watchdog;
+    let mut watchdog = Watchdog::new(setup.watchdog, period);
     let mut report = RealtimeReport::default();
     let mut latencies = Latencies::new();
-    // The newest commands and the period they answer.
-    let mut newest: Option<(u64, Commands)> = None;
-    let mut safe = false;
     let start = Instant::now();
     // When period k begins on the wall clock: its sensors go out then, and commands answering it are that old.
     let period_start = |k: u64| start + period * k as u32;
@@ -1092,9 +1188,7 @@ fn plant_realtime(
                             && decoder.accept(&key, "servo law", e.data.check())
                         {
                             latencies.received(e.seq, Instant::now());
-                            if newest.as_ref().is_none_or(|(seq, _)| e.seq >= *seq) {
-                                newest = Some((e.seq, e.data));
-                            }
+                            watchdog.received(e.seq, e.data);
                         }
                     }
                     Ok(Input::Query(_)) => {}
@@ -1105,46 +1199,24 @@ fn plant_realtime(
                 }
             }
             watch.update();
-            if newest.as_ref().is_none_or(|(seq, _)| *seq != k) {
+            let decision = watchdog.decide(
+                k,
+                sensors.time,
+                Instant::now().saturating_duration_since(start),
+                &watch.lost,
+            );
+            if decision.late {
                 report.late_commands += 1;
             }
-            let answered = newest.as_ref().map_or(start, |n| period_start(n.0));
-            let age = Instant::now().saturating_duration_since(answered);
-            let reason = if !watch.lost.is_empty() {
-                Some(format!(
-                    "the liveliness of {} is lost",
-                    watch.lost.iter().cloned().collect::<Vec<_>>().join(", ")
-                ))
-            } else if age > w.stale_after {
-                Some(format!(
-                    "the newest commands are {:.1} ms old, from the sensors they answer (> {:.1} ms)",
-                    age.as_secs_f64() * 1e3,
-                    w.stale_after.as_secs_f64() * 1e3
-                ))
-            } else {
-                None
-            };
-            if reason.is_some() != safe {
-                safe = reason.is_some();
-                let event = match reason {
-                    Some(reason) => RunEvent::SafePosture {
-                        period: k,
-                        time: sensors.time,
-                        reason,
-                    },
-                    None => RunEvent::Resumed {
-                        period: k,
-                        time: sensors.time,
-                    },
-                };
+            if let Some(event) = decision.event {
                 log(NODE, &format!("watchdog: {event:?}"));
                 put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
             }
-            let commands = match (&newest, safe) {
-                (Some((seq, c)), false) => hold_newest(*seq, c, k, &sensors),
-                _ => {
+            let commands = match &decision.hold {
+                Some((seq, c)) => hold_newest(*seq, c, k, &sensors),
+                None => {
                     report.safe_periods += 1;
-                    safe_posture(plant.robot(), &sensors, &w)
+                    safe_posture(plant.robot(), &sensors, &setup.watchdog)
                 }
             };
             if let Err(e) = plant.hold_commands(&commands) {
@@ -1487,6 +1559,87 @@ fn yield_to_the_loop(node: &str, nice: i32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn watchdog() -> Watchdog {
+        let config = WatchdogConfig {
+            stale_after: Duration::from_millis(100),
+            kp: 30.0,
+            kd: 0.25,
+        };
+        Watchdog::new(config, Duration::from_millis(1))
+    }
+
+    fn millis(n: u64) -> Duration {
+        Duration::from_millis(n)
+    }
+
+    /// Commands that keep their period hold; commands answering ever older sensors go stale by their period, not
+    /// their arrival: the safe posture begins once (one event), holds without more events, and ends with one
+    /// `resumed` when commands of the current period come again.
+    #[test]
+    fn the_watchdog_enters_the_safe_posture_on_stale_commands_and_resumes() {
+        let mut w = watchdog();
+        let none = BTreeSet::new();
+        // Before any commands: the safe posture, late, and no event (nothing was resumed from).
+        let d = w.decide(0, 0.0, millis(0), &none);
+        assert_eq!((d.late, &d.event, d.hold), (true, &None, None));
+        let c = Commands::default();
+        for k in 1..=5 {
+            w.received(k, c);
+            let d = w.decide(k, 0.0, millis(k), &none);
+            assert_eq!((d.late, &d.event, d.hold), (false, &None, Some((k, c))));
+        }
+        // Period 5's commands held on: late, but not stale until 100 ms after period 5 began.
+        let d = w.decide(105, 0.105, millis(105), &none);
+        assert_eq!((d.late, &d.event, d.hold), (true, &None, Some((5, c))));
+        // A late arrival of an older period does not replace the newest.
+        w.received(3, c);
+        let d = w.decide(106, 0.106, millis(106), &none);
+        assert!(matches!(
+            d.event,
+            Some(RunEvent::SafePosture { period: 106, ref reason, .. })
+                if reason.starts_with("the newest commands are 101.0 ms old")
+        ));
+        assert_eq!(d.hold, None);
+        let d = w.decide(107, 0.107, millis(107), &none);
+        assert_eq!((&d.event, d.hold), (&None, None));
+        w.received(108, c);
+        let d = w.decide(108, 0.108, millis(108), &none);
+        assert_eq!(
+            (d.late, &d.event, d.hold),
+            (
+                false,
+                &Some(RunEvent::Resumed {
+                    period: 108,
+                    time: 0.108
+                }),
+                Some((108, c))
+            )
+        );
+    }
+
+    /// A lost liveliness token takes over even from fresh commands, and its return resumes.
+    #[test]
+    fn the_watchdog_enters_the_safe_posture_on_lost_liveliness() {
+        let mut w = watchdog();
+        let c = Commands::default();
+        let lost = BTreeSet::from(["cpg".to_string(), "reflex".to_string()]);
+        w.received(0, c);
+        let d = w.decide(0, 0.0, millis(0), &lost);
+        assert_eq!(
+            d.event,
+            Some(RunEvent::SafePosture {
+                period: 0,
+                time: 0.0,
+                reason: "the liveliness of cpg, reflex is lost".into()
+            })
+        );
+        assert_eq!((d.late, d.hold), (false, None));
+        w.received(1, c);
+        let d = w.decide(1, 0.001, millis(1), &BTreeSet::new());
+        assert!(matches!(d.event, Some(RunEvent::Resumed { period: 1, .. })));
+        assert_eq!(d.hold, Some((1, c)));
+    }
 
     /// A controller-side node builds the controller and the schedule only: a robot the plant could not load is
     /// the plant node's error, not the cpg's (`Scenario::build` would fail on it, building the plant too).
