@@ -279,6 +279,12 @@ mod tests {
         assert_eq!((e.kind, e.seq), ("malformed data", Some(7)));
         assert!(e.reason.contains("expected a sequence"), "{}", e.reason);
 
+        // A NaN is written as null, which no f64 decodes from: a producer's bad number is its period's drop.
+        let nan = Envelope::new("x", "r1", 9, vec![f64::NAN]).encode();
+        let e = kind_of(&mut d, &nan).unwrap_err();
+        assert_eq!((e.kind, e.seq), ("malformed data", Some(9)));
+        assert!(e.reason.contains("null"), "{}", e.reason);
+
         // No seq at all: not any period's message.
         let no_seq = format!(r#"{{"schema": "x", "version": {v}, "robot": "r1", "data": []}}"#);
         let e = kind_of(&mut d, no_seq.as_bytes()).unwrap_err();

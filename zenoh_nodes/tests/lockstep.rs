@@ -217,9 +217,12 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
 }
 
 /// `Commands_0` with the period's own header but data that does not decode, queued at the plant before step 0 (so
-/// it comes before the reflex's): the plant ends the run at once, naming the key and the JSON error. It used to
-/// drop it and wait for commands that would not come again, until the timeout ("no commands for 60s: a peer is
-/// gone"). Garbage that is no period's message goes on being dropped (the test above).
+/// it comes before the reflex's): the plant ends the run at once, naming the key and the JSON error. Such a
+/// message comes from a broken producer (the ACL of the secured set lets only the reflex put commands; a NaN
+/// torque is written as `null`, which no f64 decodes from), whose commands would not come again: the plant used to
+/// drop it and wait, until the timeout ("no commands for 60s: a peer is gone"). Here, where the reflex's own
+/// Commands_0 follows, the old plant took that one and the run went on. Garbage that is no period's message
+/// goes on being dropped (the test above), and so does another robot's.
 #[test]
 fn malformed_commands_of_the_awaited_period_end_the_run_at_once() {
     use std::process::Stdio;
