@@ -24,7 +24,7 @@ use spinal_msgs::{Attitude, Commands, Leg, LegJoint, Reflex, Sensors, ServoLaw};
 use spinal_plant::{Plant, PlantSnapshot};
 use spinal_runner::{Period, RunRecorder, Scenario, Schedule};
 
-use crate::envelope::{Decoder, Envelope, RealtimeReport, RunEvent, schema};
+use crate::envelope::{Decoder, Dropped, Envelope, RealtimeReport, RunEvent, schema};
 use crate::keys::{self, Keys};
 
 /// What every node is started with.
@@ -42,7 +42,7 @@ pub struct NodeSetup {
     pub mode: Mode,
     /// Real time: the niceness of the recorder's working thread (`--recorder-nice`).
     pub recorder_nice: i32,
-    pub watchdog: Watchdog,
+    pub watchdog: WatchdogConfig,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -53,12 +53,12 @@ pub enum Mode {
     Realtime,
 }
 
-/// The real-time plant's watchdog: when the newest commands are older than `stale_after`, or a controller-side
-/// node's liveliness token is gone, the joints are held by a damped PD at the robot's standing pose. Commands are
-/// as old as the sensors they answer (the start of their period), not as their arrival: a controller that keeps
-/// answering, but ever further behind, is as stale as one that stopped.
+/// The settings of the real-time plant's [`Watchdog`]: when the newest commands are older than `stale_after`, or
+/// a controller-side node's liveliness token is gone, the joints are held by a damped PD at the robot's standing
+/// pose. Commands are as old as the sensors they answer (the start of their period), not as their arrival: a
+/// controller that keeps answering, but ever further behind, is as stale as one that stopped.
 #[derive(Clone, Copy, Debug)]
-pub struct Watchdog {
+pub struct WatchdogConfig {
     pub stale_after: Duration,
     /// Stiffness toward the standing pose, N m/rad (N/m for prismatic joints).
     pub kp: f64,
@@ -344,17 +344,13 @@ struct Stage<'a> {
 
 impl<'a> Stage<'a> {
     fn open(setup: &'a NodeSetup, node: &'static str, inputs: &[String]) -> Result<Self, String> {
-        let lp = setup.scenario.build().map_err(err)?;
-        let controller = ScheduledController {
-            controller: lp.controller,
-            schedule: lp.schedule,
-        };
+        let controller = ScheduledController::new(&setup.scenario)?;
         let session = open(setup, node)?;
-        let k_ = &setup.keys;
+        let robot_keys = &setup.keys;
         let mut subscribed = inputs.to_vec();
-        subscribed.push(k_.events());
+        subscribed.push(robot_keys.events());
         if !Parameters::is_authority(node) {
-            subscribed.push(k_.parameters_changed());
+            subscribed.push(robot_keys.parameters_changed());
         }
         let (subscriptions, tx, rx) = subscribe(&session, &subscribed)?;
         let params = Parameters::declare(&session, setup, node, &tx)?;
@@ -382,12 +378,14 @@ impl<'a> Stage<'a> {
     ) -> Result<(), String> {
         let (setup, node) = (self.setup, self.node);
         let presence = announce(&self.session, setup, node)?;
-        let mut decoder = Decoder::new(node);
+        let mut decoder = Decoder::new(node, &setup.keys.robot);
         let events = setup.keys.events();
         let mut queued = std::collections::VecDeque::new();
         loop {
             if queued.is_empty() {
-                queued.push_back(recv(&self.rx, setup, node, "inputs")?);
+                queued.push_back(
+                    recv(&self.rx, setup, node, "inputs").map_err(|e| with_drops(e, &decoder))?,
+                );
                 if setup.mode == Mode::Realtime {
                     queued.extend(self.rx.try_iter());
                     newest_inputs_only(&mut queued, &[&events, &self.params.changed]);
@@ -448,6 +446,18 @@ struct ScheduledController {
 }
 
 impl ScheduledController {
+    /// The scenario's controller and events alone: a controller-side node has no use for its plant (robot,
+    /// terrain, pebble field), which `Scenario::build` would make too.
+    fn new(scenario: &Scenario) -> Result<Self, String> {
+        let params = scenario.controller_params().map_err(err)?;
+        let controller =
+            Controller::new(params).map_err(|e| format!("{}: controller: {e}", scenario.source))?;
+        Ok(ScheduledController {
+            controller,
+            schedule: Schedule::new(&scenario.events, scenario.control_period),
+        })
+    }
+
     /// The controller as it is at period `k`, with the events due by then applied.
     fn at(&mut self, k: u64) -> Result<&mut Controller, String> {
         self.schedule.apply_to_controller(k, &mut self.controller)?;
@@ -487,11 +497,11 @@ impl Parameters {
         node: &'static str,
         tx: &Sender<Input>,
     ) -> Result<Parameters, String> {
-        let k_ = &setup.keys;
+        let robot_keys = &setup.keys;
         let authority = Parameters::is_authority(node);
-        let mut served = vec![k_.parameters_of(node)];
+        let mut served = vec![robot_keys.parameters_of(node)];
         if authority {
-            served.push(k_.parameters());
+            served.push(robot_keys.parameters());
         }
         let mut queryables = Vec::new();
         for key in served {
@@ -509,7 +519,7 @@ impl Parameters {
         let changed_pub = if authority {
             Some(publisher(
                 session,
-                k_.parameters_changed(),
+                robot_keys.parameters_changed(),
                 Carries::Occasional,
             )?)
         } else {
@@ -517,8 +527,8 @@ impl Parameters {
         };
         Ok(Parameters {
             node,
-            robot: k_.robot.clone(),
-            changed: k_.parameters_changed(),
+            robot: robot_keys.robot.clone(),
+            changed: robot_keys.parameters_changed(),
             changed_pub,
             _queryables: queryables,
         })
@@ -641,6 +651,15 @@ fn put<T: Serialize>(p: &Publisher<'_>, env: &Envelope<T>) -> Result<(), String>
     p.put(env.encode()).wait().map_err(err)
 }
 
+/// A receive error with what the decoder dropped so far, if it dropped anything.
+fn with_drops(e: String, decoder: &Decoder) -> String {
+    if decoder.dropped.is_empty() {
+        e
+    } else {
+        format!("{e} (dropped meanwhile: {:?})", decoder.dropped)
+    }
+}
+
 fn recv(rx: &Receiver<Input>, setup: &NodeSetup, node: &str, what: &str) -> Result<Input, String> {
     rx.recv_timeout(setup.timeout).map_err(|e| match e {
         RecvTimeoutError::Timeout => {
@@ -663,21 +682,21 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
         schedule: lp.schedule,
     };
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
+    let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let out = PlantOutputs {
-        sensors: publisher(&session, k_.sensors(), Carries::Loop)?,
-        state: publisher(&session, k_.plant_state(), Carries::Record)?,
-        events: publisher(&session, k_.events(), Carries::Occasional)?,
-        robot: k_.robot.clone(),
+        sensors: publisher(&session, robot_keys.sensors(), Carries::Loop)?,
+        state: publisher(&session, robot_keys.plant_state(), Carries::Record)?,
+        events: publisher(&session, robot_keys.events(), Carries::Occasional)?,
+        robot: robot_keys.robot.clone(),
     };
-    let (_subs, _tx, rx) = subscribe(&session, &[k_.commands()])?;
+    let (_subs, _tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
     // Declared before step 0, so every later change of the controller-side nodes' liveliness is an event here.
     let (alive_tx, alive_rx) = channel();
-    let alive_prefix = k_.alive("");
+    let alive_prefix = robot_keys.alive("");
     let _liveliness = session
         .liveliness()
-        .declare_subscriber(k_.alive_all())
+        .declare_subscriber(robot_keys.alive_all())
         .callback(move |s| {
             if let Some(name) = s.key_expr().as_str().strip_prefix(&alive_prefix) {
                 let _ = alive_tx.send((name.to_string(), s.kind() == SampleKind::Put));
@@ -703,7 +722,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
             }
         ),
     );
-    let mut decoder = Decoder::new(NODE);
+    let mut decoder = Decoder::new(NODE, &setup.keys.robot);
     let started = Instant::now();
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
@@ -825,16 +844,33 @@ fn plant_lockstep(
             &Envelope::new(schema::SENSORS, robot, k, &sensors),
         )?;
         let commands = loop {
-            let Input::Sample(key, bytes) = recv(rx, setup, NODE, "commands")? else {
+            // A peer that is gone and one whose messages were all dropped look alike from here: the counts say.
+            let input = recv(rx, setup, NODE, "commands").map_err(|e| with_drops(e, decoder))?;
+            let Input::Sample(key, bytes) = input else {
                 continue;
             };
-            match decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes) {
-                Some(e) if e.seq == k => break e.data,
-                Some(e) => log(
+            match decoder.try_decode::<Commands>(&key, schema::COMMANDS, &bytes) {
+                Ok(e) if e.seq == k => break e.data,
+                Ok(e) => log(
                     NODE,
                     &format!("ignored commands of period {} at {k}", e.seq),
                 ),
-                None => {}
+                // This period's own commands that do not decode will not come again: waiting for them would
+                // only end in the timeout, blamed on a lost peer. Messages that are not this period's (garbage,
+                // another version, schema or robot, another period) are dropped and the wait goes on.
+                Err(Dropped {
+                    kind,
+                    seq: Some(seq),
+                    reason,
+                }) if seq == k => {
+                    return Ok((
+                        k,
+                        Some(format!(
+                            "the commands of period {k} on {key} were dropped as {kind}: {reason}"
+                        )),
+                    ));
+                }
+                Err(_) => {}
             }
         };
         if let Err(e) = plant.hold_commands(&commands) {
@@ -873,12 +909,111 @@ impl Liveliness {
     }
 }
 
+/// The real-time plant's watchdog, without IO: the plant feeds it the commands that arrive ([`Watchdog::received`])
+/// and, at each period's deadline, the wall-clock time and the controller-side nodes whose liveliness is lost;
+/// [`Watchdog::decide`] says whether the period's own commands were late, what the period holds, and when the
+/// safe posture begins and ends. The plant only publishes and applies that.
+#[derive(Debug)]
+pub struct Watchdog {
+    config: WatchdogConfig,
+    /// The control period on the wall clock.
+    period: Duration,
+    /// The newest commands and the period they answer.
+    newest: Option<(u64, Commands)>,
+    safe: bool,
+}
+
+/// What the watchdog decided at one period's deadline.
+#[derive(Debug, PartialEq)]
+pub struct Decision {
+    /// The period's own commands had not arrived by its deadline.
+    pub late: bool,
+    /// The safe posture begins (`SafePosture`) or ends (`Resumed`) at this period: the event to publish.
+    pub event: Option<RunEvent>,
+    /// The newest commands and the period they answer, to hold (as `hold_newest` does); `None`: the safe
+    /// posture (also before any commands came, with no event).
+    pub hold: Option<(u64, Commands)>,
+}
+
+impl Watchdog {
+    pub fn new(config: WatchdogConfig, period: Duration) -> Watchdog {
+        Watchdog {
+            config,
+            period,
+            newest: None,
+            safe: false,
+        }
+    }
+
+    /// Commands that arrived, decoded and accepted; older ones than the newest are ignored.
+    pub fn received(&mut self, seq: u64, commands: Commands) {
+        if self
+            .newest
+            .as_ref()
+            .is_none_or(|(newest, _)| seq >= *newest)
+        {
+            self.newest = Some((seq, commands));
+        }
+    }
+
+    /// Period `k` at its deadline: `elapsed` is the wall-clock time since period 0 began, `time` the period's
+    /// simulated time (for the event), `lost` the controller-side nodes whose liveliness is gone.
+    pub fn decide(
+        &mut self,
+        k: u64,
+        time: f64,
+        elapsed: Duration,
+        lost: &BTreeSet<String>,
+    ) -> Decision {
+        let late = self.newest.as_ref().is_none_or(|(seq, _)| *seq != k);
+        // Commands are as old as the sensors they answer, which went out when their period began; before any
+        // commands, as old as the run.
+        let answered = self
+            .newest
+            .as_ref()
+            .map_or(Duration::ZERO, |(seq, _)| self.period * *seq as u32);
+        let age = elapsed.saturating_sub(answered);
+        let stale_after = self.config.stale_after;
+        let reason = if !lost.is_empty() {
+            Some(format!(
+                "the liveliness of {} is lost",
+                lost.iter().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        } else if age > stale_after {
+            Some(format!(
+                "the newest commands are {:.1} ms old, from the sensors they answer (> {:.1} ms)",
+                age.as_secs_f64() * 1e3,
+                stale_after.as_secs_f64() * 1e3
+            ))
+        } else {
+            None
+        };
+        let mut event = None;
+        if reason.is_some() != self.safe {
+            self.safe = reason.is_some();
+            event = Some(match reason {
+                Some(reason) => RunEvent::SafePosture {
+                    period: k,
+                    time,
+                    reason,
+                },
+                None => RunEvent::Resumed { period: k, time },
+            });
+        }
+        Decision {
+            late,
+            event,
+            hold: if self.safe { None } else { self.newest },
+        }
+    }
+}
+
 /// The damped safe posture: a PD on every actuated leg joint toward the robot's standing pose, from the sensors
 /// (what a real robot's bridge has too).
 pub fn safe_posture(
     robot: &spinal_plant::robot::Robot,
     sensors: &Sensors,
-    w: &Watchdog,
+    w: &WatchdogConfig,
 ) -> Commands {
     let mut c = Commands {
         time: sensors.time,
@@ -1009,12 +1144,9 @@ fn plant_realtime(
     let h = setup.scenario.control_period;
     let period = Duration::from_secs_f64(h);
     let robot = &out.robot;
-    let w = setup.watchdog;
+    let mut watchdog = Watchdog::new(setup.watchdog, period);
     let mut report = RealtimeReport::default();
     let mut latencies = Latencies::new();
-    // The newest commands and the period they answer.
-    let mut newest: Option<(u64, Commands)> = None;
-    let mut safe = false;
     let start = Instant::now();
     // When period k begins on the wall clock: its sensors go out then, and commands answering it are that old.
     let period_start = |k: u64| start + period * k as u32;
@@ -1056,9 +1188,7 @@ fn plant_realtime(
                             && decoder.accept(&key, "servo law", e.data.check())
                         {
                             latencies.received(e.seq, Instant::now());
-                            if newest.as_ref().is_none_or(|(seq, _)| e.seq >= *seq) {
-                                newest = Some((e.seq, e.data));
-                            }
+                            watchdog.received(e.seq, e.data);
                         }
                     }
                     Ok(Input::Query(_)) => {}
@@ -1069,46 +1199,24 @@ fn plant_realtime(
                 }
             }
             watch.update();
-            if newest.as_ref().is_none_or(|(seq, _)| *seq != k) {
+            let decision = watchdog.decide(
+                k,
+                sensors.time,
+                Instant::now().saturating_duration_since(start),
+                &watch.lost,
+            );
+            if decision.late {
                 report.late_commands += 1;
             }
-            let answered = newest.as_ref().map_or(start, |n| period_start(n.0));
-            let age = Instant::now().saturating_duration_since(answered);
-            let reason = if !watch.lost.is_empty() {
-                Some(format!(
-                    "the liveliness of {} is lost",
-                    watch.lost.iter().cloned().collect::<Vec<_>>().join(", ")
-                ))
-            } else if age > w.stale_after {
-                Some(format!(
-                    "the newest commands are {:.1} ms old, from the sensors they answer (> {:.1} ms)",
-                    age.as_secs_f64() * 1e3,
-                    w.stale_after.as_secs_f64() * 1e3
-                ))
-            } else {
-                None
-            };
-            if reason.is_some() != safe {
-                safe = reason.is_some();
-                let event = match reason {
-                    Some(reason) => RunEvent::SafePosture {
-                        period: k,
-                        time: sensors.time,
-                        reason,
-                    },
-                    None => RunEvent::Resumed {
-                        period: k,
-                        time: sensors.time,
-                    },
-                };
+            if let Some(event) = decision.event {
                 log(NODE, &format!("watchdog: {event:?}"));
                 put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
             }
-            let commands = match (&newest, safe) {
-                (Some((seq, c)), false) => hold_newest(*seq, c, k, &sensors),
-                _ => {
+            let commands = match &decision.hold {
+                Some((seq, c)) => hold_newest(*seq, c, k, &sensors),
+                None => {
                     report.safe_periods += 1;
-                    safe_posture(plant.robot(), &sensors, &w)
+                    safe_posture(plant.robot(), &sensors, &setup.watchdog)
                 }
             };
             if let Err(e) = plant.hold_commands(&commands) {
@@ -1131,9 +1239,9 @@ fn plant_realtime(
 /// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
 pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let stage = Stage::open(setup, keys::VESTIBULAR, &[k_.sensors()])?;
-    let attitude_pub = stage.publisher(k_.attitude(), Carries::Loop)?;
+    let robot_keys = &setup.keys;
+    let stage = Stage::open(setup, keys::VESTIBULAR, &[robot_keys.sensors()])?;
+    let attitude_pub = stage.publisher(robot_keys.attitude(), Carries::Loop)?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
@@ -1141,7 +1249,7 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
             let attitude = controller.at(k)?.vestibular_stage(&sensors, h);
             put(
                 &attitude_pub,
-                &Envelope::new(schema::ATTITUDE, &k_.robot, k, attitude),
+                &Envelope::new(schema::ATTITUDE, &robot_keys.robot, k, attitude),
             )?;
         }
         Ok(())
@@ -1160,10 +1268,14 @@ struct CpgInputs {
 /// k out (`Controller::cpg_stage`).
 pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let inputs = [k_.sensors(), k_.attitude(), k_.feedback()];
+    let robot_keys = &setup.keys;
+    let inputs = [
+        robot_keys.sensors(),
+        robot_keys.attitude(),
+        robot_keys.feedback(),
+    ];
     let stage = Stage::open(setup, keys::CPG, &inputs)?;
-    let cpg_pub = stage.publisher(k_.cpg(), Carries::Loop)?;
+    let cpg_pub = stage.publisher(robot_keys.cpg(), Carries::Loop)?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
     // Period 0 has no period before it: the reflex layer's initial state, as in process.
     let initial = stage.controller.controller.reflex_feedback();
@@ -1198,7 +1310,10 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
             let out = controller
                 .at(k)?
                 .cpg_stage(&sensors, &attitude, &feedback, h);
-            put(&cpg_pub, &Envelope::new(schema::CPG, &k_.robot, k, out))?;
+            put(
+                &cpg_pub,
+                &Envelope::new(schema::CPG, &robot_keys.robot, k, out),
+            )?;
         }
         Ok(())
     })
@@ -1215,13 +1330,17 @@ struct ReflexInputs {
 /// period k + 1 and `Commands_k` out (`Controller::reflex_stage`).
 pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let inputs = [k_.sensors(), k_.attitude(), k_.cpg()];
+    let robot_keys = &setup.keys;
+    let inputs = [
+        robot_keys.sensors(),
+        robot_keys.attitude(),
+        robot_keys.cpg(),
+    ];
     let stage = Stage::open(setup, keys::REFLEX, &inputs)?;
-    let feedback_pub = stage.publisher(k_.feedback(), Carries::Loop)?;
-    let commands_pub = stage.publisher(k_.commands(), Carries::Loop)?;
+    let feedback_pub = stage.publisher(robot_keys.feedback(), Carries::Loop)?;
+    let commands_pub = stage.publisher(robot_keys.commands(), Carries::Loop)?;
     let mut periods: Gather<ReflexInputs> = Gather::new(setup.mode);
-    let robot = &k_.robot;
+    let robot = &robot_keys.robot;
     stage.serve(|d, controller, key, bytes| {
         match inputs.iter().position(|t| t == key) {
             Some(0) => periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors),
@@ -1256,13 +1375,13 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
 /// (`Controller::step`, the stages composed in one process).
 pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     let h = setup.scenario.control_period;
-    let k_ = &setup.keys;
-    let stage = Stage::open(setup, keys::CONTROLLER, &[k_.sensors()])?;
-    let commands_pub = stage.publisher(k_.commands(), Carries::Loop)?;
-    let attitude_pub = stage.publisher(k_.attitude(), Carries::Record)?;
-    let cpg_pub = stage.publisher(k_.cpg(), Carries::Record)?;
+    let robot_keys = &setup.keys;
+    let stage = Stage::open(setup, keys::CONTROLLER, &[robot_keys.sensors()])?;
+    let commands_pub = stage.publisher(robot_keys.commands(), Carries::Loop)?;
+    let attitude_pub = stage.publisher(robot_keys.attitude(), Carries::Record)?;
+    let cpg_pub = stage.publisher(robot_keys.cpg(), Carries::Record)?;
     let mut periods: Gather<Option<Sensors>> = Gather::new(setup.mode);
-    let robot = &k_.robot;
+    let robot = &robot_keys.robot;
     stage.serve(|d, controller, key, bytes| {
         periods.fill(d, key, schema::SENSORS, bytes, |p| p);
         while let Some((k, Some(sensors))) = periods.take(|_, p| p.is_some()) {
@@ -1310,22 +1429,22 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     let parameters = lp.controller.params().to_toml();
     let mut recorder =
         RunRecorder::create(out, &setup.scenario, &plant, &parameters).map_err(err)?;
-    let k_ = &setup.keys;
+    let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let topics = [
-        k_.sensors(),
-        k_.attitude(),
-        k_.cpg(),
-        k_.commands(),
-        k_.plant_state(),
-        k_.events(),
+        robot_keys.sensors(),
+        robot_keys.attitude(),
+        robot_keys.cpg(),
+        robot_keys.commands(),
+        robot_keys.plant_state(),
+        robot_keys.events(),
     ];
     let (_subs, _tx, rx) = subscribe(&session, &topics)?;
     let presence = announce(&session, setup, NODE)?;
     if setup.mode == Mode::Realtime {
         yield_to_the_loop(NODE, setup.recorder_nice);
     }
-    let mut decoder = Decoder::new(NODE);
+    let mut decoder = Decoder::new(NODE, &setup.keys.robot);
     let mut periods: Gather<Partial> = Gather::new(setup.mode);
     let mut end = None;
     while end.is_none_or(|n| periods.next < n) {
@@ -1440,6 +1559,102 @@ fn yield_to_the_loop(node: &str, nice: i32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn watchdog() -> Watchdog {
+        let config = WatchdogConfig {
+            stale_after: Duration::from_millis(100),
+            kp: 30.0,
+            kd: 0.25,
+        };
+        Watchdog::new(config, Duration::from_millis(1))
+    }
+
+    fn millis(n: u64) -> Duration {
+        Duration::from_millis(n)
+    }
+
+    /// Commands that keep their period hold; commands answering ever older sensors go stale by their period, not
+    /// their arrival: the safe posture begins once (one event), holds without more events, and ends with one
+    /// `resumed` when commands of the current period come again.
+    #[test]
+    fn the_watchdog_enters_the_safe_posture_on_stale_commands_and_resumes() {
+        let mut w = watchdog();
+        let none = BTreeSet::new();
+        // Before any commands: the safe posture, late, and no event (nothing was resumed from).
+        let d = w.decide(0, 0.0, millis(0), &none);
+        assert_eq!((d.late, &d.event, d.hold), (true, &None, None));
+        let c = Commands::default();
+        for k in 1..=5 {
+            w.received(k, c);
+            let d = w.decide(k, 0.0, millis(k), &none);
+            assert_eq!((d.late, &d.event, d.hold), (false, &None, Some((k, c))));
+        }
+        // Period 5's commands held on: late, but not stale until 100 ms after period 5 began.
+        let d = w.decide(105, 0.105, millis(105), &none);
+        assert_eq!((d.late, &d.event, d.hold), (true, &None, Some((5, c))));
+        // A late arrival of an older period does not replace the newest.
+        w.received(3, c);
+        let d = w.decide(106, 0.106, millis(106), &none);
+        assert!(matches!(
+            d.event,
+            Some(RunEvent::SafePosture { period: 106, ref reason, .. })
+                if reason.starts_with("the newest commands are 101.0 ms old")
+        ));
+        assert_eq!(d.hold, None);
+        let d = w.decide(107, 0.107, millis(107), &none);
+        assert_eq!((&d.event, d.hold), (&None, None));
+        w.received(108, c);
+        let d = w.decide(108, 0.108, millis(108), &none);
+        assert_eq!(
+            (d.late, &d.event, d.hold),
+            (
+                false,
+                &Some(RunEvent::Resumed {
+                    period: 108,
+                    time: 0.108
+                }),
+                Some((108, c))
+            )
+        );
+    }
+
+    /// A lost liveliness token takes over even from fresh commands, and its return resumes.
+    #[test]
+    fn the_watchdog_enters_the_safe_posture_on_lost_liveliness() {
+        let mut w = watchdog();
+        let c = Commands::default();
+        let lost = BTreeSet::from(["cpg".to_string(), "reflex".to_string()]);
+        w.received(0, c);
+        let d = w.decide(0, 0.0, millis(0), &lost);
+        assert_eq!(
+            d.event,
+            Some(RunEvent::SafePosture {
+                period: 0,
+                time: 0.0,
+                reason: "the liveliness of cpg, reflex is lost".into()
+            })
+        );
+        assert_eq!((d.late, d.hold), (false, None));
+        w.received(1, c);
+        let d = w.decide(1, 0.001, millis(1), &BTreeSet::new());
+        assert!(matches!(d.event, Some(RunEvent::Resumed { period: 1, .. })));
+        assert_eq!(d.hold, Some((1, c)));
+    }
+
+    /// A controller-side node builds the controller and the schedule only: a robot the plant could not load is
+    /// the plant node's error, not the cpg's (`Scenario::build` would fail on it, building the plant too).
+    #[test]
+    fn a_controller_node_builds_no_plant() {
+        let mut scenario = Scenario::default_scenario();
+        scenario.robot = "no-such-robot".into();
+        assert!(scenario.build().is_err());
+        let c = ScheduledController::new(&scenario).unwrap();
+        let params = scenario.controller_params().unwrap();
+        assert_eq!(
+            c.controller.params().to_toml(),
+            Controller::new(params).unwrap().params().to_toml()
+        );
+    }
 
     /// A backlog of two periods' sensors and attitudes with an event and a parameter change between them: the
     /// newest sample of each input key is kept, every event and change too, in arrival order.
