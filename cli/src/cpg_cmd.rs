@@ -60,7 +60,7 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
         // The state after the step belongs to its end time.
         let stamp = t + args.dt;
         trace
-            .write(topics::CPG.0, topics::CPG.1, None, stamp, &state)
+            .write(topics::CPG, None, stamp, &state)
             .map_err(|e| e.to_string())?;
         for (leg, samples) in y.iter_mut().enumerate() {
             samples.push((

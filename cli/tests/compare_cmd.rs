@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use serde_json::json;
-use spinal_trace::{TraceMeta, TraceWriter};
+use spinal_trace::{Channel, TraceMeta, TraceWriter};
 
 fn spinal() -> Command {
     Command::new(env!("CARGO_BIN_EXE_spinal"))
@@ -18,8 +18,10 @@ fn write(path: &Path, until: f64, commands: bool) {
     for k in 0..=steps {
         let t = k as f64 * 1e-3;
         w.write(
-            "/sensors",
-            "spinal.Sensors",
+            Channel {
+                topic: "/sensors",
+                schema: "spinal.Sensors",
+            },
             None,
             t,
             &json!({ "angle": t.sin() }),
@@ -27,8 +29,10 @@ fn write(path: &Path, until: f64, commands: bool) {
         .unwrap();
         if commands {
             w.write(
-                "/commands",
-                "spinal.Commands",
+                Channel {
+                    topic: "/commands",
+                    schema: "spinal.Commands",
+                },
                 None,
                 t,
                 &json!({ "knee": t.cos() }),

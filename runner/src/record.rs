@@ -137,9 +137,8 @@ impl RunRecorder {
             Compressor::Inline,
         )?;
         let scene = foxglove::scene_update(0.0, &scene_entities(plant));
-        trace.write_value(
+        trace.write(
             topics::SCENE,
-            foxglove::SCENE_UPDATE,
             Some(&foxglove::scene_update_schema()),
             0.0,
             &scene,
@@ -308,7 +307,6 @@ fn write_frames(
         .collect();
     trace.write(
         topics::FRAMES,
-        foxglove::FRAME_TRANSFORMS,
         Some(schema),
         t,
         &foxglove::FrameTransforms {
@@ -345,10 +343,10 @@ fn write_batches(
         for e in &batch.entries {
             let p = &e.period;
             let t = p.sensors.time;
-            trace.write(topics::SENSORS.0, topics::SENSORS.1, None, t, &p.sensors)?;
-            trace.write(topics::ATTITUDE.0, topics::ATTITUDE.1, None, t, &p.attitude)?;
-            trace.write(topics::CPG.0, topics::CPG.1, None, t, &p.cpg)?;
-            trace.write(topics::COMMANDS.0, topics::COMMANDS.1, None, t, &p.commands)?;
+            trace.write(topics::SENSORS, None, t, &p.sensors)?;
+            trace.write(topics::ATTITUDE, None, t, &p.attitude)?;
+            trace.write(topics::CPG, None, t, &p.cpg)?;
+            trace.write(topics::COMMANDS, None, t, &p.commands)?;
             if let Some(n) = e.contacts {
                 let states;
                 (states, contacts) = contacts.split_at(n);
@@ -366,15 +364,9 @@ fn write_batches(
                         })
                         .collect(),
                 };
-                trace.write(topics::CONTACTS.0, topics::CONTACTS.1, None, t, &message)?;
+                trace.write(topics::CONTACTS, None, t, &message)?;
             }
-            trace.write(
-                topics::GROUND_TRUTH.0,
-                topics::GROUND_TRUTH.1,
-                None,
-                t,
-                &p.truth,
-            )?;
+            trace.write(topics::GROUND_TRUTH, None, t, &p.truth)?;
             if let Some((t, n)) = e.frames {
                 let body_poses;
                 (body_poses, poses) = poses.split_at(n);

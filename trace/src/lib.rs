@@ -15,6 +15,7 @@ pub mod topics;
 mod writer;
 
 pub use read::{ReadError, Trace, read_trace};
+pub use topics::Channel;
 pub use writer::{Compressor, TraceError, TraceMeta, TraceWriter};
 
 /// Log time of a simulation instant, ns. Times are rounded to the nanosecond so that two fixed-step runs put

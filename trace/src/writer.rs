@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde_json::Value;
 
+use crate::topics::Channel;
 use crate::{log_time, schema};
 
 /// Chunks close at this size, so a killed run loses at most this much (compressed JSON, about 0.1 s at 1 kHz).
@@ -113,16 +114,19 @@ impl TraceWriter {
         &self.path
     }
 
-    /// Writes one message on `topic` at simulation time `time`. The first message of a topic fixes its schema
-    /// (named `schema_name`), derived from its shape unless `schema` is given.
+    /// Writes one message on `channel` at simulation time `time`. The first message of a channel fixes its schema
+    /// (named by the channel), derived from its shape unless `schema` is given.
     pub fn write(
         &mut self,
-        topic: &str,
-        schema_name: &str,
+        channel: Channel<'_>,
         schema: Option<&Value>,
         time: f64,
         message: &impl Serialize,
     ) -> Result<(), TraceError> {
+        let Channel {
+            topic,
+            schema: schema_name,
+        } = channel;
         let channel = match self.channels.get(topic) {
             Some(id) => *id,
             None => {
@@ -176,18 +180,6 @@ impl TraceWriter {
                 topic: topic.to_string(),
                 reason: e.to_string(),
             })
-    }
-
-    /// Writes an already-built JSON message (the Foxglove ones).
-    pub fn write_value(
-        &mut self,
-        topic: &str,
-        schema_name: &str,
-        schema: Option<&Value>,
-        time: f64,
-        value: &Value,
-    ) -> Result<(), TraceError> {
-        self.write(topic, schema_name, schema, time, value)
     }
 
     /// Closes the current chunk and flushes it to disk: everything written so far survives a crash.

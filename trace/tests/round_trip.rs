@@ -1,7 +1,7 @@
 //! Writing a trace and reading it back, whole and cut short.
 
 use serde_json::json;
-use spinal_trace::{TraceMeta, TraceWriter, read_trace};
+use spinal_trace::{Channel, TraceMeta, TraceWriter, read_trace};
 
 #[test]
 fn messages_metadata_and_a_cut_file_read_back() {
@@ -16,8 +16,10 @@ fn messages_metadata_and_a_cut_file_read_back() {
     for k in 0..20_000 {
         let t = k as f64 * 1e-3;
         w.write(
-            "/a",
-            "test.A",
+            Channel {
+                topic: "/a",
+                schema: "test.A",
+            },
             None,
             t,
             &json!({ "x": t.sin(), "leg": [k % 2 == 0, false] }),
@@ -66,8 +68,16 @@ fn a_killed_writers_trace_keeps_its_metadata() {
     };
     let mut w = TraceWriter::create(&path, &meta).unwrap();
     for k in 0..5_000 {
-        w.write("/a", "test.A", None, k as f64 * 1e-3, &json!({ "x": k }))
-            .unwrap();
+        w.write(
+            Channel {
+                topic: "/a",
+                schema: "test.A",
+            },
+            None,
+            k as f64 * 1e-3,
+            &json!({ "x": k }),
+        )
+        .unwrap();
         if k == 2_000 {
             w.flush().unwrap();
         }

@@ -317,7 +317,7 @@ fn run(exe: &Path, dir: &Path, scenario: &Path, v: &Variant, port: u16) -> Run {
             .unwrap_or(f64::NAN);
     }
     if let Ok((trace, _)) = spinal_trace::read_trace(&out) {
-        let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.0];
+        let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.topic];
         let x = |t: &serde_json::Value| t["position"][0].as_f64().unwrap_or(f64::NAN);
         if let (Some(a), Some(b)) = (truth.first(), truth.last()) {
             r.distance = x(&b.1) - x(&a.1);

@@ -17,12 +17,12 @@ pub const SCHEMA_VERSION: u32 = spinal_msgs::SCHEMA_VERSION;
 /// here.
 pub mod schema {
     use spinal_trace::topics;
-    pub const SENSORS: &str = topics::SENSORS.1;
-    pub const ATTITUDE: &str = topics::ATTITUDE.1;
+    pub const SENSORS: &str = topics::SENSORS.schema;
+    pub const ATTITUDE: &str = topics::ATTITUDE.schema;
     /// `spinal_controller::CpgOutput`: the trace's `spinal.CpgState` and what the reflex stage needs besides.
     pub const CPG: &str = "spinal.CpgOutput";
     pub const FEEDBACK: &str = "spinal.ReflexFeedback";
-    pub const COMMANDS: &str = topics::COMMANDS.1;
+    pub const COMMANDS: &str = topics::COMMANDS.schema;
     pub const PLANT_STATE: &str = "spinal.PlantSnapshot";
     pub const EVENT: &str = "spinal.RunEvent";
     pub const PARAMETER_CHANGE: &str = "spinal.ParameterChange";

@@ -198,7 +198,7 @@ fn realtime_deployment_walks_and_reports_its_deadline_misses() {
     let (trace, truncated) = spinal_trace::read_trace(&out).unwrap();
     assert!(!truncated);
     // The trunk's ground truth (`spinal_plant::GroundTruth` as JSON): its time, position and whether it is down.
-    let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.0];
+    let truth = &trace.topics[spinal_trace::topics::GROUND_TRUTH.topic];
     assert!(
         truth.len() as f64 >= 0.5 * periods,
         "{} of {periods} periods recorded",

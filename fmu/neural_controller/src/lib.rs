@@ -595,26 +595,12 @@ impl NeuralController {
             let t = sensors.time;
             let fail =
                 |e: spinal_trace::TraceError| format!("trace_file '{}': {e}", self.trace_file);
-            w.write(topics::SENSORS.0, topics::SENSORS.1, None, t, sensors)
+            w.write(topics::SENSORS, None, t, sensors).map_err(fail)?;
+            w.write(topics::ATTITUDE, None, t, c.attitude())
                 .map_err(fail)?;
-            w.write(
-                topics::ATTITUDE.0,
-                topics::ATTITUDE.1,
-                None,
-                t,
-                c.attitude(),
-            )
-            .map_err(fail)?;
-            w.write(topics::CPG.0, topics::CPG.1, None, t, c.cpg_state())
+            w.write(topics::CPG, None, t, c.cpg_state()).map_err(fail)?;
+            w.write(topics::COMMANDS, None, t, &self.commands)
                 .map_err(fail)?;
-            w.write(
-                topics::COMMANDS.0,
-                topics::COMMANDS.1,
-                None,
-                t,
-                &self.commands,
-            )
-            .map_err(fail)?;
         }
         Ok(())
     }
