@@ -136,7 +136,8 @@ impl RunRecorder {
             },
             Compressor::Inline,
         )?;
-        let scene = foxglove::scene_update(0.0, &scene_entities(plant));
+        let entities = scene_entities(plant);
+        let scene = foxglove::scene_update(0.0, &entities);
         trace.write(
             topics::SCENE,
             Some(&foxglove::scene_update_schema()),

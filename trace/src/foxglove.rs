@@ -10,19 +10,6 @@ use serde_json::{Value, json};
 pub const FRAME_TRANSFORMS: &str = "foxglove.FrameTransforms";
 pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
 
-fn time_of(seconds: f64) -> Value {
-    let ns = crate::log_time(seconds);
-    json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
-}
-
-fn vector(v: [f64; 3]) -> Value {
-    json!({ "x": v[0], "y": v[1], "z": v[2] })
-}
-
-fn quaternion(q: [f64; 4]) -> Value {
-    json!({ "x": q[0], "y": q[1], "z": q[2], "w": q[3] })
-}
-
 /// A frame placed in its parent: translation and rotation quaternion (x, y, z, w).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frame<'a> {
@@ -137,33 +124,125 @@ pub struct Entity {
     pub shapes: Vec<Shape>,
 }
 
-pub fn scene_update(time: f64, entities: &[Entity]) -> Value {
-    let identity = quaternion([0.0, 0.0, 0.0, 1.0]);
-    let color = |c: &[f64; 4]| json!({ "r": c[0], "g": c[1], "b": c[2], "a": c[3] });
-    let entities: Vec<Value> = entities
-        .iter()
-        .map(|e| {
-            let mut cubes = Vec::new();
-            let mut spheres = Vec::new();
-            for s in &e.shapes {
-                match s {
-                    Shape::Cube { center, size, color: c } => cubes.push(json!({
-                        "pose": { "position": vector(*center), "orientation": identity }, "size": vector(*size), "color": color(c),
-                    })),
-                    Shape::Sphere { center, diameter, color: c } => spheres.push(json!({
-                        "pose": { "position": vector(*center), "orientation": identity },
-                        "size": vector([*diameter; 3]), "color": color(c),
-                    })),
+/// `foxglove.SceneUpdate` at `time`: the entities' cubes and spheres, none of the other primitives. Serialized from
+/// the structs below, whose fields come in sorted order (as `FrameTransforms`'s do).
+pub fn scene_update(time: f64, entities: &[Entity]) -> impl Serialize + '_ {
+    SceneUpdate { time, entities }
+}
+
+struct SceneUpdate<'a> {
+    time: f64,
+    entities: &'a [Entity],
+}
+
+/// A list Foxglove's schema has and this scene leaves empty.
+type Empty = [u8; 0];
+
+#[derive(Serialize)]
+struct Color {
+    a: f64,
+    b: f64,
+    g: f64,
+    r: f64,
+}
+
+#[derive(Serialize)]
+struct Pose {
+    orientation: Quaternion,
+    position: Vector3,
+}
+
+/// A cube or a sphere: both are a pose, a size and a colour.
+#[derive(Serialize)]
+struct Primitive {
+    color: Color,
+    pose: Pose,
+    size: Vector3,
+}
+
+#[derive(Serialize)]
+struct SceneEntity<'a> {
+    arrows: Empty,
+    cubes: Vec<Primitive>,
+    cylinders: Empty,
+    frame_id: &'a str,
+    frame_locked: bool,
+    id: &'a str,
+    lifetime: Time,
+    lines: Empty,
+    metadata: Empty,
+    models: Empty,
+    spheres: Vec<Primitive>,
+    texts: Empty,
+    timestamp: Time,
+    triangles: Empty,
+}
+
+fn primitive(center: [f64; 3], size: [f64; 3], [r, g, b, a]: [f64; 4]) -> Primitive {
+    let ([x, y, z], [sx, sy, sz]) = (center, size);
+    Primitive {
+        color: Color { a, b, g, r },
+        pose: Pose {
+            orientation: Quaternion {
+                w: 1.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            position: Vector3 { x, y, z },
+        },
+        size: Vector3 {
+            x: sx,
+            y: sy,
+            z: sz,
+        },
+    }
+}
+
+impl Serialize for SceneUpdate<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let entities: Vec<SceneEntity> = self
+            .entities
+            .iter()
+            .map(|e| {
+                let (mut cubes, mut spheres) = (Vec::new(), Vec::new());
+                for s in &e.shapes {
+                    match *s {
+                        Shape::Cube {
+                            center,
+                            size,
+                            color,
+                        } => cubes.push(primitive(center, size, color)),
+                        Shape::Sphere {
+                            center,
+                            diameter,
+                            color,
+                        } => spheres.push(primitive(center, [diameter; 3], color)),
+                    }
                 }
-            }
-            json!({
-                "timestamp": time_of(time), "frame_id": e.frame, "id": e.id, "lifetime": { "sec": 0, "nsec": 0 },
-                "frame_locked": true, "metadata": [], "arrows": [], "cubes": cubes, "spheres": spheres,
-                "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [],
+                SceneEntity {
+                    arrows: [],
+                    cubes,
+                    cylinders: [],
+                    frame_id: &e.frame,
+                    frame_locked: true,
+                    id: &e.id,
+                    lifetime: Time { nsec: 0, sec: 0 },
+                    lines: [],
+                    metadata: [],
+                    models: [],
+                    spheres,
+                    texts: [],
+                    timestamp: Time::of(self.time),
+                    triangles: [],
+                }
             })
-        })
-        .collect();
-    json!({ "deletions": [], "entities": entities })
+            .collect();
+        let mut message = serializer.serialize_struct("SceneUpdate", 2)?;
+        message.serialize_field("deletions", &[] as &Empty)?;
+        message.serialize_field("entities", &entities)?;
+        message.end()
+    }
 }
 
 fn object(title: &str, properties: Value) -> Value {
@@ -236,4 +315,66 @@ pub fn scene_update_schema() -> Value {
         SCENE_UPDATE,
         json!({ "deletions": { "type": "array", "items": deletion }, "entities": { "type": "array", "items": entity } }),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn keys(v: &Value) -> Vec<String> {
+        let mut k: Vec<String> = v.as_object().expect("an object").keys().cloned().collect();
+        k.sort();
+        k
+    }
+
+    #[test]
+    fn a_scene_update_has_the_fields_its_schema_names_and_its_shapes_in_place() {
+        let entities = [Entity {
+            id: "terrain".into(),
+            frame: "world".into(),
+            shapes: vec![
+                Shape::Cube {
+                    center: [1.0, 2.0, 3.0],
+                    size: [0.1, 0.2, 0.3],
+                    color: [0.5, 0.6, 0.7, 0.8],
+                },
+                Shape::Sphere {
+                    center: [0.0, 0.0, 0.01],
+                    diameter: 0.02,
+                    color: [1.0, 0.0, 0.0, 1.0],
+                },
+            ],
+        }];
+        let message = serde_json::to_value(scene_update(1.5, &entities)).unwrap();
+        let schema = scene_update_schema();
+        assert_eq!(keys(&message), keys(&schema["properties"]));
+        let entity = &message["entities"][0];
+        let entity_schema = &schema["properties"]["entities"]["items"]["properties"];
+        assert_eq!(keys(entity), keys(entity_schema));
+        let cube = &entity["cubes"][0];
+        assert_eq!(
+            keys(cube),
+            keys(&entity_schema["cubes"]["items"]["properties"])
+        );
+        assert_eq!(
+            cube["pose"]["position"],
+            json!({ "x": 1.0, "y": 2.0, "z": 3.0 })
+        );
+        assert_eq!(cube["pose"]["orientation"]["w"], json!(1.0));
+        assert_eq!(cube["size"], json!({ "x": 0.1, "y": 0.2, "z": 0.3 }));
+        assert_eq!(
+            cube["color"],
+            json!({ "r": 0.5, "g": 0.6, "b": 0.7, "a": 0.8 })
+        );
+        assert_eq!(
+            entity["spheres"][0]["size"],
+            json!({ "x": 0.02, "y": 0.02, "z": 0.02 })
+        );
+        assert_eq!(
+            entity["timestamp"],
+            json!({ "sec": 1, "nsec": 500_000_000 })
+        );
+        assert_eq!(entity["frame_id"], json!("world"));
+        assert_eq!(message["deletions"], json!([]));
+    }
 }
