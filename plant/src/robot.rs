@@ -112,7 +112,7 @@ struct ImuExtra {
 
 /// A contact sphere fixed to a body.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ContactPoint {
+pub struct ContactSphere {
     pub name: String,
     pub body: usize,
     /// Sphere centre in the body frame.
@@ -128,7 +128,7 @@ pub struct ContactPoint {
 pub struct Robot {
     pub name: String,
     pub model: Model,
-    pub contacts: Vec<ContactPoint>,
+    pub contacts: Vec<ContactSphere>,
     /// The body carrying the gyro and inclinometer, and the IMU frame's pose in it.
     pub imu: (usize, Transform),
     /// Height of the trunk origin above flat ground in the standing pose.
@@ -265,7 +265,7 @@ impl Robot {
                     c.name
                 )));
             }
-            contacts.push(ContactPoint {
+            contacts.push(ContactSphere {
                 name: c.name.clone(),
                 body,
                 position: pose.point_to_parent(&Vector3::from(c.position)),

@@ -51,8 +51,9 @@ fn toe_switch(normal: &Vector3<f64>, trunk_forward: &Vector3<f64>) -> bool {
         None => false,
     }
 }
-/// A foot contact closes the sole switch on surfaces flatter than this (normal within 60° of vertical).
-const SOLE_SWITCH_UPWARD: f64 = 0.5;
+/// A foot contact closes the foot switch (`foot_contact`, under the sole) on surfaces flatter than this (normal
+/// within 60° of vertical).
+const FOOT_SWITCH_UPWARD: f64 = 0.5;
 
 #[allow(clippy::too_many_arguments)]
 pub fn read(
@@ -87,7 +88,7 @@ pub fn read(
                 continue;
             }
             if f.normal_force > foot_switch_threshold {
-                if f.normal.z > SOLE_SWITCH_UPWARD {
+                if f.normal.z > FOOT_SWITCH_UPWARD {
                     out.foot_contact = true;
                 }
                 if toe_switch(&f.normal, &forward) {
