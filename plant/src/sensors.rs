@@ -51,6 +51,7 @@ fn toe_switch(normal: &Vector3<f64>, trunk_forward: &Vector3<f64>) -> bool {
         None => false,
     }
 }
+
 /// A foot contact closes the foot switch (`foot_contact`, under the sole) on surfaces flatter than this (normal
 /// within 60° of vertical).
 const FOOT_SWITCH_UPWARD: f64 = 0.5;
