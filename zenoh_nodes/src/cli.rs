@@ -330,7 +330,7 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
         combined: args.common.combined,
         mode: args.common.mode,
         recorder_nice: args.common.recorder_nice,
-        watchdog: nodes::WatchdogConfig {
+        watchdog: crate::watchdog::WatchdogConfig {
             stale_after,
             kp: args.common.safe_kp,
             kd: args.common.safe_kd,

@@ -72,6 +72,7 @@ pub mod cli;
 pub mod envelope;
 pub mod keys;
 pub mod nodes;
+pub mod watchdog;
 
 pub use envelope::{Decoder, Envelope};
 
