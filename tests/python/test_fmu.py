@@ -10,6 +10,7 @@ import ctypes
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -60,12 +61,25 @@ def reference_bin():
     return exe
 
 
+# The directories `Logged` unzips into (45 MB each), removed after each test: FMPy's `extract` makes them under
+# the system temp dir and nothing else removes them, so every run of the suite used to leave a dozen behind.
+_UNZIPPED = []
+
+
+@pytest.fixture(autouse=True)
+def _remove_unzipped_fmus():
+    yield
+    while _UNZIPPED:
+        shutil.rmtree(_UNZIPPED.pop(), ignore_errors=True)
+
+
 class Logged:
     """An FMU2Slave with a logger that keeps the messages (and checks the instance name it is given)."""
 
     def __init__(self, path, name="inst"):
         self.md = read_model_description(str(path))
         self.dir = extract(str(path))
+        _UNZIPPED.append(self.dir)
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self.vars = {v.name: v for v in self.md.modelVariables}
