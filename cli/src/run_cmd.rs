@@ -179,7 +179,11 @@ fn print_summary(s: &Summary) {
     let phases = m.phases.map_or("-".to_string(), |p| {
         format!("{:.2} {:.2} {:.2}", p[0], p[1], p[2])
     });
-    outln!(out, "phases     {phases} (LH RF RH after LF, cycles)");
+    outln!(
+        out,
+        "phases     {phases} (LH RF RH after LF, cycles), coherence {}",
+        opt(m.phase_coherence, 2)
+    );
     outln!(
         out,
         "WSM        {:.3} min, {} mean",

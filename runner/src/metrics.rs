@@ -81,7 +81,12 @@ pub fn duty_factor(stances: &[Stance]) -> Option<f64> {
 /// When, as a share of `period`, `other` touches down after `reference` (in [0, 1)): the CPG analysis's relative
 /// phase over the touchdowns, a circular mean over every stride of `reference`.
 pub fn relative_phase(reference: &[Stance], other: &[Stance], period: f64) -> Option<f64> {
-    analysis::relative_phase(&touchdowns(reference), &touchdowns(other), period)
+    footfall_lock(reference, other, period).map(|lock| lock.phase)
+}
+
+/// The relative phase of [`relative_phase`] with its coherence (the mean resultant length over the strides).
+pub fn footfall_lock(reference: &[Stance], other: &[Stance], period: f64) -> Option<CircularMean> {
+    analysis::phase_lock(&touchdowns(reference), &touchdowns(other), period)
 }
 
 fn touchdowns(stances: &[Stance]) -> Vec<f64> {
@@ -252,11 +257,23 @@ impl Gait {
     }
 }
 
-/// The gait of phases (LH, RF, RH relative to LF, cycles) and the mean duty factor.
-pub fn gait_label(phases: Option<[f64; 3]>, duty: Option<f64>) -> Gait {
-    let (Some([lh, rf, rh]), Some(duty)) = (phases, duty) else {
+/// The least coherence of the footfall phases that a named gait needs: that of phases scattered normally by
+/// [`PHASE_TOLERANCE`] from stride to stride, exp(−2π²·0.1²) ≈ 0.82. Below it a leg strays from its mean phase by
+/// more than the tolerance in a third of the strides, and the mean phase names no gait.
+pub fn min_phase_coherence() -> f64 {
+    (-2.0 * std::f64::consts::PI.powi(2) * PHASE_TOLERANCE.powi(2)).exp()
+}
+
+/// The gait of phases (LH, RF, RH relative to LF, cycles), how coherently the strides keep them (the least of the
+/// three legs' mean resultant lengths) and the mean duty factor. Phases kept less coherently than
+/// [`min_phase_coherence`] are a free gait, whatever their means.
+pub fn gait_label(phases: Option<[f64; 3]>, coherence: Option<f64>, duty: Option<f64>) -> Gait {
+    let (Some([lh, rf, rh]), Some(coherence), Some(duty)) = (phases, coherence, duty) else {
         return Gait::Unknown;
     };
+    if coherence < min_phase_coherence() {
+        return Gait::Free;
+    }
     let near = |a: f64, b: f64| phase_distance(a, b) < PHASE_TOLERANCE;
     if near(lh, 0.0) && near(rf, 0.0) && near(rh, 0.0) {
         Gait::Pronk
@@ -283,7 +300,7 @@ pub fn gait_label(phases: Option<[f64; 3]>, duty: Option<f64>) -> Gait {
 use spinal_cpg::analysis;
 /// Distance between two phases on the unit circle, cycles (0..0.5): one definition for the CPG's phases and the
 /// feet's.
-pub use spinal_cpg::analysis::{circular_mean, phase_distance};
+pub use spinal_cpg::analysis::{CircularMean, circular_mean, phase_distance};
 
 /// Kimura's wide stability margin (seed 001 §2.2), here of the ground truth: its one home is `spinal-wsm`, which
 /// the controller's own estimate shares.
@@ -358,6 +375,9 @@ pub struct RunMetrics {
     pub stride_variation: Option<f64>,
     /// LH, RF, RH touchdown after LF, cycles.
     pub phases: Option<[f64; 3]>,
+    /// How consistently the strides keep those phases: the least of the three legs' mean resultant lengths (1: every
+    /// stride the same; [`min_phase_coherence`] is the least a named gait needs).
+    pub phase_coherence: Option<f64>,
     pub diagonality: Option<f64>,
     pub gait: Gait,
     /// When the footfall phases settled into the final gait, s, and that time in strides ([`settle_time`]).
@@ -506,6 +526,7 @@ pub const FIGURES: &[(&str, ReadFigure)] = &[
     ("phase_lh", |m| Figure::Number(m.phases.map(|p| p[0]))),
     ("phase_rf", |m| Figure::Number(m.phases.map(|p| p[1]))),
     ("phase_rh", |m| Figure::Number(m.phases.map(|p| p[2]))),
+    ("phase_coherence", |m| Figure::Number(m.phase_coherence)),
     ("diagonality", |m| Figure::Number(m.diagonality)),
     ("min_wsm", |m| Figure::Number(Some(m.min_wsm))),
     ("mean_wsm", |m| Figure::Number(m.mean_wsm)),
@@ -741,10 +762,13 @@ impl MetricsAccumulator {
             .copied()
             .collect::<Option<Vec<f64>>>()
             .map(|d| d.iter().sum::<f64>() / 4.0);
-        let phases = stride.and_then(|t| {
-            let p = |l: usize| relative_phase(&stances[0], &stances[l], t);
+        let locks = stride.and_then(|t| {
+            let p = |l: usize| footfall_lock(&stances[0], &stances[l], t);
             Some([p(1)?, p(2)?, p(3)?])
         });
+        let phases = locks.map(|l| l.map(|lock| lock.phase));
+        let phase_coherence =
+            locks.map(|l| l.iter().map(|lock| lock.coherence).fold(1.0, f64::min));
         let diag = phases.map(|p| diagonality(p[0]));
         let ((x0, yaw0, t0), (x1, yaw1, t1)) = match (self.start, self.last) {
             (Some(s), Some(l)) => (s, l),
@@ -766,8 +790,9 @@ impl MetricsAccumulator {
             flight_time: flight_time(&self.contacts),
             fell: self.fell_at.is_some(),
             phases,
+            phase_coherence,
             diagonality: diag,
-            gait: gait_label(phases, mean_duty),
+            gait: gait_label(phases, phase_coherence, mean_duty),
             distance,
             mean_speed: distance / duration,
             lateral_drift: x1[1] - x0[1],
@@ -812,13 +837,11 @@ mod tests {
             .map(|o| stances(&pattern(period, duty, o * period, 5.0)))
             .collect();
         let t = stride_period(&s[0]).unwrap();
-        let phases = [
-            relative_phase(&s[0], &s[1], t).unwrap(),
-            relative_phase(&s[0], &s[2], t).unwrap(),
-            relative_phase(&s[0], &s[3], t).unwrap(),
-        ];
+        let locks = [1, 2, 3].map(|l| footfall_lock(&s[0], &s[l], t).unwrap());
+        let phases = locks.map(|lock| lock.phase);
+        let coherence = locks.iter().map(|lock| lock.coherence).fold(1.0, f64::min);
         (
-            gait_label(Some(phases), duty_factor(&s[0])),
+            gait_label(Some(phases), Some(coherence), duty_factor(&s[0])),
             phases,
             duty_factor(&s[0]).unwrap(),
             diagonality(phases[0]),
@@ -846,7 +869,30 @@ mod tests {
         let (g, _, _, d) = gait_of([0.0, 0.25, 0.5, 0.75], 0.7);
         assert_eq!(g, Gait::WalkDs);
         assert!((d - 75.0).abs() < 1.0, "diagonality {d}");
-        assert_eq!(gait_label(None, Some(0.5)), Gait::Unknown);
+        assert_eq!(gait_label(None, Some(1.0), Some(0.5)), Gait::Unknown);
+    }
+
+    #[test]
+    fn phases_kept_incoherently_are_a_free_gait_whatever_their_means() {
+        // RF lands 0.5 after LF on average, as in a trot, but alternately 0.3 and 0.7: its phase never is 0.5.
+        let stride = |k: usize, offset: f64| Stance {
+            touchdown: k as f64 * 0.5 + offset * 0.5,
+            liftoff: k as f64 * 0.5 + offset * 0.5 + 0.3,
+        };
+        let lf: Vec<Stance> = (0..12).map(|k| stride(k, 0.0)).collect();
+        let rf: Vec<Stance> = (0..12)
+            .map(|k| stride(k, if k % 2 == 0 { 0.3 } else { 0.7 }))
+            .collect();
+        let lock = footfall_lock(&lf, &rf, 0.5).unwrap();
+        assert!(phase_distance(lock.phase, 0.5) < 1e-9, "{lock:?}");
+        assert!(lock.coherence < min_phase_coherence(), "{lock:?}");
+        let trot = [0.5, lock.phase, 0.0];
+        assert_eq!(gait_label(Some(trot), Some(1.0), Some(0.6)), Gait::Trot);
+        assert_eq!(
+            gait_label(Some(trot), Some(lock.coherence), Some(0.6)),
+            Gait::Free
+        );
+        assert!((min_phase_coherence() - 0.821).abs() < 1e-3);
     }
 
     #[test]

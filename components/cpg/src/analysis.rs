@@ -46,7 +46,12 @@ pub fn mean_period(crossings: &[f64], n: usize) -> Option<f64> {
 /// late or skipped event decide. The events are times in order: a CPG's crossings, or a foot's touchdowns; the
 /// caller picks the window (a settled tail, a metric's interval).
 pub fn relative_phase(reference: &[f64], other: &[f64], period: f64) -> Option<f64> {
-    circular_mean(
+    phase_lock(reference, other, period).map(|lock| lock.phase)
+}
+
+/// The relative phase of [`relative_phase`] and how consistently the events keep it.
+pub fn phase_lock(reference: &[f64], other: &[f64], period: f64) -> Option<CircularMean> {
+    circular_mean_resultant(
         reference
             .iter()
             .filter_map(|&t| phase_after(t, other, period)),
@@ -63,6 +68,21 @@ pub fn phase_after(t: f64, events: &[f64], period: f64) -> Option<f64> {
 
 /// The mean of phases on the unit circle, cycles in [0, 1); `None` for none.
 pub fn circular_mean(phases: impl IntoIterator<Item = f64>) -> Option<f64> {
+    circular_mean_resultant(phases).map(|m| m.phase)
+}
+
+/// A circular mean and the length of the mean resultant vector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CircularMean {
+    /// The mean phase, cycles in [0, 1).
+    pub phase: f64,
+    /// The mean resultant length R in [0, 1]: 1 when every phase is the same, near 0 when they spread evenly around
+    /// the circle, where the mean phase says nothing. For phases scattered normally by σ cycles, R = exp(−2π²σ²).
+    pub coherence: f64,
+}
+
+/// The circular mean of phases (cycles) with its coherence; `None` for none.
+pub fn circular_mean_resultant(phases: impl IntoIterator<Item = f64>) -> Option<CircularMean> {
     let (mut sin, mut cos, mut n) = (0.0, 0.0, 0usize);
     for p in phases {
         let angle = std::f64::consts::TAU * p;
@@ -70,11 +90,42 @@ pub fn circular_mean(phases: impl IntoIterator<Item = f64>) -> Option<f64> {
         cos += angle.cos();
         n += 1;
     }
-    (n > 0).then(|| (sin.atan2(cos) / std::f64::consts::TAU).rem_euclid(1.0))
+    (n > 0).then(|| CircularMean {
+        phase: (sin.atan2(cos) / std::f64::consts::TAU).rem_euclid(1.0),
+        coherence: (sin.hypot(cos) / n as f64).min(1.0),
+    })
 }
 
 /// Shortest distance between two phases on the unit circle, in cycles (0..0.5).
 pub fn phase_distance(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(1.0);
     d.min(1.0 - d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coherence_is_one_for_equal_phases_and_near_zero_for_phases_spread_around_the_cycle() {
+        let same = circular_mean_resultant([0.25; 5]).unwrap();
+        assert!((same.phase - 0.25).abs() < 1e-12 && (same.coherence - 1.0).abs() < 1e-12);
+        let spread = circular_mean_resultant([0.0, 0.25, 0.5, 0.75]).unwrap();
+        assert!(spread.coherence < 1e-12, "{spread:?}");
+        // Across the wrap: 0.95 and 0.05 average to 0, with the coherence of two phases 36° apart.
+        let wrap = circular_mean_resultant([0.95, 0.05]).unwrap();
+        assert!(phase_distance(wrap.phase, 0.0) < 1e-12);
+        assert!((wrap.coherence - (0.05 * std::f64::consts::TAU).cos()).abs() < 1e-12);
+        assert_eq!(circular_mean_resultant(std::iter::empty()), None);
+    }
+
+    #[test]
+    fn a_phase_lock_reads_the_first_event_after_each_reference_event() {
+        // `other` lands 0.3 of a 1 s period after every reference event but one, which it skips.
+        let reference = [0.0, 1.0, 2.0, 3.0];
+        let other = [0.3, 1.3, 3.3];
+        let lock = phase_lock(&reference, &other, 1.0).unwrap();
+        assert!((lock.phase - 0.3).abs() < 1e-12 && (lock.coherence - 1.0).abs() < 1e-12);
+        assert_eq!(relative_phase(&reference, &other, 1.0), Some(lock.phase));
+    }
 }
