@@ -65,7 +65,8 @@ fn compare(a: &Path, b: &Path, extra: &[&str]) -> (Option<i32>, String) {
 
 #[test]
 fn a_trace_that_stops_early_or_lacks_a_channel_fails_unless_partial_is_allowed() {
-    let dir = std::env::temp_dir().join(format!("spinal-compare-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spinal-compare-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = |name: &str| -> PathBuf { dir.join(name) };
     write(&p("full.mcap"), 1.0, true);

@@ -10,7 +10,8 @@ fn spinal() -> Command {
 #[test]
 #[cfg_attr(debug_assertions, ignore = "closed-loop runs: cargo test --release")]
 fn one_experiment_prints_its_row_writes_json_and_plots_and_exits_by_its_outcome() {
-    let out = std::env::temp_dir().join(format!("spinal-experiments-{}", std::process::id()));
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spinal-experiments-{}", std::process::id()));
     std::fs::create_dir_all(&out).unwrap();
     let json = out.join("rows.json");
     let plots = out.join("plots");

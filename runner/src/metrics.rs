@@ -572,6 +572,9 @@ pub struct MetricsAccumulator {
     /// The first sample's trunk position, yaw and time: a window's accumulator starts mid-run.
     start: Option<([f64; 3], f64, f64)>,
     last: Option<([f64; 3], f64, f64)>,
+    /// The trunk's yaw change summed period by period: the net yaw between the first and last samples alone would
+    /// read a turn through 370° as 10°.
+    turned: f64,
     min_wsm: f64,
     wsm_sum: f64,
     wsm_count: usize,
@@ -592,6 +595,11 @@ pub struct MetricsAccumulator {
     body_width: f64,
     weight: f64,
     period: f64,
+}
+
+/// An angle in (−π, π].
+fn wrapped(angle: f64) -> f64 {
+    std::f64::consts::PI - (std::f64::consts::PI - angle).rem_euclid(std::f64::consts::TAU)
 }
 
 fn yaw_of(q: [f64; 4]) -> f64 {
@@ -641,6 +649,7 @@ impl MetricsAccumulator {
             heave: (0.0, 0.0, 0),
             start: None,
             last: None,
+            turned: 0.0,
             min_wsm: f64::INFINITY,
             wsm_sum: 0.0,
             wsm_count: 0,
@@ -673,9 +682,12 @@ impl MetricsAccumulator {
                 self.cpg_stances[leg].push((t, cpg));
             }
         }
-        self.start
-            .get_or_insert((p.truth.position, yaw_of(p.truth.orientation), t));
-        self.last = Some((p.truth.position, yaw_of(p.truth.orientation), t));
+        let yaw = yaw_of(p.truth.orientation);
+        self.start.get_or_insert((p.truth.position, yaw, t));
+        if let Some((_, last_yaw, _)) = self.last {
+            self.turned += wrapped(yaw - last_yaw);
+        }
+        self.last = Some((p.truth.position, yaw, t));
         if self.fell_at.is_none() && fallen(&p.truth) {
             self.fell_at = Some(t);
         }
@@ -770,7 +782,7 @@ impl MetricsAccumulator {
         let phase_coherence =
             locks.map(|l| l.iter().map(|lock| lock.coherence).fold(1.0, f64::min));
         let diag = phases.map(|p| diagonality(p[0]));
-        let ((x0, yaw0, t0), (x1, yaw1, t1)) = match (self.start, self.last) {
+        let ((x0, _, t0), (x1, _, t1)) = match (self.start, self.last) {
             (Some(s), Some(l)) => (s, l),
             _ => (([0.0; 3], 0.0, 0.0), ([0.0; 3], 0.0, 0.0)),
         };
@@ -796,8 +808,7 @@ impl MetricsAccumulator {
             distance,
             mean_speed: distance / duration,
             lateral_drift: x1[1] - x0[1],
-            heading_drift: (yaw1 - yaw0 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI,
+            heading_drift: self.turned,
             min_wsm: self.min_wsm,
             mean_wsm: (self.wsm_count > 0).then(|| self.wsm_sum / self.wsm_count as f64),
             max_pitch: self.max_pitch,
@@ -1047,6 +1058,34 @@ mod tests {
                 knee_touches_ground: false,
             },
         }
+    }
+
+    #[test]
+    fn the_heading_drift_follows_a_turn_past_half_a_circle() {
+        // One and a bit turns to the left in 2 s: 370° read as the net yaw between the ends would be 10°.
+        let (h, n) = (1e-3, 2000);
+        let turn = 370f64.to_radians();
+        let mut m = MetricsAccumulator::for_body(0.2, 40.0, h);
+        for k in 0..n {
+            let t = k as f64 * h;
+            let feet = [
+                [0.2, 0.1, 0.0],
+                [-0.2, 0.1, 0.0],
+                [0.2, -0.1, 0.0],
+                [-0.2, -0.1, 0.0],
+            ];
+            m.add(&period_at(
+                t,
+                0.0,
+                turn * k as f64 / (n - 1) as f64,
+                feet,
+                [true; 4],
+            ));
+        }
+        let r = m.finish();
+        assert!((r.heading_drift - turn).abs() < 1e-9, "{}", r.heading_drift);
+        assert!((wrapped(3.5) - (3.5 - std::f64::consts::TAU)).abs() < 1e-12);
+        assert_eq!(wrapped(std::f64::consts::PI), std::f64::consts::PI);
     }
 
     #[test]

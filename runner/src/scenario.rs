@@ -85,9 +85,9 @@ fn default_period() -> f64 {
 }
 
 impl Scenario {
-    /// The control periods the run has: its duration in whole periods.
+    /// The control periods the run has: as many as cover its duration (the schedule's one rule, `steps_to_cover`).
     pub fn periods(&self) -> usize {
-        (self.duration / self.control_period).round() as usize
+        spinal_msgs::elapsed::steps_to_cover(self.duration, self.control_period) as usize
     }
 
     pub fn parse(text: &str, source: &str) -> Result<Scenario, ScenarioError> {

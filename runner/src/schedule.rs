@@ -14,7 +14,7 @@
 //!
 //! An event at `at` acts from the first communication point t_k ≥ `at` on: its upper-level inputs and switched
 //! parameters are what the controller uses at t_k, its load and push what the plant carries over [t_k, t_k + h].
-//! A push lasts `duration` rounded to whole control periods (at least one); a later push replaces a running one.
+//! A push lasts the control periods that cover `duration` (at least one); a later push replaces a running one.
 //!
 //! A scenario's `late_commands` ([`LateCommands`]) belongs here too: which periods' commands miss their deadline,
 //! the in-process model of the real-time deployment's jitter.
@@ -213,7 +213,8 @@ impl Schedule {
                 plant
                     .hold_trunk_force(push.force)
                     .map_err(|e| failed(event, "push", &e))?;
-                let periods = ((push.duration / period).round() as u64).max(1);
+                // As many periods as cover the push, the rule every event time follows (`period_index`).
+                let periods = period_index(push.duration, period).max(1);
                 self.push_ends = Some(k + periods);
             }
             self.next_for_plant += 1;
@@ -359,6 +360,36 @@ impl CommandDelay {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A push of 2.4 ms at 1 ms periods is held for the 3 periods that cover it, as an event at 2.4 ms is due at
+    /// the third: one rule for every time the schedule counts in periods.
+    #[test]
+    fn a_push_is_held_for_the_periods_that_cover_its_duration() {
+        let robot = spinal_plant::robot::Robot::builtin("tekken2").unwrap();
+        let mut plant =
+            Plant::new(robot, Default::default(), Default::default()).expect("the default plant");
+        let push = Event {
+            at: 0.0,
+            u0: None,
+            speed: None,
+            turn: None,
+            load: None,
+            push: Some(Push {
+                force: [0.0, 20.0, 0.0],
+                duration: 0.0024,
+            }),
+            switch: None,
+        };
+        let mut schedule = Schedule::new(&[push], 1e-3);
+        let held: Vec<bool> = (0..5)
+            .map(|k| {
+                schedule.apply_to_plant(k, 1e-3, &mut plant).unwrap();
+                plant.trunk_force() != [0.0; 3]
+            })
+            .collect();
+        assert_eq!(held, [true, true, true, false, false]);
+        assert_eq!(period_index(0.0024, 1e-3), 3);
+    }
 
     #[test]
     fn late_periods_are_a_seeded_fraction() {

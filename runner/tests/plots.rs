@@ -12,7 +12,8 @@ fn a_run_writes_every_plot_in_both_formats() {
     let mut traces = Traces::new(100, 40, width);
     let summary = run(&s, |p, _| traces.add(&p)).unwrap();
     assert_eq!(traces.time.len(), 34, "every third period of 100");
-    let dir = std::env::temp_dir().join(format!("spinal-plots-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spinal-plots-{}", std::process::id()));
     let written = save_run_plots(&dir, "t", &summary, &traces).unwrap();
     assert_eq!(written, ["gait", "cpg", "attitude", "wsm", "hildebrand"]);
     for stem in &written {

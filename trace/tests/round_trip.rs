@@ -5,7 +5,8 @@ use spinal_trace::{Channel, TraceMeta, TraceWriter, read_trace};
 
 #[test]
 fn messages_metadata_and_a_cut_file_read_back() {
-    let dir = std::env::temp_dir().join(format!("spinal-trace-test-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spinal-trace-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("t.mcap");
     let meta = TraceMeta {
@@ -55,7 +56,8 @@ fn messages_metadata_and_a_cut_file_read_back() {
 /// start of the file must still come back, and the missing summary is reported.
 #[test]
 fn a_killed_writers_trace_keeps_its_metadata() {
-    let dir = std::env::temp_dir().join(format!("spinal-trace-killed-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spinal-trace-killed-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("killed.mcap");
     let meta = TraceMeta {

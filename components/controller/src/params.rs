@@ -143,6 +143,18 @@ impl ControllerParams {
                     || self.reflex.as_ref().is_some_and(|r| r.body_schema.is_some()),
                 "τ = 0.12·WSM needs the controller's own WSM, hence a body schema (reflex.body_schema)",
             )?;
+            // τ = 0.12·WSM may take τ down to tau_min: the oscillator's RK4 bound must hold there too, not only at
+            // the τ it starts from.
+            let (substep, tau_min) = (c.oscillator.max_substep, c.responses.wsm_tau.tau_min);
+            root.require(
+                "cpg.responses.wsm_tau.tau_min",
+                !c.responses.wsm_tau.enabled || substep <= 0.25 * tau_min,
+                format!(
+                    "τ = 0.12·WSM may lower τ to tau_min = {tau_min}, where the RK4 sub-step \
+                     (cpg.oscillator.max_substep = {substep}) must be <= tau_min/4 = {}",
+                    0.25 * tau_min
+                ),
+            )?;
         }
         if let Some(r) = &self.reflex {
             r.validate(&root.child("reflex"))?;

@@ -48,6 +48,17 @@ fn out_of_range_values_are_errors_naming_the_key() {
         "reflex.stretch_reflex.timing.active_time"
     );
 
+    // τ = 0.12·WSM may lower τ to tau_min, below which the oscillator's RK4 sub-step is too long.
+    let mut p = preset("tekken2-trot").unwrap();
+    let cpg = p.cpg.as_mut().unwrap();
+    cpg.responses.wsm_tau.enabled = true;
+    cpg.responses.wsm_tau.tau_min = 0.001;
+    let e = p.validate().unwrap_err();
+    assert_eq!(e.key, "cpg.responses.wsm_tau.tau_min", "{e}");
+    assert!(e.reason.contains("max_substep"), "{e}");
+    p.cpg.as_mut().unwrap().responses.wsm_tau.enabled = false;
+    assert_eq!(p.validate(), Ok(()), "off, τ never leaves its own value");
+
     let mut p = preset("owaki-walk").unwrap();
     p.phase.as_mut().unwrap().stance_amplitude = 0.2;
     assert_eq!(p.validate().unwrap_err().key, "phase.stance_amplitude");

@@ -1,7 +1,7 @@
 //! Responses: sensory feedback that modulates the CPG phase rather than producing torque (seed 001 §2).
 //!
 //! Sign conventions: the papers' body pitch is positive nose **down** (seed 001 §4: walking up a slope shows a
-//! negative pitch), the opposite of `spinal-msgs`. Every formula below is written with [`paper_pitch`] so that
+//! negative pitch), the opposite of `spinal-msgs`. Every formula below is written with [`Attitude::paper_pitch`] so that
 //! it reads as in the paper. Roll has the same sense in both (right side down +).
 
 use serde::{Deserialize, Serialize};
@@ -9,11 +9,6 @@ use spinal_msgs::{Attitude, Leg, elapsed};
 use spinal_params::{Key, KeyError};
 
 use crate::matsuoka::{LegDrive, OscillatorParams, TimeConstants};
-
-/// The papers' "body pitch angle" (nose down +) from our attitude (nose up +).
-pub fn paper_pitch(attitude: &Attitude) -> f64 {
-    -attitude.pitch
-}
 
 /// δ(leg) of seed 003 eq. 6: +1 for a right leg.
 pub fn side_sign(leg: Leg) -> f64 {
@@ -186,7 +181,7 @@ impl ResponseParams {
         let mut feed_e = 0.0;
         if self.tonic_stretch.enabled {
             let theta_vsr = if self.vestibulospinal_correction.enabled {
-                hip_pitch - paper_pitch(attitude)
+                hip_pitch - attitude.paper_pitch()
             } else {
                 hip_pitch
             };
@@ -196,7 +191,8 @@ impl ResponseParams {
             feed_e += side_sign(leg) * self.tonic_labyrinthine_roll.gain * attitude.roll;
         }
         if self.tonic_labyrinthine_pitch.enabled {
-            feed_e += girdle_sign(leg) * self.tonic_labyrinthine_pitch.gain * paper_pitch(attitude);
+            feed_e +=
+                girdle_sign(leg) * self.tonic_labyrinthine_pitch.gain * attitude.paper_pitch();
         }
         (feed_e, -feed_e)
     }

@@ -252,6 +252,13 @@ pub struct Attitude {
     pub vestibulospinal_active: bool,
 }
 
+impl Attitude {
+    /// The papers' "body pitch angle" (BPA, nose down +), from ours (nose up +): the one place the sign flips.
+    pub fn paper_pitch(&self) -> f64 {
+        -self.pitch
+    }
+}
+
 /// One Matsuoka oscillator: extensor and flexor neuron states.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct OscillatorState {

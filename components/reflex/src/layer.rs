@@ -17,11 +17,6 @@ use crate::params::{
 };
 use crate::timing::ReflexTimer;
 
-/// The papers' body pitch angle (nose down +) from ours (nose up +); see `spinal-cpg`'s responses.
-fn paper_pitch(a: &Attitude) -> f64 {
-    -a.pitch
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LegReflexState {
     pub state: SpringDamperState,
@@ -395,7 +390,7 @@ impl ReflexLayer {
 
 /// θ̂_csr, the hip angle the corrective stepping reflex holds (seed 001 eq. 8).
 fn theta_csr(cs: &CorrectiveStepping, a: &Attitude) -> f64 {
-    cs.hip_reference + paper_pitch(a)
+    cs.hip_reference + a.paper_pitch()
 }
 
 /// The virtual spring–damper's springs on the hip pitch, the knee and the hip yaw, by the leg's state.
@@ -466,7 +461,7 @@ fn spring_damper_laws(
                 )
             } else {
                 let vsr = if k.vestibulospinal {
-                    p.vestibulospinal_reflex.hip_gain * paper_pitch(a)
+                    p.vestibulospinal_reflex.hip_gain * a.paper_pitch()
                 } else {
                     0.0
                 };

@@ -10,9 +10,9 @@
 /// The WSM of a centre of mass `com` over the feet (LF, LH, RF, RH) in the ground plane, in body widths. A
 /// degenerate polygon (fewer than three distinct corners) has no inside: −∞.
 pub fn wide_stability_margin(com: [f64; 2], feet: [[f64; 2]; 4], body_width: f64) -> f64 {
-    // LF, LH, RF, RH → around the polygon: LF, LH, RH, RF.
-    let ring = [feet[0], feet[1], feet[3], feet[2]];
-    let hull = convex_hull(&ring);
+    // The polygon is the feet's convex hull, which is their quadrilateral whenever that is convex (a foot swung
+    // inside the others' triangle leaves it out), and whose edges do not depend on the order the feet come in.
+    let hull = convex_hull(&feet);
     if hull.len() < 3 {
         return f64::NEG_INFINITY;
     }

@@ -7,7 +7,8 @@ use std::process::Command;
 pub const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
 
 pub fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("spinal-zenoh-{name}-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("spinal-zenoh-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
