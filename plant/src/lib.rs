@@ -6,7 +6,8 @@
 //! - [`model`] and [`dynamics`]: the kinematic tree; articulated-body forward dynamics, with the
 //!   composite-rigid-body algorithm as a cross-check.
 //! - [`terrain`] and [`contact`]: the ground and the contact springs.
-//! - [`plant`]: the pipeline of one step ([`Plant::advance`]); [`sensors`]: what the controller may read.
+//! - [`plant`]: the pipeline of one step ([`Plant::advance`]), a file per stage; [`config`]: its settings;
+//!   [`sensors`]: what the controller may read.
 //!
 //! ```
 //! use spinal_plant::{Plant, PlantConfig, robot::Robot, terrain::Terrain};
@@ -16,6 +17,7 @@
 //! assert!(plant.sensors().legs.iter().all(|leg| leg.foot_contact));
 //! ```
 
+pub mod config;
 pub mod contact;
 pub mod dynamics;
 pub mod error;
@@ -29,9 +31,7 @@ pub mod sensors;
 pub mod spatial;
 pub mod terrain;
 
+pub use config::{Integrator, PlantConfig, STANDARD_GRAVITY, SensorNoise};
 pub use error::{DescriptionError, Divergence, KeyError, ScenarioError};
 pub use model::{Base, Model};
-pub use plant::{
-    GroundTruth, Integrator, Plant, PlantConfig, PlantError, PlantSnapshot, STANDARD_GRAVITY,
-    SensorNoise, TrunkLoad,
-};
+pub use plant::{GroundTruth, Plant, PlantError, PlantSnapshot, TrunkLoad};

@@ -7,8 +7,8 @@
 
 use std::fmt::Write;
 
+use crate::config::STANDARD_GRAVITY;
 use crate::model::JointKind;
-use crate::plant::STANDARD_GRAVITY;
 use crate::robot::Robot;
 use crate::spatial::Transform;
 

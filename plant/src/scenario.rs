@@ -18,7 +18,7 @@ use serde::de::DeserializeOwned;
 use crate::error::ScenarioError;
 use crate::terrain::{Terrain, TerrainSpec};
 #[cfg(test)]
-use {crate::plant::PlantConfig, serde::Deserialize};
+use {crate::config::PlantConfig, serde::Deserialize};
 
 /// Parses TOML into `T`, naming the key at fault on error.
 pub fn parse_toml<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ScenarioError> {

@@ -6,9 +6,9 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::config::SensorNoise;
 use crate::contact::ContactForce;
 use crate::dynamics::{Kinematics, State};
-use crate::plant::SensorNoise;
 use crate::robot::{ContactRole, Robot};
 use crate::spatial::angular;
 use spinal_msgs::{Inclination, JointReading, Leg, LegJoint, Sensors};

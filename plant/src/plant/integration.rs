@@ -1,0 +1,126 @@
+//! Integration: the state moves on by one internal step, by semi-implicit Euler from the stages' acceleration, or by
+//! RK4, which runs the contact, actuation and acceleration stages itself at each of its four trial states.
+
+use nalgebra::{UnitQuaternion, Vector3, Vector4};
+
+use super::Plant;
+use crate::dynamics::{Acceleration, State};
+use crate::error::Divergence;
+use crate::spatial::{Motion, angular, linear};
+
+impl Plant {
+    /// Velocities first, then positions with the new velocities; the base orientation by the exact exponential of
+    /// the body-frame rate.
+    pub(super) fn integrate_semi_implicit(&mut self, h: f64) {
+        let s = &mut self.now.state;
+        s.twist += self.acc.base * h;
+        for j in 0..s.q.len() {
+            s.qd[j] += self.acc.qdd[j] * h;
+            s.q[j] += s.qd[j] * h;
+        }
+        if self.robot.model.is_floating() {
+            s.position += s.orientation * (linear(&s.twist) * h);
+            s.orientation *= UnitQuaternion::from_scaled_axis(angular(&s.twist) * h);
+        }
+    }
+
+    /// Classical fourth order; each trial state's rates come from the contact (anchors held), actuation and
+    /// acceleration stages.
+    pub(super) fn integrate_rk4(&mut self, h: f64) -> Result<(), Divergence> {
+        let start = self.now.state.clone();
+        let floating = self.robot.model.is_floating();
+        let rates = |plant: &mut Plant, state: &State| -> Result<Derivative, Divergence> {
+            plant.now.state = state.clone();
+            plant.kin.update(&plant.robot.model, &plant.now.state);
+            plant.contact_forces(false);
+            plant.actuate();
+            plant.accelerate()?;
+            Ok(Derivative::of(state, &plant.acc, floating))
+        };
+        let k1 = rates(self, &start)?;
+        let k2 = rates(self, &k1.apply(&start, h / 2.0))?;
+        let k3 = rates(self, &k2.apply(&start, h / 2.0))?;
+        let k4 = rates(self, &k3.apply(&start, h))?;
+        let sum = Derivative::weighted(&[
+            (&k1, 1.0 / 6.0),
+            (&k2, 1.0 / 3.0),
+            (&k3, 1.0 / 3.0),
+            (&k4, 1.0 / 6.0),
+        ]);
+        self.now.state = sum.apply(&start, h);
+        Ok(())
+    }
+}
+
+/// The time derivative of a state, for RK4.
+struct Derivative {
+    position: Vector3<f64>,
+    orientation: Vector4<f64>,
+    twist: Motion,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+}
+
+impl Derivative {
+    fn of(state: &State, acc: &Acceleration, floating: bool) -> Derivative {
+        let (position, orientation) = if floating {
+            let w = angular(&state.twist);
+            let omega = nalgebra::Quaternion::new(0.0, w.x, w.y, w.z);
+            (
+                state.orientation * linear(&state.twist),
+                (state.orientation.into_inner() * omega).coords * 0.5,
+            )
+        } else {
+            (Vector3::zeros(), Vector4::zeros())
+        };
+        Derivative {
+            position,
+            orientation,
+            twist: acc.base,
+            q: state.qd.clone(),
+            qd: acc.qdd.clone(),
+        }
+    }
+
+    fn weighted(parts: &[(&Derivative, f64)]) -> Derivative {
+        let first = parts[0].0;
+        let mut sum = Derivative {
+            position: Vector3::zeros(),
+            orientation: Vector4::zeros(),
+            twist: Motion::zeros(),
+            q: vec![0.0; first.q.len()],
+            qd: vec![0.0; first.qd.len()],
+        };
+        for (d, w) in parts {
+            sum.position += d.position * *w;
+            sum.orientation += d.orientation * *w;
+            sum.twist += d.twist * *w;
+            for j in 0..sum.q.len() {
+                sum.q[j] += d.q[j] * w;
+                sum.qd[j] += d.qd[j] * w;
+            }
+        }
+        sum
+    }
+
+    fn apply(&self, state: &State, h: f64) -> State {
+        let coords = state.orientation.into_inner().coords + self.orientation * h;
+        State {
+            position: state.position + self.position * h,
+            orientation: UnitQuaternion::from_quaternion(nalgebra::Quaternion::from(coords)),
+            twist: state.twist + self.twist * h,
+            q: state
+                .q
+                .iter()
+                .zip(&self.q)
+                .map(|(q, d)| q + d * h)
+                .collect(),
+            qd: state
+                .qd
+                .iter()
+                .zip(&self.qd)
+                .map(|(q, d)| q + d * h)
+                .collect(),
+        }
+    }
+}
