@@ -205,6 +205,7 @@ impl Robot {
     }
 
     /// A robot from URDF and extras texts; the sources name them in errors.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0)` on purpose: it also rejects NaN.
     pub fn from_description(
         urdf: &str,
         urdf_source: &str,
@@ -356,6 +357,7 @@ impl Robot {
 /// links below carry neither mass nor rotor inertia. Its row of the mass matrix is zero, so no forward dynamics can
 /// be solved; refused where the description is read, the file is named instead of the plant failing at its first
 /// step.
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0)` on purpose: it also rejects NaN.
 fn massless_motion(model: &Model, standing_pose: &[f64]) -> Option<String> {
     let state = State {
         position: Vector3::zeros(),

@@ -108,7 +108,7 @@ pub fn read(
         w_body.y + draw.normal(noise.gyro),
         w_body.z + draw.normal(noise.gyro),
     ];
-    let tilt = inclination(&imu_rotation.into());
+    let tilt = inclination(&imu_rotation);
     sensors.inclinometer = Inclination {
         pitch: tilt.pitch + draw.normal(noise.inclinometer),
         roll: tilt.roll + draw.normal(noise.inclinometer),

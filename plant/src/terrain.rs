@@ -235,6 +235,7 @@ impl Material {
 }
 
 impl Ground {
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0)` on purpose: it also rejects NaN.
     fn check(&self) -> Result<(), KeyError> {
         // A NaN height would only show as a "trunk position: not finite" divergence one step in.
         if !self.height.is_finite() {
@@ -257,6 +258,7 @@ impl Ground {
 
 impl Feature {
     /// The feature's fields checked; the error's key names it as `terrain.feature[k]`.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(x > 0)` on purpose: it also rejects NaN.
     fn check(&self, k: usize) -> Result<(), KeyError> {
         let key = |field: &str| format!("terrain.feature[{k}].{field}");
         let finite = |field: &str, v: f64| {

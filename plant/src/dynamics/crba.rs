@@ -64,10 +64,10 @@ pub(super) fn mass_matrix_into(
     }
     h.fill(0.0);
     let mut forces = [Force::zeros(); 6];
-    for i in 0..n {
+    for (i, composite) in composite.iter().enumerate() {
         let cols_i = columns(model, i);
         let k_i = cols_i.len();
-        let inertia = composite[i].matrix();
+        let inertia = composite.matrix();
         for (a, s) in subspace(model, kin, i).enumerate() {
             forces[a] = inertia * s;
         }
