@@ -6,9 +6,9 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::config::SensorNoise;
 use crate::contact::ContactForce;
 use crate::dynamics::{Kinematics, State};
-use crate::plant::SensorNoise;
 use crate::robot::{ContactRole, Robot};
 use crate::spatial::angular;
 use spinal_msgs::{Inclination, JointReading, Leg, LegJoint, Sensors};
@@ -108,7 +108,7 @@ pub fn read(
         w_body.y + draw.normal(noise.gyro),
         w_body.z + draw.normal(noise.gyro),
     ];
-    let tilt = inclination(&imu_rotation.into());
+    let tilt = inclination(&imu_rotation);
     sensors.inclinometer = Inclination {
         pitch: tilt.pitch + draw.normal(noise.inclinometer),
         roll: tilt.roll + draw.normal(noise.inclinometer),
