@@ -26,7 +26,7 @@ use crate::error::{Divergence, KeyError};
 use crate::model::Base;
 use crate::robot::Robot;
 use crate::spatial::{Force, Motion, RigidInertia};
-use crate::terrain::{Face, Terrain, surface_normal};
+use crate::terrain::{Entry, Terrain, surface_normal};
 use spinal_msgs::{Commands, Leg, LegJoint};
 
 /// Everything that evolves: what a save/restore must carry to resume bit-identically.
@@ -41,7 +41,7 @@ pub struct PlantSnapshot {
     /// anchors (`Terrain::touch_from`). Empty in a snapshot saved before it existed: restored as no faces, so a
     /// centre already inside a box leaves through the nearest face, as it did then.
     #[serde(default)]
-    pub entries: Vec<Option<Face>>,
+    pub entries: Vec<Option<Entry>>,
     /// Joint forces held until the next command, model joint order.
     pub command: Vec<f64>,
     /// How many sensor readings have been drawn (the noise stream position).
@@ -121,7 +121,7 @@ pub struct Plant {
     /// The anchors after the latest contact evaluation: the input of the next one.
     anchors: Vec<Option<Vector3<f64>>>,
     /// The entry faces after the latest contact evaluation, likewise.
-    entries: Vec<Option<Face>>,
+    entries: Vec<Option<Entry>>,
     /// The trunk's own inertia, before any load was fixed to it.
     bare_trunk: RigidInertia,
     /// The contact forces plus the push, rebuilt at each evaluation while a push is held.

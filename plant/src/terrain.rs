@@ -675,8 +675,8 @@ impl Terrain {
         &self,
         center: &Vector3<f64>,
         radius: f64,
-        entry: Option<Face>,
-    ) -> (Option<Touch>, Option<Face>) {
+        entry: Option<Entry>,
+    ) -> (Option<Touch>, Option<Entry>) {
         let mut best: Option<Touch> = None;
         let mut offer = |t: Touch| {
             if t.depth > 0.0 && best.is_none_or(|b| t.depth > b.depth) {
@@ -737,11 +737,12 @@ impl Terrain {
         // low HC tile's top against its higher neighbour's riser, still give the deeper one only). Taking only the deeper let the two take turns: a toe held against a box's face at ground level
         // was pushed up by the ground in one step and back by the face in the next, with the face absent every
         // other step, and it worked its way 10 mm into the face until its centre was inside.
-        let mut solid: Option<(Touch, Face)> = None;
-        for s in self.nearby_solids(center, radius) {
-            let (t, face) = sphere_vs_box(center, radius, s, entry);
+        let mut solid: Option<(Touch, Entry)> = None;
+        for (id, s) in self.nearby_solids(center, radius) {
+            let entered = entry.filter(|e| e.solid == id).map(|e| e.face);
+            let (t, face) = sphere_vs_box(center, radius, s, entered);
             if t.depth > 0.0 && solid.is_none_or(|(b, _)| t.depth > b.depth) {
-                solid = Some((t, face));
+                solid = Some((t, Entry { solid: id, face }));
             }
         }
         match solid {
@@ -764,7 +765,7 @@ impl Terrain {
         }
         // The face to remember is the touched solid's (none once the sphere is clear of every solid: its centre
         // meets the next one from outside, which sets the face anew).
-        (best, solid.map(|(_, face)| face))
+        (best, solid.map(|(_, entry)| entry))
     }
 
     /// The feature a contact rests on: the first whose extent holds `point`, the deepest point of a touching
@@ -804,16 +805,20 @@ impl Terrain {
         })
     }
 
+    /// The solids a sphere may touch, each with its index among the boxes, then the tiles (`Entry::solid`).
     fn nearby_solids<'a>(
         &'a self,
         center: &'a Vector3<f64>,
         radius: f64,
-    ) -> impl Iterator<Item = &'a Solid> + 'a {
+    ) -> impl Iterator<Item = (usize, &'a Solid)> + 'a {
+        let boxes = self.boxes.len();
         let tiles = self.tile_buckets.iter().flat_map(move |(first, b)| {
-            b.near(center.x, center.y, radius)
-                .map(move |id| &self.tiles[first + id as usize])
+            b.near(center.x, center.y, radius).map(move |id| {
+                let tile = first + id as usize;
+                (boxes + tile, &self.tiles[tile])
+            })
         });
-        self.boxes.iter().chain(tiles)
+        self.boxes.iter().enumerate().chain(tiles)
     }
 
     /// Box obstacles and tiles, as (min, max) corners, for drawing.
@@ -849,8 +854,17 @@ fn sphere_vs_point(
     }
 }
 
-/// A face of an axis-aligned box, named by its outward normal: what a contact sphere remembers of the face its
-/// centre entered by.
+/// The face by which a contact sphere's centre entered a solid (or would, while it is still outside), and which
+/// solid: its index among the terrain's boxes, then its tiles. Kept per solid, so a sphere that slides from one
+/// solid into its neighbour meets the neighbour's faces afresh rather than leaving it by the face it entered the
+/// first by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Entry {
+    pub solid: usize,
+    pub face: Face,
+}
+
+/// A face of an axis-aligned box, named by its outward normal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Face {
@@ -1122,6 +1136,39 @@ mod tests {
         }
     }
 
+    /// Two boxes side by side, the second one taller: a centre inside the second leaves it by its own nearest face,
+    /// not by the face it entered the first by (here the first's top, which in the second lies 20 mm up).
+    #[test]
+    fn an_entry_face_belongs_to_its_solid() {
+        let t = terrain(vec![
+            Feature::Box {
+                center: [1.0, 0.0, 0.01],
+                size: [0.1, 0.2, 0.02],
+            },
+            Feature::Box {
+                center: [1.1, 0.0, 0.02],
+                size: [0.1, 0.2, 0.04],
+            },
+        ]);
+        let on_the_first = Entry {
+            solid: 0,
+            face: Face::MaxZ,
+        };
+        // 3 mm past the second's near face (x = 1.05), 15 mm up: its nearest face is that near face.
+        let centre = Vector3::new(1.053, 0.0, 0.015);
+        let (touch, entry) = t.touch_from(&centre, 0.01, Some(on_the_first));
+        let touch = touch.unwrap();
+        assert!((touch.normal + Vector3::x()).norm() < 1e-12, "{touch:?}");
+        assert_eq!(entry.map(|e| e.solid), Some(1));
+        // Its own entry is kept: entered by the second's top, the centre leaves upward however deep it is.
+        let by_its_top = Entry {
+            solid: 1,
+            face: Face::MaxZ,
+        };
+        let (touch, _) = t.touch_from(&centre, 0.01, Some(by_its_top));
+        assert_eq!(touch.unwrap().normal, Vector3::z());
+    }
+
     #[test]
     fn a_toe_at_the_foot_of_a_box_is_held_by_ground_and_face_together() {
         let t = e2_box();
@@ -1134,7 +1181,13 @@ mod tests {
             "{touch:?}"
         );
         assert!((touch.depth - way_out.norm()).abs() < 1e-12, "{touch:?}");
-        assert_eq!(face, Some(Face::MinX));
+        assert_eq!(
+            face,
+            Some(Entry {
+                solid: 0,
+                face: Face::MinX
+            })
+        );
         // Clear of the ground, the face alone; clear of the box, the ground alone (and no face to remember).
         let (touch, _) = t.touch_from(&Vector3::new(0.343, 0.0, 0.012), 0.01, None);
         assert!((touch.unwrap().normal + Vector3::x()).norm() < 1e-12);

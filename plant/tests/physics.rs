@@ -339,7 +339,7 @@ fn a_toe_against_an_obstacle_closes_the_toe_switch() {
     plant.advance(0.01).unwrap();
     let saved = plant.snapshot();
     assert_eq!(saved.entries.len(), plant.contacts().len());
-    assert_eq!(saved.entries[k], Some(Face::MinX));
+    assert_eq!(saved.entries[k].map(|e| e.face), Some(Face::MinX));
     assert_eq!(saved.entries.iter().flatten().count(), 1, "{saved:?}");
     let mut json = serde_json::to_value(&saved).unwrap();
     json.as_object_mut().unwrap().remove("entries").unwrap();
@@ -348,7 +348,11 @@ fn a_toe_against_an_obstacle_closes_the_toe_switch() {
     plant.restore(old).unwrap();
     assert_eq!(plant.snapshot().entries[k], None, "restored as no face");
     plant.advance(0.0002).unwrap();
-    assert_eq!(plant.snapshot().entries[k], Some(Face::MinX), "met again");
+    assert_eq!(
+        plant.snapshot().entries[k].map(|e| e.face),
+        Some(Face::MinX),
+        "met again"
+    );
 }
 
 #[test]
