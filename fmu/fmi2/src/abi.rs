@@ -107,13 +107,11 @@ const FAIL: u32 = State::StepFailed as u32;
 const CANC: u32 = State::StepCanceled as u32;
 const TERM: u32 = State::Terminated as u32;
 const ERR: u32 = State::Error as u32;
-const FATAL: u32 = State::Fatal as u32;
 
 /// Allowed-state masks (FMI 2.0 §4.2.4, the co-simulation state machine).
 pub mod mask {
     use super::*;
     pub const SET_DEBUG_LOGGING: u32 = INST | INIT | DONE | PROG | FAIL | CANC | TERM | ERR;
-    pub const FREE_INSTANCE: u32 = INST | INIT | DONE | FAIL | CANC | TERM | ERR | FATAL;
     pub const SETUP_EXPERIMENT: u32 = INST;
     pub const ENTER_INITIALIZATION_MODE: u32 = INST;
     pub const EXIT_INITIALIZATION_MODE: u32 = INIT;
@@ -282,6 +280,16 @@ impl<M: FmuModel> Instance<M> {
                 .model
                 .get(r)
                 .map_err(|e| format!("'{}': {e}", v.name))?;
+            // A model answering with another type than its table says is a model bug: an error naming the
+            // variable, not a 0, false or NaN handed to the master.
+            if value.kind() != kind {
+                return Err(format!(
+                    "'{}': the model gave a {} value for this {} variable",
+                    v.name,
+                    value.kind().as_str(),
+                    kind.as_str()
+                ));
+            }
             out.push(value);
         }
         Ok(out)
@@ -366,9 +374,13 @@ impl<M: FmuModel> Instance<M> {
     fn restore(&mut self, b: &[u8]) -> Result<(), String> {
         let mut at = 0usize;
         let mut take = |n: usize| -> Result<&[u8], String> {
-            let s = b
-                .get(at..at + n)
-                .ok_or_else(|| "the FMU state is truncated".to_string())?;
+            // n comes from the buffer itself: a corrupt length must not overflow the offset.
+            let s = at
+                .checked_add(n)
+                .and_then(|end| b.get(at..end))
+                .ok_or_else(|| {
+                    format!("the FMU state is truncated or corrupt: {n} bytes wanted at offset {at} of {}", b.len())
+                })?;
             at += n;
             Ok(s)
         };
@@ -810,9 +822,9 @@ macro_rules! getter {
                         let vr = slice(vr, n)?;
                         let out = slice_mut(value, n)?;
                         let values = inst.get_values(vr, $kind)?;
-                        let conv: fn(&mut Instance<M>, Value) -> $ty = $conv;
+                        let conv: fn(Value) -> Result<$ty, String> = $conv;
                         for (o, v) in out.iter_mut().zip(values) {
-                            *o = conv(inst, v);
+                            *o = conv(v)?;
                         }
                         Ok(())
                     })();
@@ -823,23 +835,15 @@ macro_rules! getter {
     };
 }
 
-getter!(get_real, "fmi2GetReal", f64, Kind::Real, |_, v| v.as_real());
-getter!(
-    get_integer,
-    "fmi2GetInteger",
-    c_int,
-    Kind::Integer,
-    |_, v| match v {
-        Value::Integer(i) => i,
-        _ => 0,
-    }
-);
+getter!(get_real, "fmi2GetReal", f64, Kind::Real, |v| v.real());
+getter!(get_integer, "fmi2GetInteger", c_int, Kind::Integer, |v| v
+    .integer());
 getter!(
     get_boolean,
     "fmi2GetBoolean",
     Fmi2Boolean,
     Kind::Boolean,
-    |_, v| { matches!(v, Value::Boolean(true)) as c_int }
+    |v| v.boolean().map(c_int::from)
 );
 
 /// # Safety
@@ -857,12 +861,12 @@ pub unsafe fn get_string<M: FmuModel>(
                 let out = slice_mut(value, n)?;
                 let values = inst.get_values(vr, Kind::String)?;
                 inst.strings = values
-                    .into_iter()
-                    .map(|v| match v {
-                        Value::String(s) => CString::new(s.replace('\0', " ")).unwrap_or_default(),
-                        _ => CString::default(),
+                    .iter()
+                    .map(|v| {
+                        v.string()
+                            .map(|s| CString::new(s.replace('\0', " ")).unwrap_or_default())
                     })
-                    .collect();
+                    .collect::<Result<_, _>>()?;
                 for (o, s) in out.iter_mut().zip(&inst.strings) {
                     *o = s.as_ptr();
                 }
@@ -1302,6 +1306,3 @@ pub unsafe fn get_string_status<M: FmuModel>(
         })
     }
 }
-
-#[allow(dead_code)]
-const _UNUSED: [Fmi2Status; 3] = [FMI2_WARNING, FMI2_DISCARD, FMI2_PENDING + FMI2_FATAL];

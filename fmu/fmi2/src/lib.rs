@@ -29,7 +29,7 @@ macro_rules! export_fmu {
         mod __fmi2_exports {
             #![allow(non_snake_case, clippy::missing_safety_doc)]
             use super::*;
-            use std::ffi::{c_char, c_int, c_void};
+            use std::ffi::{c_char, c_int};
             use $crate::abi::{self, *};
             type M = $model;
 
@@ -327,8 +327,6 @@ macro_rules! export_fmu {
                     drop(unsafe { std::ffi::CString::from_raw(p) });
                 }
             }
-            #[allow(dead_code)]
-            fn _unused(_: *mut c_void) {}
         }
     };
 }

@@ -146,12 +146,56 @@ pub enum Value {
 }
 
 impl Value {
-    pub fn as_real(&self) -> f64 {
+    /// Which FMI function family carries this value.
+    pub fn kind(&self) -> Kind {
         match self {
-            Value::Real(x) => *x,
-            Value::Integer(i) => *i as f64,
-            Value::Boolean(b) => *b as i32 as f64,
-            Value::String(_) => f64::NAN,
+            Value::Real(_) => Kind::Real,
+            Value::Integer(_) => Kind::Integer,
+            Value::Boolean(_) => Kind::Boolean,
+            Value::String(_) => Kind::String,
+        }
+    }
+
+    /// The error of an accessor asked for another type than the value holds; the layer prefixes the variable's
+    /// name when a model returns it from `set`.
+    fn mismatch(&self, wanted: Kind) -> String {
+        format!(
+            "a {} value where a {} is needed",
+            self.kind().as_str(),
+            wanted.as_str()
+        )
+    }
+
+    /// The Real it holds. No conversion from the other types: a value of the wrong type is a bug the caller must
+    /// hear about, not a NaN or a 0 that runs on.
+    pub fn real(&self) -> Result<f64, String> {
+        match self {
+            Value::Real(x) => Ok(*x),
+            _ => Err(self.mismatch(Kind::Real)),
+        }
+    }
+
+    /// The Integer (or enumeration item) it holds.
+    pub fn integer(&self) -> Result<i32, String> {
+        match self {
+            Value::Integer(i) => Ok(*i),
+            _ => Err(self.mismatch(Kind::Integer)),
+        }
+    }
+
+    /// The Boolean it holds.
+    pub fn boolean(&self) -> Result<bool, String> {
+        match self {
+            Value::Boolean(b) => Ok(*b),
+            _ => Err(self.mismatch(Kind::Boolean)),
+        }
+    }
+
+    /// The String it holds.
+    pub fn string(&self) -> Result<&str, String> {
+        match self {
+            Value::String(s) => Ok(s),
+            _ => Err(self.mismatch(Kind::String)),
         }
     }
 }

@@ -5,7 +5,7 @@ use spinal_fmi2::abi::{self, *};
 use spinal_fmi2::{
     Causality, Context, FmuModel, Initial, Log, ModelInfo, Value, VarType, Variability, Variable,
 };
-use std::ffi::{CString, c_char, c_void};
+use std::ffi::{CString, c_char};
 
 /// x' = -k x + u over each step (explicit sub-steps of 1 ms); y = x.
 struct Toy {
@@ -80,8 +80,8 @@ impl FmuModel for Toy {
     }
     fn set(&mut self, vr: u32, v: Value, _: bool) -> Result<(), String> {
         match vr {
-            0 => self.k = v.as_real(),
-            1 => self.u = v.as_real(),
+            0 => self.k = v.real()?,
+            1 => self.u = v.real()?,
             _ => return Err("no".into()),
         }
         Ok(())
@@ -357,5 +357,108 @@ fn random_call_sequences_never_crash() {
             abi::free_instance::<Toy>(c);
         }
     }
-    let _ = std::ptr::null::<c_void>();
+}
+
+thread_local! {
+    /// What the logger of [`logged_instance`] received on this thread: (status, category, message).
+    static LOG: std::cell::RefCell<Vec<(Fmi2Status, String, String)>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// A logger without the variadic tail: the layer passes the message as the format string with no arguments
+/// ('%' escaped), so the C calling convention of the call is that of this 5-argument function.
+unsafe extern "C" fn record(
+    _env: Fmi2ComponentEnvironment,
+    _name: Fmi2String,
+    status: Fmi2Status,
+    category: Fmi2String,
+    message: Fmi2String,
+) {
+    let s = |p: Fmi2String| {
+        unsafe { std::ffi::CStr::from_ptr(p) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    LOG.with(|l| l.borrow_mut().push((status, s(category), s(message))));
+}
+
+/// The log so far, emptied.
+fn take_log() -> Vec<(Fmi2Status, String, String)> {
+    LOG.with(|l| std::mem::take(&mut *l.borrow_mut()))
+}
+
+/// An instance whose messages land in [`LOG`] (logging on, all categories).
+fn logged_instance() -> Fmi2Component {
+    let guid = CString::new(spinal_fmi2::description::guid::<Toy>()).unwrap();
+    let logger: unsafe extern "C" fn(
+        Fmi2ComponentEnvironment,
+        Fmi2String,
+        Fmi2Status,
+        Fmi2String,
+        Fmi2String,
+    ) = record;
+    let callbacks = Box::leak(Box::new(Fmi2CallbackFunctions {
+        logger: Some(unsafe { std::mem::transmute::<_, Fmi2Logger>(logger) }),
+        allocate_memory: None,
+        free_memory: None,
+        step_finished: None,
+        component_environment: std::ptr::null_mut(),
+    }));
+    take_log();
+    unsafe {
+        abi::instantiate::<Toy>(
+            c"toy".as_ptr(),
+            FMI2_CO_SIMULATION,
+            guid.as_ptr(),
+            std::ptr::null(),
+            callbacks,
+            0,
+            1,
+        )
+    }
+}
+
+/// A serialized state whose payload length is corrupt (u64::MAX, which overflows the read offset) is refused
+/// with a message naming the offset, not a panic.
+#[test]
+fn a_corrupt_state_length_is_refused_by_name() {
+    let c = logged_instance();
+    unsafe {
+        init(c);
+        let mut s: Fmi2FmuState = std::ptr::null_mut();
+        assert_eq!(abi::get_fmu_state::<Toy>(c, &mut s), FMI2_OK);
+        let mut size = 0usize;
+        assert_eq!(
+            abi::serialized_fmu_state_size::<Toy>(c, s, &mut size),
+            FMI2_OK
+        );
+        let mut buf = vec![0 as c_char; size];
+        assert_eq!(
+            abi::serialize_fmu_state::<Toy>(c, s, buf.as_mut_ptr(), size),
+            FMI2_OK
+        );
+        // The payload length is the 8 bytes before the Toy's 24-byte payload.
+        let at = size - 24 - 8;
+        for b in &mut buf[at..at + 8] {
+            *b = -1;
+        }
+        let mut bad: Fmi2FmuState = std::ptr::null_mut();
+        assert_eq!(
+            abi::deserialize_fmu_state::<Toy>(c, buf.as_ptr(), size, &mut bad),
+            FMI2_OK
+        );
+        take_log();
+        assert_eq!(abi::set_fmu_state::<Toy>(c, bad), FMI2_ERROR);
+        let log = take_log();
+        assert!(
+            log.iter().any(|(st, _, m)| *st == FMI2_ERROR
+                && m.contains("truncated or corrupt")
+                && m.contains(&format!("offset {}", at + 8))),
+            "{log:?}"
+        );
+        assert!(!log.iter().any(|(_, _, m)| m.contains("panic")), "{log:?}");
+        for st in [&mut s, &mut bad] {
+            assert_eq!(abi::free_fmu_state::<Toy>(c, st), FMI2_OK);
+        }
+        abi::free_instance::<Toy>(c);
+    }
 }

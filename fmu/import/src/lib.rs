@@ -97,13 +97,13 @@ impl SensorPort {
         fmu.get_real(&self.real_vrs, &mut x)
             .expect("fmi2GetReal of the sensors");
         for (slot, x) in self.real.iter().zip(x) {
-            write_sensor(&mut s, *slot, &Value::Real(x));
+            write_sensor(&mut s, *slot, &Value::Real(x)).expect("a Real sensor slot");
         }
         let mut b = vec![0; self.boolean.len()];
         fmu.get_boolean(&self.boolean_vrs, &mut b)
             .expect("fmi2GetBoolean of the sensors");
         for (slot, b) in self.boolean.iter().zip(b) {
-            write_sensor(&mut s, *slot, &Value::Boolean(b != 0));
+            write_sensor(&mut s, *slot, &Value::Boolean(b != 0)).expect("a Boolean sensor slot");
         }
         s
     }
@@ -113,7 +113,7 @@ impl SensorPort {
         let x: Vec<f64> = self
             .real
             .iter()
-            .map(|s| read_sensor(sensors, *s).as_real())
+            .map(|s| read_sensor(sensors, *s).real().expect("a Real sensor slot"))
             .collect();
         fmu.set_real(&self.real_vrs, &x)
             .expect("fmi2SetReal of the sensors");

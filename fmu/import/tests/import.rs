@@ -93,7 +93,7 @@ fn random_sensors(rng: &mut ChaCha8Rng) -> Sensors {
             _ if v.name.ends_with(".foot_load") => Value::Real(rng.random_range(0.0..15.0)),
             _ => Value::Real(rng.random_range(-0.6..0.6)),
         };
-        write_sensor(&mut s, slot, &value);
+        write_sensor(&mut s, slot, &value).expect("a value of the slot's type");
     }
     s
 }

@@ -731,21 +731,16 @@ impl FmuModel for NeuralController {
     fn set(&mut self, vr: u32, value: Value, _initialized: bool) -> Result<(), String> {
         match self.slots[vr as usize].clone() {
             Slot::Preset => {
-                let k = match value {
-                    Value::Integer(i) => i as usize - 1,
-                    _ => unreachable!("checked by the layer"),
-                };
+                // 1-based item; the layer checked it is one of the enumeration's.
+                let k = value.integer()? as usize - 1;
                 let (j, p) = self.effective(k, &self.overrides)?;
                 self.preset = k;
                 self.params_json = j;
                 self.params = p;
                 self.dirty = true;
             }
-            Slot::ControlPeriod => self.control_period = value.as_real(),
-            Slot::TraceFile => match value {
-                Value::String(s) => self.trace_file = s,
-                _ => unreachable!("checked by the layer"),
-            },
+            Slot::ControlPeriod => self.control_period = value.real()?,
+            Slot::TraceFile => self.trace_file = value.string()?.to_string(),
             Slot::Param(_) | Slot::Mechanism(_) => {
                 let mut o = self.overrides.clone();
                 o.insert(vr, value);
@@ -755,9 +750,9 @@ impl FmuModel for NeuralController {
                 self.params = p;
                 self.dirty = true;
             }
-            Slot::Sensor(s) => write_sensor(&mut self.sensors, s, &value),
+            Slot::Sensor(s) => write_sensor(&mut self.sensors, s, &value)?,
             Slot::Upper(k) => {
-                self.upper[k] = value.as_real();
+                self.upper[k] = value.real()?;
                 self.upper_set[k] = true;
             }
             _ => return Err("not settable".into()),

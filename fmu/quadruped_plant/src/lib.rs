@@ -443,8 +443,8 @@ impl FmuModel for QuadrupedPlant {
                     return Err(e);
                 }
             }
-            (Slot::InternalStep, v) => self.setup.internal_step = Some(v.as_real()),
-            (Slot::Torque(leg, joint), v) => self.torques[leg.index()][joint.index()] = v.as_real(),
+            (Slot::InternalStep, v) => self.setup.internal_step = Some(v.real()?),
+            (Slot::Torque(leg, joint), v) => self.torques[leg.index()][joint.index()] = v.real()?,
             _ => return Err("not settable".into()),
         }
         Ok(())

@@ -145,19 +145,21 @@ pub fn read_sensor(s: &Sensors, slot: SensorSlot) -> Value {
     }
 }
 
-pub fn write_sensor(s: &mut Sensors, slot: SensorSlot, v: &Value) {
-    let x = v.as_real();
-    let b = matches!(v, Value::Boolean(true));
+/// Writes `v` into the sensor field of `slot`; an error if `v` is not of the slot's type.
+pub fn write_sensor(s: &mut Sensors, slot: SensorSlot, v: &Value) -> Result<(), String> {
+    // Each slot takes its own type only: a contact flag written as a number (or an angle as a flag) is a caller's
+    // bug, reported rather than read as 0 or false.
     match slot {
-        SensorSlot::Angle(l, j) => s.legs[l.index()].joint_mut(j).angle = x,
-        SensorSlot::Rate(l, j) => s.legs[l.index()].joint_mut(j).rate = x,
-        SensorSlot::FootContact(l) => s.legs[l.index()].foot_contact = b,
-        SensorSlot::ToeContact(l) => s.legs[l.index()].toe_contact = b,
-        SensorSlot::FootLoad(l) => s.legs[l.index()].foot_load = x,
-        SensorSlot::Gyro(k) => s.gyro[k] = x,
-        SensorSlot::Inclinometer(0) => s.inclinometer.pitch = x,
-        SensorSlot::Inclinometer(_) => s.inclinometer.roll = x,
+        SensorSlot::Angle(l, j) => s.legs[l.index()].joint_mut(j).angle = v.real()?,
+        SensorSlot::Rate(l, j) => s.legs[l.index()].joint_mut(j).rate = v.real()?,
+        SensorSlot::FootContact(l) => s.legs[l.index()].foot_contact = v.boolean()?,
+        SensorSlot::ToeContact(l) => s.legs[l.index()].toe_contact = v.boolean()?,
+        SensorSlot::FootLoad(l) => s.legs[l.index()].foot_load = v.real()?,
+        SensorSlot::Gyro(k) => s.gyro[k] = v.real()?,
+        SensorSlot::Inclinometer(0) => s.inclinometer.pitch = v.real()?,
+        SensorSlot::Inclinometer(_) => s.inclinometer.roll = v.real()?,
     }
+    Ok(())
 }
 
 /// The joint torque signals (N m; N for the extension), as outputs (controller, exact start 0: nothing is
@@ -205,4 +207,26 @@ pub fn units() -> Vec<spinal_fmi2::Unit> {
         Unit::new("kg", 1, 0, 0, 0),
         Unit::new("J", 1, 2, -2, 0),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A value of the other type is refused and leaves the sensors as they were.
+    #[test]
+    fn write_sensor_checks_the_type() {
+        let mut s = Sensors::default();
+        let angle = SensorSlot::Angle(Leg::ALL[0], LegJoint::ALL[0]);
+        let contact = SensorSlot::FootContact(Leg::ALL[0]);
+        let e = write_sensor(&mut s, angle, &Value::Boolean(true)).unwrap_err();
+        assert!(e.contains("Boolean") && e.contains("Real"), "{e}");
+        let e = write_sensor(&mut s, contact, &Value::Real(1.0)).unwrap_err();
+        assert!(e.contains("Real") && e.contains("Boolean"), "{e}");
+        assert_eq!(s, Sensors::default());
+        write_sensor(&mut s, angle, &Value::Real(0.5)).unwrap();
+        write_sensor(&mut s, contact, &Value::Boolean(true)).unwrap();
+        assert_eq!(read_sensor(&s, angle), Value::Real(0.5));
+        assert_eq!(read_sensor(&s, contact), Value::Boolean(true));
+    }
 }
