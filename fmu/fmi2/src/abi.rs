@@ -11,7 +11,12 @@
 //!   are rejected with a message naming the variable.
 //! - After an `fmi2Error` the instance is in the error state: only getters (for diagnosis), `fmi2SetFMUstate`
 //!   (to resume from a state saved before), `fmi2Reset` and `fmi2FreeInstance` are allowed (FMI 2.0 §2.1.3).
-//!   The rejected call changed nothing.
+//!   The rejected call changed nothing: a multi-value fmi2Set* is all or nothing.
+//! - A step the model cannot complete but can still be inspected after (the plant diverged) returns
+//!   `fmi2Discard` and enters stepFailed (FMI 2.0 §4.2.3): the outputs, fmi2GetRealStatus(fmi2LastSuccessfulTime)
+//!   and fmi2GetBooleanStatus(fmi2Terminated) answer there.
+//! - A message the model logs as a warning goes to the logger with status fmi2Warning, and the call that logged
+//!   it returns fmi2Warning (FMI 2.0 §2.1.3).
 
 use std::ffi::{CStr, CString, c_char, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -19,7 +24,7 @@ use std::path::PathBuf;
 
 use crate::description;
 use crate::model::{
-    Category, Causality, Context, FmuModel, Kind, Value, VarType, Variability, Variable,
+    Category, Causality, Context, FmuModel, Kind, StepError, Value, VarType, Variability, Variable,
 };
 
 pub type Fmi2Component = *mut c_void;
@@ -108,7 +113,10 @@ const CANC: u32 = State::StepCanceled as u32;
 const TERM: u32 = State::Terminated as u32;
 const ERR: u32 = State::Error as u32;
 
-/// Allowed-state masks (FMI 2.0 §4.2.4, the co-simulation state machine).
+/// Allowed-state masks, row by row the co-simulation state table of FMI 2.0 §4.2.4 (the error column: the
+/// getters for diagnosis, the FMU state functions to go back to a state saved before, reset and free).
+/// fmi2FreeInstance, allowed everywhere but stepInProgress (a state a synchronous step never leaves the
+/// instance in), checks no mask.
 pub mod mask {
     use super::*;
     pub const SET_DEBUG_LOGGING: u32 = INST | INIT | DONE | PROG | FAIL | CANC | TERM | ERR;
@@ -120,26 +128,55 @@ pub mod mask {
     pub const GET: u32 = INIT | DONE | FAIL | CANC | TERM | ERR;
     pub const SET_REAL: u32 = INST | INIT | DONE;
     pub const SET_OTHER: u32 = INST | INIT | DONE;
-    pub const GET_FMU_STATE: u32 = INST | INIT | DONE | FAIL | CANC | TERM;
-    pub const SET_FMU_STATE: u32 = INST | INIT | DONE | FAIL | CANC | TERM | ERR;
-    pub const FREE_FMU_STATE: u32 = SET_FMU_STATE;
-    pub const SERIALIZE: u32 = SET_FMU_STATE;
-    pub const GET_DIRECTIONAL_DERIVATIVE: u32 = INIT | DONE | FAIL | CANC | TERM;
+    pub const GET_FMU_STATE: u32 = INST | INIT | DONE | FAIL | CANC | TERM | ERR;
+    pub const SET_FMU_STATE: u32 = GET_FMU_STATE;
+    pub const FREE_FMU_STATE: u32 = GET_FMU_STATE;
+    pub const SERIALIZE: u32 = GET_FMU_STATE;
+    pub const GET_DIRECTIONAL_DERIVATIVE: u32 = INIT | DONE | FAIL | CANC | TERM | ERR;
     pub const SET_REAL_INPUT_DERIVATIVES: u32 = INST | INIT | DONE;
-    pub const GET_REAL_OUTPUT_DERIVATIVES: u32 = DONE | FAIL | CANC | TERM;
+    pub const GET_REAL_OUTPUT_DERIVATIVES: u32 = DONE | FAIL | CANC | TERM | ERR;
     pub const DO_STEP: u32 = DONE;
     pub const CANCEL_STEP: u32 = PROG;
     pub const GET_STATUS: u32 = DONE | PROG | FAIL | TERM;
 }
 
-const INSTANCE_MAGIC: u64 = 0x5350_494e_414c_4649; // "SPINALFI"
+/// The first word of an [`Instance`] and of a [`SavedState`], each folded with the model (see [`magic`]): an
+/// fmi2FMUstate passed as an fmi2Component, or one model's component passed to another model's library, is
+/// refused with fmi2Error instead of being read as what it is not.
+const INSTANCE_TAG: u64 = 0x5350_494e_414c_4649; // "SPINALFI"
+const SAVED_STATE_TAG: u64 = 0x5350_494e_414c_5354; // "SPINALST"
+/// The first bytes of a serialized FMU state.
 const STATE_MAGIC: &[u8; 8] = b"SPNLFMU\0";
 /// Version of the serialized FMU state layout (header + model payload).
 /// 2: the payloads carry the messages of `spinal_msgs::SCHEMA_VERSION` 2 (a sixth joint slot, hip roll).
 /// 3: … of `SCHEMA_VERSION` 3 (the commands' servo laws, in the controller's saved commands).
 pub const STATE_FORMAT_VERSION: u32 = 3;
 
-/// One FMU instance.
+/// `tag` folded with the model type (FNV-1a of its Rust type name: distinct per model, no allocation per call).
+fn magic<M: FmuModel>(tag: u64) -> u64 {
+    std::any::type_name::<M>()
+        .bytes()
+        .fold(tag ^ 0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        })
+}
+
+/// The first word behind `p`, read as a plain u64 before any reference to what `p` claims to be is formed
+/// (unaligned: a foreign pointer need not be aligned). NULL reads as 0.
+///
+/// # Safety
+/// `p` must be NULL or point to at least 8 readable bytes (what the standard promises of an fmi2Component or an
+/// fmi2FMUstate the caller got from an FMU).
+unsafe fn first_word(p: *const c_void) -> u64 {
+    if p.is_null() {
+        0
+    } else {
+        unsafe { (p as *const u64).read_unaligned() }
+    }
+}
+
+/// One FMU instance. `repr(C)` with the magic first, so [`first_word`] reads it whatever `M` is.
+#[repr(C)]
 pub struct Instance<M: FmuModel> {
     magic: u64,
     name: CString,
@@ -157,11 +194,10 @@ pub struct Instance<M: FmuModel> {
     model: M,
     /// Backing store of the strings returned by fmi2GetString (valid until the next call).
     strings: Vec<CString>,
-    /// Why the last step failed, for fmi2GetStringStatus.
-    status_text: CString,
 }
 
-/// A saved FMU state (by value).
+/// A saved FMU state (by value). `repr(C)` with the magic first, as [`Instance`].
+#[repr(C)]
 struct SavedState {
     magic: u64,
     bytes: Vec<u8>,
@@ -210,6 +246,22 @@ impl<M: FmuModel> Instance<M> {
                 text.as_ptr(),
             )
         };
+    }
+
+    /// Logs what the model reported during a call (warnings with status fmi2Warning, the rest as fmi2OK) and
+    /// returns the status the call gives when it otherwise succeeds: fmi2Warning if one was a warning.
+    fn log_model(&self, logs: Vec<(Category, String)>) -> Fmi2Status {
+        let mut status = FMI2_OK;
+        for (cat, m) in logs {
+            let s = if cat == Category::Warning {
+                FMI2_WARNING
+            } else {
+                FMI2_OK
+            };
+            status = status.max(s);
+            self.log(s, cat, &m);
+        }
+        status
     }
 
     fn error(&mut self, msg: &str) -> Fmi2Status {
@@ -341,15 +393,35 @@ impl<M: FmuModel> Instance<M> {
             }
         }
         let initialized = !matches!(self.state, State::Instantiated | State::InitializationMode);
+        // All or nothing: the model may reject a value the table allows (a parameter set the controller refuses)
+        // after it took the ones before; the state before the call is then put back. Inputs checked above
+        // cannot be rejected (FmuModel::set), so a call setting inputs only, the one a master makes every
+        // step, needs no copy.
+        let inputs_only = vr
+            .iter()
+            .all(|&r| self.vars[r as usize].causality == Causality::Input);
+        let before = if vr.len() > 1 && !inputs_only {
+            Some(self.model.save()?)
+        } else {
+            None
+        };
         for (&r, value) in vr.iter().zip(values) {
             let name = &self.vars[r as usize].name;
-            self.model.set(r, value, initialized).map_err(|e| {
+            let r = self.model.set(r, value, initialized).map_err(|e| {
                 if e.contains(name.as_str()) {
                     e
                 } else {
                     format!("'{name}': {e}")
                 }
-            })?;
+            });
+            if let Err(e) = r {
+                if let Some(b) = &before {
+                    self.model.restore(b).map_err(|r| {
+                        format!("{e}; and the values set before it could not be undone: {r}")
+                    })?;
+                }
+                return Err(e);
+            }
         }
         Ok(())
     }
@@ -427,13 +499,11 @@ unsafe fn with<M: FmuModel>(
     allowed: u32,
     body: impl FnOnce(&mut Instance<M>) -> Fmi2Status,
 ) -> Fmi2Status {
-    if c.is_null() {
+    // Not an instance of this model (NULL, freed, an FMU state, another model's): nothing to log to.
+    if unsafe { first_word(c) } != magic::<M>(INSTANCE_TAG) {
         return FMI2_ERROR;
     }
     let inst = unsafe { &mut *(c as *mut Instance<M>) };
-    if inst.magic != INSTANCE_MAGIC {
-        return FMI2_ERROR;
-    }
     let result = catch_unwind(AssertUnwindSafe(|| {
         if let Err(s) = inst.check(function, allowed) {
             return s;
@@ -611,7 +681,7 @@ pub unsafe fn instantiate<M: FmuModel>(
             Err(e) => return fail(format!("fmi2Instantiate: {e}")),
         };
         let inst = Box::new(Instance::<M> {
-            magic: INSTANCE_MAGIC,
+            magic: magic::<M>(INSTANCE_TAG),
             name: cname.clone(),
             env,
             logger,
@@ -626,7 +696,6 @@ pub unsafe fn instantiate<M: FmuModel>(
             time: 0.0,
             model,
             strings: Vec::new(),
-            status_text: CString::default(),
         });
         Box::into_raw(inst) as *mut c_void
     }));
@@ -636,14 +705,11 @@ pub unsafe fn instantiate<M: FmuModel>(
 /// # Safety
 /// `c` must be NULL or a pointer returned by [`instantiate`] for the same `M`, not yet freed.
 pub unsafe fn free_instance<M: FmuModel>(c: Fmi2Component) {
-    if c.is_null() {
+    if unsafe { first_word(c) } != magic::<M>(INSTANCE_TAG) {
         return;
     }
     let _ = catch_unwind(AssertUnwindSafe(|| {
         let inst = unsafe { &mut *(c as *mut Instance<M>) };
-        if inst.magic != INSTANCE_MAGIC {
-            return;
-        }
         inst.magic = 0;
         drop(unsafe { Box::from_raw(c as *mut Instance<M>) });
     }));
@@ -669,7 +735,13 @@ pub unsafe fn set_debug_logging<M: FmuModel>(
                 inst.categories = [on; crate::model::LOG_CATEGORIES.len()];
                 return FMI2_OK;
             }
-            let mut cs = inst.categories;
+            // With categories, loggingOn applies to those only (FMI 2.0 §2.1.5): on enables exactly the listed
+            // ones, off disables the listed ones and leaves the others as they were.
+            let mut cs = if on {
+                [false; crate::model::LOG_CATEGORIES.len()]
+            } else {
+                inst.categories
+            };
             for &p in cats {
                 let name = cstr(p).unwrap_or_default();
                 match crate::model::LOG_CATEGORIES
@@ -750,15 +822,13 @@ pub unsafe fn exit_initialization_mode<M: FmuModel>(c: Fmi2Component) -> Fmi2Sta
                 let r = inst.model.initialize(inst.start_time, &mut |cat, m: &str| {
                     logs.push((cat, m.to_string()))
                 });
-                for (cat, m) in logs {
-                    inst.log(FMI2_OK, cat, &m);
-                }
+                let status = inst.log_model(logs);
                 if let Err(e) = r {
                     return inst.error(&format!("fmi2ExitInitializationMode: {e}"));
                 }
                 inst.time = inst.start_time;
                 inst.state = State::StepComplete;
-                FMI2_OK
+                status
             },
         )
     }
@@ -773,14 +843,12 @@ pub unsafe fn terminate<M: FmuModel>(c: Fmi2Component) -> Fmi2Status {
             let r = inst
                 .model
                 .terminate(&mut |cat, m: &str| logs.push((cat, m.to_string())));
-            for (cat, m) in logs {
-                inst.log(FMI2_OK, cat, &m);
-            }
+            let status = inst.log_model(logs);
             if let Err(e) = r {
                 return inst.error(&format!("fmi2Terminate: {e}"));
             }
             inst.state = State::Terminated;
-            FMI2_OK
+            status
         })
     }
 }
@@ -950,26 +1018,26 @@ pub unsafe fn get_fmu_state<M: FmuModel>(c: Fmi2Component, state: *mut Fmi2FmuSt
                 Ok(b) => b,
                 Err(e) => return inst.error(&format!("fmi2GetFMUstate: {e}")),
             };
-            let existing = *state as *mut SavedState;
-            if !existing.is_null() && (*existing).magic == INSTANCE_MAGIC {
-                (*existing).bytes = bytes;
-            } else {
-                *state = Box::into_raw(Box::new(SavedState {
-                    magic: INSTANCE_MAGIC,
-                    bytes,
-                })) as *mut c_void;
+            match saved::<M>(*state) {
+                Some(existing) => existing.bytes = bytes,
+                None => {
+                    *state = Box::into_raw(Box::new(SavedState {
+                        magic: magic::<M>(SAVED_STATE_TAG),
+                        bytes,
+                    })) as *mut c_void
+                }
             }
             FMI2_OK
         })
     }
 }
 
-unsafe fn saved<'a>(p: Fmi2FmuState) -> Option<&'a mut SavedState> {
-    let s = p as *mut SavedState;
-    if s.is_null() || unsafe { (*s).magic } != INSTANCE_MAGIC {
+/// The saved state behind `p`, if it is one of this model's (checked as a plain word before it is referenced).
+unsafe fn saved<'a, M: FmuModel>(p: Fmi2FmuState) -> Option<&'a mut SavedState> {
+    if unsafe { first_word(p) } != magic::<M>(SAVED_STATE_TAG) {
         None
     } else {
-        Some(unsafe { &mut *s })
+        Some(unsafe { &mut *(p as *mut SavedState) })
     }
 }
 
@@ -978,7 +1046,7 @@ unsafe fn saved<'a>(p: Fmi2FmuState) -> Option<&'a mut SavedState> {
 pub unsafe fn set_fmu_state<M: FmuModel>(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
     unsafe {
         with::<M>(c, "fmi2SetFMUstate", mask::SET_FMU_STATE, |inst| {
-            let Some(s) = saved(state) else {
+            let Some(s) = saved::<M>(state) else {
                 return inst.error("fmi2SetFMUstate: not an FMU state of this FMU (or NULL)");
             };
             let bytes = s.bytes.clone();
@@ -999,7 +1067,7 @@ pub unsafe fn free_fmu_state<M: FmuModel>(
             if state.is_null() || (*state).is_null() {
                 return FMI2_OK;
             }
-            match saved(*state) {
+            match saved::<M>(*state) {
                 Some(s) => {
                     s.magic = 0;
                     drop(Box::from_raw(s as *mut SavedState));
@@ -1024,7 +1092,7 @@ pub unsafe fn serialized_fmu_state_size<M: FmuModel>(
             c,
             "fmi2SerializedFMUstateSize",
             mask::SERIALIZE,
-            |inst| match (saved(state), size.is_null()) {
+            |inst| match (saved::<M>(state), size.is_null()) {
                 (Some(s), false) => {
                     *size = s.bytes.len();
                     FMI2_OK
@@ -1046,7 +1114,7 @@ pub unsafe fn serialize_fmu_state<M: FmuModel>(
 ) -> Fmi2Status {
     unsafe {
         with::<M>(c, "fmi2SerializeFMUstate", mask::SERIALIZE, |inst| {
-            let Some(s) = saved(state) else {
+            let Some(s) = saved::<M>(state) else {
                 return inst.error("fmi2SerializeFMUstate: not an FMU state of this FMU");
             };
             if size < s.bytes.len() || bytes.is_null() {
@@ -1088,10 +1156,10 @@ pub unsafe fn deserialize_fmu_state<M: FmuModel>(
                 ));
             }
             let boxed = SavedState {
-                magic: INSTANCE_MAGIC,
+                magic: magic::<M>(SAVED_STATE_TAG),
                 bytes: data,
             };
-            match saved(*state) {
+            match saved::<M>(*state) {
                 Some(s) => *s = boxed,
                 None => *state = Box::into_raw(Box::new(boxed)) as *mut c_void,
             }
@@ -1175,6 +1243,13 @@ pub unsafe fn do_step<M: FmuModel>(
                     inst.time
                 ));
             }
+            let max = M::info().max_step;
+            if h > max {
+                return inst.error(&format!(
+                    "fmi2DoStep: communicationStepSize {h} s is above this FMU's maximum of {max} s (a step runs to \
+                     its end inside the call; take several)"
+                ));
+            }
             if let Some(stop) = inst.stop_time
                 && t + h > stop + 1e-9 * stop.abs().max(1.0)
             {
@@ -1187,18 +1262,23 @@ pub unsafe fn do_step<M: FmuModel>(
             let r = inst
                 .model
                 .do_step(t, h, &mut |cat, m: &str| logs.push((cat, m.to_string())));
-            for (cat, m) in logs {
-                inst.log(FMI2_OK, cat, &m);
-            }
+            let status = inst.log_model(logs);
             match r {
                 Ok(()) => {
                     inst.time = t + h;
-                    FMI2_OK
+                    status
                 }
-                Err(e) => {
-                    inst.status_text = CString::new(e.replace('\0', " ")).unwrap_or_default();
-                    inst.error(&format!("fmi2DoStep at t = {t}: {e}"))
+                Err(StepError::Discard(e)) => {
+                    // The time stays at t, the end of the last successful step (fmi2LastSuccessfulTime).
+                    inst.log(
+                        FMI2_DISCARD,
+                        Category::Error,
+                        &format!("fmi2DoStep over [{t}, {}]: {e}", t + h),
+                    );
+                    inst.state = State::StepFailed;
+                    FMI2_DISCARD
                 }
+                Err(StepError::Error(e)) => inst.error(&format!("fmi2DoStep at t = {t}: {e}")),
             }
         })
     }
@@ -1209,6 +1289,13 @@ pub unsafe fn do_step<M: FmuModel>(
 pub unsafe fn cancel_step<M: FmuModel>(c: Fmi2Component) -> Fmi2Status {
     // Steps run synchronously, so there is never a step in progress: the mask rejects every call.
     unsafe { with::<M>(c, "fmi2CancelStep", mask::CANCEL_STEP, |_| FMI2_OK) }
+}
+
+/// The answer of a status getter the standard defines but this FMU cannot give: fmi2Discard (FMI 2.0 §2.1.3, "the
+/// slave is not able to return the required status information"), logged, the state unchanged.
+fn unavailable<M: FmuModel>(inst: &Instance<M>, msg: &str) -> Fmi2Status {
+    inst.log(FMI2_DISCARD, Category::Error, msg);
+    FMI2_DISCARD
 }
 
 /// # Safety
@@ -1222,11 +1309,14 @@ pub unsafe fn get_status<M: FmuModel>(
         with::<M>(c, "fmi2GetStatus", mask::GET_STATUS, |inst| {
             if value.is_null() || kind != FMI2_DO_STEP_STATUS {
                 return inst.error(&format!(
-                    "fmi2GetStatus: status kind {kind} is not available (only fmi2DoStepStatus)"
+                    "fmi2GetStatus: status kind {kind} is not an fmi2Status kind (only fmi2DoStepStatus), or value is NULL"
                 ));
             }
-            *value = FMI2_OK;
-            FMI2_OK
+            // fmi2DoStepStatus is the result of an asynchronous step, and steps here are synchronous.
+            unavailable(
+                inst,
+                "fmi2GetStatus(fmi2DoStepStatus): no asynchronous step (fmi2DoStep never returns fmi2Pending here)",
+            )
         })
     }
 }
@@ -1242,9 +1332,10 @@ pub unsafe fn get_real_status<M: FmuModel>(
         with::<M>(c, "fmi2GetRealStatus", mask::GET_STATUS, |inst| {
             if value.is_null() || kind != FMI2_LAST_SUCCESSFUL_TIME {
                 return inst.error(&format!(
-                    "fmi2GetRealStatus: status kind {kind} is not available (only fmi2LastSuccessfulTime)"
+                    "fmi2GetRealStatus: status kind {kind} is not a Real status kind (only fmi2LastSuccessfulTime), or value is NULL"
                 ));
             }
+            // The end of the last completed step: a failed step leaves the time where it started.
             *value = inst.time;
             FMI2_OK
         })
@@ -1261,7 +1352,7 @@ pub unsafe fn get_integer_status<M: FmuModel>(
     unsafe {
         with::<M>(c, "fmi2GetIntegerStatus", mask::GET_STATUS, |inst| {
             inst.error(&format!(
-                "fmi2GetIntegerStatus: status kind {kind} is not available"
+                "fmi2GetIntegerStatus: status kind {kind}: FMI 2.0 defines no Integer status"
             ))
         })
     }
@@ -1278,10 +1369,12 @@ pub unsafe fn get_boolean_status<M: FmuModel>(
         with::<M>(c, "fmi2GetBooleanStatus", mask::GET_STATUS, |inst| {
             if value.is_null() || kind != FMI2_TERMINATED {
                 return inst.error(&format!(
-                    "fmi2GetBooleanStatus: status kind {kind} is not available (only fmi2Terminated)"
+                    "fmi2GetBooleanStatus: status kind {kind} is not a Boolean status kind (only fmi2Terminated), or value is NULL"
                 ));
             }
-            *value = 0;
+            // After a discarded step the model cannot go on from here (a diverged plant stays stopped): the
+            // slave wants the simulation to end, unless the master restores an earlier FMU state.
+            *value = (inst.state == State::StepFailed) as Fmi2Boolean;
             FMI2_OK
         })
     }
@@ -1298,11 +1391,14 @@ pub unsafe fn get_string_status<M: FmuModel>(
         with::<M>(c, "fmi2GetStringStatus", mask::GET_STATUS, |inst| {
             if value.is_null() || kind != FMI2_PENDING_STATUS {
                 return inst.error(&format!(
-                    "fmi2GetStringStatus: status kind {kind} is not available (only fmi2PendingStatus)"
+                    "fmi2GetStringStatus: status kind {kind} is not a String status kind (only fmi2PendingStatus), or value is NULL"
                 ));
             }
-            *value = inst.status_text.as_ptr();
-            FMI2_OK
+            // fmi2PendingStatus describes a running asynchronous step; why a step failed is in the log.
+            unavailable(
+                inst,
+                "fmi2GetStringStatus(fmi2PendingStatus): no asynchronous step (fmi2DoStep never returns fmi2Pending here)",
+            )
         })
     }
 }

@@ -16,8 +16,8 @@ pub mod model;
 pub mod pack;
 
 pub use model::{
-    Category, Causality, Context, Enumeration, FmuModel, Initial, Kind, Log, ModelInfo, Unit,
-    Value, VarType, Variability, Variable,
+    Category, Causality, Context, Enumeration, FmuModel, Initial, Kind, Log, ModelInfo, StepError,
+    Unit, Value, VarType, Variability, Variable,
 };
 
 /// Exports `$model` as the FMU of this cdylib: the 34 FMI 2.0 co-simulation functions, plus

@@ -310,6 +310,10 @@ pub struct ModelInfo {
     pub author: &'static str,
     pub default_step: f64,
     pub default_stop: f64,
+    /// The longest communicationStepSize fmi2DoStep accepts (s). A step runs to its end inside the call (no
+    /// asynchronous fmi2Pending), so this bounds how long one call can take: a step of 1e9 s is refused by name
+    /// instead of running for hours.
+    pub max_step: f64,
     pub enumerations: Vec<Enumeration>,
     /// Units used by the variables, each with its SI base-unit exponents (kg, m, s, rad, ...).
     pub units: Vec<Unit>,
@@ -366,6 +370,24 @@ impl Category {
     }
 }
 
+/// Why a step did not complete.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// The model cannot complete this step but is intact for inspection (e.g. the plant diverged): the layer
+    /// returns fmi2Discard and enters stepFailed, where the master may read the outputs and the status, restore
+    /// an earlier FMU state, reset or terminate.
+    Discard(String),
+    /// Anything else (an internal or I/O error): fmi2Error.
+    Error(String),
+}
+
+/// The `?` of a `Result<_, String>` inside `do_step` is an error, not a discard: discarding is a decision.
+impl From<String> for StepError {
+    fn from(e: String) -> Self {
+        StepError::Error(e)
+    }
+}
+
 /// What the instance tells its model at creation.
 #[derive(Clone, Debug)]
 pub struct Context {
@@ -390,12 +412,16 @@ pub trait FmuModel: Sized + Send + 'static {
     fn new(ctx: &Context) -> Result<Self, String>;
     /// The current value of variable `vr` (of the kind the table says).
     fn get(&mut self, vr: u32) -> Result<Value, String>;
-    /// Sets variable `vr`; `initialized` is false before fmi2ExitInitializationMode.
+    /// Sets variable `vr`; `initialized` is false before fmi2ExitInitializationMode. A multi-value fmi2Set* is
+    /// all or nothing: if the model rejects one value, the layer restores the model's state from before the call
+    /// (through `save`/`restore`), except for a call that sets inputs only, whose values the layer has fully
+    /// checked against the table (type, finiteness, min/max): setting an input within its declared range must
+    /// not fail.
     fn set(&mut self, vr: u32, value: Value, initialized: bool) -> Result<(), String>;
     /// fmi2ExitInitializationMode: the parameters are final; build what the steps need.
     fn initialize(&mut self, start_time: f64, log: Log) -> Result<(), String>;
     /// One communication step over [t, t + h]; h may vary from call to call (internal sub-stepping).
-    fn do_step(&mut self, t: f64, h: f64, log: Log) -> Result<(), String>;
+    fn do_step(&mut self, t: f64, h: f64, log: Log) -> Result<(), StepError>;
     /// Everything needed to resume bit-identically, by value.
     fn save(&self) -> Result<Vec<u8>, String>;
     /// The inverse of `save`.

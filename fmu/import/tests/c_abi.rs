@@ -21,20 +21,17 @@ use rand_chacha::ChaCha8Rng;
 use spinal_fmu_import::{CONTROLLER, PLANT, import, packed};
 use std::ffi::{CString, c_char};
 
+#[path = "../../fmi2/tests/support/cs_state_table.rs"]
+mod cs_state_table;
+use cs_state_table::{CsFunction, CsState as State};
+
 const OK: u32 = binding::fmi2Status_fmi2OK;
+const WARNING: u32 = binding::fmi2Status_fmi2Warning;
+const DISCARD: u32 = binding::fmi2Status_fmi2Discard;
 const ERROR: u32 = binding::fmi2Status_fmi2Error;
 
-/// The FMI 2.0 co-simulation states this FMU can be in (its steps are synchronous, so never in progress,
-/// failed or canceled: a failed step is an error).
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum State {
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    Terminated,
-    Error,
-}
-use State::*;
+// The states a synchronous FMU can be in (never stepInProgress, and steps are never canceled).
+use State::{Error, InitializationMode, Instantiated, StepComplete, StepFailed, Terminated};
 
 /// The functions of a random sequence, and all of them in a list to draw from.
 macro_rules! calls {
@@ -70,26 +67,29 @@ calls!(
 );
 use Call::*;
 
-/// The states in which the standard allows `call` (FMI 2.0 §4.2.4, the co-simulation state table), as this
-/// project states it (fmu/README.md): after an error only getters, fmi2SetFMUstate, fmi2FreeFMUstate,
-/// serialization, fmi2Reset and fmi2FreeInstance.
+/// The states in which the standard allows `call`: the row of the standard's table (FMI 2.0 §4.2.4,
+/// fmu/fmi2/tests/support/cs_state_table.rs) of the function it calls.
 fn allowed(call: Call, s: State) -> bool {
-    match call {
-        SetDebugLogging | Reset | SetFmuState | FreeFmuState | Serialize | Deserialize
-        | FreeInstance => true,
-        SetupExperiment | EnterInitializationMode => s == Instantiated,
-        ExitInitializationMode => s == InitializationMode,
-        DoStep => s == StepComplete,
-        Terminate => s == StepComplete,
-        GetReal | GetInteger | GetBoolean | GetString => s != Instantiated,
-        SetReal | SetInteger | SetBoolean => {
-            matches!(s, Instantiated | InitializationMode | StepComplete)
-        }
-        GetFmuState => s != Error,
-        GetRealStatus => matches!(s, StepComplete | Terminated),
-        // Steps are synchronous: there is never a step to cancel.
-        CancelStep => false,
-    }
+    let f = match call {
+        SetDebugLogging => CsFunction::SetDebugLogging,
+        SetupExperiment => CsFunction::SetupExperiment,
+        EnterInitializationMode => CsFunction::EnterInitializationMode,
+        ExitInitializationMode => CsFunction::ExitInitializationMode,
+        DoStep => CsFunction::DoStep,
+        Terminate => CsFunction::Terminate,
+        Reset => CsFunction::Reset,
+        GetReal | GetInteger | GetBoolean | GetString => CsFunction::GetVariable,
+        SetReal | SetInteger | SetBoolean => CsFunction::SetVariable,
+        GetFmuState => CsFunction::GetFmuState,
+        SetFmuState => CsFunction::SetFmuState,
+        FreeFmuState => CsFunction::FreeFmuState,
+        Serialize => CsFunction::SerializeFmuState,
+        Deserialize => CsFunction::DeSerializeFmuState,
+        GetRealStatus => CsFunction::GetStatus,
+        CancelStep => CsFunction::CancelStep,
+        FreeInstance => CsFunction::FreeInstance,
+    };
+    cs_state_table::allowed(f, s)
 }
 
 /// The FMI base types, for value references of the right and the wrong family.
@@ -231,7 +231,8 @@ fn onward(rng: &mut ChaCha8Rng, s: State) -> Call {
         InitializationMode => ExitInitializationMode,
         StepComplete => [DoStep, DoStep, DoStep, GetFmuState, Terminate][rng.random_range(0..5)],
         Terminated => Reset,
-        Error => [Reset, SetFmuState][rng.random_range(0..2)],
+        Error | StepFailed => [Reset, SetFmuState][rng.random_range(0..2)],
+        other => unreachable!("a synchronous FMU is never in {other:?}"),
     }
 }
 
@@ -293,7 +294,7 @@ fn run(rng: &mut ChaCha8Rng, s: &mut Subject, call: Call, sane: bool) -> (u32, O
                     .stop
                     .is_some_and(|stop| t + h > stop + 1e-9 * stop.abs().max(1.0));
                 let st = api.fmi2DoStep(c, t, h, 1);
-                if st == OK {
+                if st == OK || st == WARNING {
                     s.time = t + h;
                 }
                 // A NaN step is as doomed as a non-positive one.
@@ -487,10 +488,11 @@ fn round(rng: &mut ChaCha8Rng, fmu: &Fmu, calls: usize, trace: &mut Vec<String>)
             assert_eq!(status, e, "{call:?} in state {before:?}: {trace:#?}");
         }
         if !matches!(call, SetFmuState) || status != OK {
-            s.state = if status == OK {
-                after(call, before)
-            } else {
-                Error
+            s.state = match status {
+                OK | WARNING => after(call, before),
+                // A step the model could not complete (e.g. the plant diverged) leaves it inspectable.
+                DISCARD if matches!(call, DoStep) => StepFailed,
+                _ => Error,
             };
         }
     }

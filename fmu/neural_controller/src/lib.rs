@@ -31,7 +31,7 @@ use spinal_controller::{
     Controller, ControllerParams, ControllerState, MECHANISMS, PRESETS, preset,
 };
 use spinal_fmi2::{
-    Category, Causality, Context, Enumeration, FmuModel, Log, ModelInfo, Value, VarType,
+    Category, Causality, Context, Enumeration, FmuModel, Log, ModelInfo, StepError, Value, VarType,
     Variability, Variable,
 };
 use spinal_fmu_signals::{
@@ -615,6 +615,8 @@ impl FmuModel for NeuralController {
             author: "spinal",
             default_step: 1e-3,
             default_stop: 5.0,
+            // 60 s of control periods (or plant sub-steps) is tens of seconds of CPU at most in one call.
+            max_step: 60.0,
             enumerations: vec![
                 Enumeration {
                     name: "Preset",
@@ -793,7 +795,7 @@ impl FmuModel for NeuralController {
         Ok(())
     }
 
-    fn do_step(&mut self, t: f64, h: f64, log: Log) -> Result<(), String> {
+    fn do_step(&mut self, t: f64, h: f64, log: Log) -> Result<(), StepError> {
         if self.dirty || self.controller.is_none() {
             self.build()?;
             log(Category::Events, &format!("parameters changed at t = {t}"));
@@ -832,7 +834,10 @@ impl FmuModel for NeuralController {
             .flat_map(|l| LegJoint::ALL.map(|j| l.torque(j)))
             .any(|x| !x.is_finite());
         if bad {
-            return Err("the controller produced a non-finite torque".into());
+            // The commands are there to read (which joint, which leg): a discarded step, not a broken FMU.
+            return Err(StepError::Discard(
+                "the controller produced a non-finite torque".into(),
+            ));
         }
         Ok(())
     }

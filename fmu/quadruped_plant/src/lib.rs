@@ -25,11 +25,12 @@
 
 use serde::{Deserialize, Serialize};
 use spinal_fmi2::{
-    Category, Causality, Context, FmuModel, Log, ModelInfo, Value, VarType, Variability, Variable,
+    Category, Causality, Context, FmuModel, Log, ModelInfo, StepError, Value, VarType, Variability,
+    Variable,
 };
 use spinal_fmu_signals::{SensorSlot, read_sensor, sensor_variables, torque_variables};
 use spinal_msgs::{Commands, Leg, LegJoint, Sensors};
-use spinal_plant::{Plant, PlantSnapshot};
+use spinal_plant::{Plant, PlantError, PlantSnapshot};
 use spinal_runner::schedule::period_index;
 use spinal_runner::{Scenario, Schedule};
 use std::path::PathBuf;
@@ -365,6 +366,8 @@ impl FmuModel for QuadrupedPlant {
             author: "spinal",
             default_step: 1e-3,
             default_stop: 5.0,
+            // 60 s of control periods (or plant sub-steps) is tens of seconds of CPU at most in one call.
+            max_step: 60.0,
             enumerations: vec![],
             units: spinal_fmu_signals::units(),
         }
@@ -481,12 +484,16 @@ impl FmuModel for QuadrupedPlant {
         Ok(())
     }
 
-    fn do_step(&mut self, t: f64, h: f64, _log: Log) -> Result<(), String> {
+    fn do_step(&mut self, t: f64, h: f64, _log: Log) -> Result<(), StepError> {
         self.ensure_built()?;
         let commands = self.commands(t);
         let p = self.plant.as_mut().expect("built");
         p.hold_commands(&commands).map_err(|e| e.to_string())?;
-        p.advance(h).map_err(|e| e.to_string())?;
+        p.advance(h).map_err(|e| match e {
+            // The diverged state is kept for inspection: the master may read it, restore an earlier one or stop.
+            PlantError::Diverged(_) | PlantError::Stopped(_) => StepError::Discard(e.to_string()),
+            PlantError::Input(_) => StepError::Error(e.to_string()),
+        })?;
         self.apply_events_due(t + h)?;
         self.sense();
         Ok(())
