@@ -37,7 +37,7 @@ use spinal_phase::PhaseOscillators;
 use spinal_reflex::ReflexLayer;
 use spinal_vestibular::Vestibular;
 
-pub use params::{ControllerParams, CpgParams, MECHANISMS, UpperLevelParams};
+pub use params::{ControllerParams, CpgParams, MECHANISMS, TURN_LIMIT, UpperLevelParams};
 pub use presets::{DEFAULT_PRESET, PRESETS, preset};
 pub use spinal_params::KeyError;
 /// The phase oscillators' parameters, the type of [`ControllerParams::phase`].

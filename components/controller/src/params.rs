@@ -21,6 +21,10 @@ pub struct CpgParams {
     pub responses: ResponseParams,
 }
 
+/// The largest turn command (hip yaw offset), rad either way: the range every `[upper]` and every command given
+/// while running is checked against ([`ControllerParams::check_upper_level`]).
+pub const TURN_LIMIT: f64 = 1.6;
+
 /// Upper-level inputs at the start of a run (DESIGN.md §3); `Controller::set_upper_level` changes them.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -109,10 +113,7 @@ pub const MECHANISMS: &[(&str, &str)] = &[
 impl ControllerParams {
     pub fn validate(&self) -> Result<(), KeyError> {
         let root = Key::root("");
-        let k = root.child("upper");
-        k.finite("u0", self.upper.u0)?;
-        k.finite("speed", self.upper.speed)?;
-        k.in_range("turn", self.upper.turn, -1.6, 1.6)?;
+        self.check_upper_level(&self.upper.into())?;
         self.vestibular.validate(&root.child("vestibular"))?;
         root.require(
             "cpg",
@@ -219,6 +220,27 @@ impl ControllerParams {
         let mut root =
             toml::Value::try_from(self).map_err(|e| KeyError::new(key, e.to_string()))?;
         lookup(&mut root, key).map(|v| v.clone())
+    }
+
+    /// The one check of upper-level commands under these parameters, for the preset's `[upper]` (in
+    /// [`Self::validate`]) and for every command given while running (the FMU's `upper.*` inputs): u0 finite, turn
+    /// within ±1.6 rad, and speed finite — and not negative where these parameters read it as a gain (G5, speed
+    /// command `stance_gain`) or as the phase oscillators' ω factor, which would otherwise clamp it to 0 unseen.
+    /// The FMU declares the turn range as the min/max of `upper.turn`.
+    pub fn check_upper_level(&self, u: &UpperLevel) -> Result<(), KeyError> {
+        let root = Key::root("");
+        let k = root.child("upper");
+        k.finite("u0", u.u0)?;
+        k.finite("speed", u.speed)?;
+        let gain = self
+            .reflex
+            .as_ref()
+            .and_then(|r| r.spring_damper.as_ref())
+            .is_some_and(|sd| sd.speed_command == spinal_reflex::SpeedCommand::StanceGain);
+        if gain || self.phase.is_some() {
+            k.non_negative("speed", u.speed)?;
+        }
+        k.in_range("turn", u.turn, -TURN_LIMIT, TURN_LIMIT)
     }
 
     /// Refuses a key that the speed command overwrites every period (under these parameters' own

@@ -98,3 +98,35 @@ fn the_speed_commanded_key_is_refused_only_under_its_own_speed_command() {
         .set_param("reflex.spring_damper.fore.hip_c_target", "-1.0")
         .unwrap();
 }
+
+/// The upper-level commands are checked by what the parameters make of them: speed is a gain under
+/// tekken2's stance-gain command and the ω factor of owaki's phase oscillators (not negative there), an angle
+/// under tekken's θ_stance (any sign); turn within ±1.6 rad everywhere.
+#[test]
+fn upper_level_commands_are_checked_by_what_the_parameters_make_of_them() {
+    use spinal_msgs::UpperLevel;
+    let p = |name| spinal_controller::preset(name).unwrap();
+    let command = |speed, turn| UpperLevel {
+        u0: 1.0,
+        speed,
+        turn,
+    };
+    for gain_or_factor in ["tekken2-trot", "owaki-walk"] {
+        let e = p(gain_or_factor)
+            .check_upper_level(&command(-0.5, 0.0))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("upper.speed"), "{gain_or_factor}: {e}");
+        p(gain_or_factor)
+            .check_upper_level(&command(0.5, 0.0))
+            .unwrap();
+    }
+    p("tekken-walk")
+        .check_upper_level(&command(-0.9, 0.0))
+        .unwrap();
+    let e = p("tekken-walk")
+        .check_upper_level(&command(-0.9, 5.0))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("upper.turn"), "{e}");
+}

@@ -391,12 +391,17 @@ impl<M: FmuModel> Instance<M> {
                 }
                 _ => {}
             }
+            if v.causality == Causality::Input {
+                self.model
+                    .check_input(r, value)
+                    .map_err(|e| format!("'{}': {e}", v.name))?;
+            }
         }
         let initialized = !matches!(self.state, State::Instantiated | State::InitializationMode);
         // All or nothing: the model may reject a value the table allows (a parameter set the controller refuses)
         // after it took the ones before; the state before the call is then put back. Inputs checked above
-        // cannot be rejected (FmuModel::set), so a call setting inputs only, the one a master makes every
-        // step, needs no copy.
+        // (check_input) cannot be rejected (FmuModel::set), so a call setting inputs only, the one a master
+        // makes every step, needs no copy.
         let inputs_only = vr
             .iter()
             .all(|&r| self.vars[r as usize].causality == Causality::Input);

@@ -414,10 +414,16 @@ pub trait FmuModel: Sized + Send + 'static {
     fn get(&mut self, vr: u32) -> Result<Value, String>;
     /// Sets variable `vr`; `initialized` is false before fmi2ExitInitializationMode. A multi-value fmi2Set* is
     /// all or nothing: if the model rejects one value, the layer restores the model's state from before the call
-    /// (through `save`/`restore`), except for a call that sets inputs only, whose values the layer has fully
-    /// checked against the table (type, finiteness, min/max): setting an input within its declared range must
-    /// not fail.
+    /// (through `save`/`restore`), except for a call that sets inputs only (the one a master makes every step,
+    /// kept free of copies): there every value has passed the table's checks and [`Self::check_input`] first,
+    /// so setting an input must not fail.
     fn set(&mut self, vr: u32, value: Value, initialized: bool) -> Result<(), String>;
+    /// Whether input `vr` accepts `value` beyond the table's type and min/max (e.g. a command whose valid range
+    /// depends on the parameters), without changing anything. The layer asks it for every input of an fmi2Set*
+    /// before setting any.
+    fn check_input(&self, _vr: u32, _value: &Value) -> Result<(), String> {
+        Ok(())
+    }
     /// fmi2ExitInitializationMode: the parameters are final; build what the steps need.
     fn initialize(&mut self, start_time: f64, log: Log) -> Result<(), String>;
     /// One communication step over [t, t + h]; h may vary from call to call (internal sub-stepping).

@@ -28,7 +28,7 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value as Json;
 use spinal_controller::{
-    Controller, ControllerParams, ControllerState, MECHANISMS, PRESETS, preset,
+    Controller, ControllerParams, ControllerState, MECHANISMS, PRESETS, TURN_LIMIT, preset,
 };
 use spinal_fmi2::{
     Category, Causality, Context, Enumeration, FmuModel, Log, ModelInfo, StepError, Value, VarType,
@@ -275,7 +275,10 @@ fn mechanism_switches() -> Vec<(Variable, Slot)> {
         t.push((
             Variable::parameter(
                 format!("mechanisms.{name}"),
-                format!("switch of {key}"),
+                format!(
+                    "switch of {key}; reads as the chosen preset's until set (the start is the default preset's), \
+                     and a value set overrides the preset even if equal to the start"
+                ),
                 Variability::Tunable,
                 VarType::Boolean,
                 Value::Boolean(start),
@@ -334,7 +337,8 @@ fn preset_gains() -> Vec<(Variable, Slot)> {
                 Variable::parameter(
                     format!("params.{}", path_name(&path)),
                     format!(
-                        "controller parameter {} (start: preset {p})",
+                        "controller parameter {}; reads as the chosen preset's until set (the start is preset {p}'s), \
+                         and a value set overrides the preset even if equal to the start",
                         path_key(&path)
                     ),
                     if fixed {
@@ -384,11 +388,18 @@ fn upper_level_inputs() -> Vec<(Variable, Slot)> {
     .into_iter()
     .enumerate()
     .map(|(k, (name, unit, d, start))| {
+        // The turn's range is the parameters' own (TURN_LIMIT); speed's sign rule depends on the preset, so the
+        // FMU checks it when set (check_input) and declares no range.
+        let limit = (name == "turn").then_some(TURN_LIMIT);
         (
             Variable::input(
                 format!("upper.{name}"),
                 format!("{d}; follows the preset until set"),
-                VarType::real(unit),
+                VarType::Real {
+                    unit: (!unit.is_empty()).then_some(unit),
+                    min: limit.map(|l| -l),
+                    max: limit,
+                },
                 Value::Real(start),
             ),
             Slot::Upper(k),
@@ -557,12 +568,26 @@ impl NeuralController {
         }
         let params: ControllerParams = serde_json::from_value(j.clone())
             .map_err(|e| format!("preset '{name}' with the parameters set: {e}"))?;
+        // As the CLI's overrides (spinal_runner::overrides::apply): judged on the result, so a set that also
+        // changes the speed command is judged by the command it sets.
+        for vr in overrides.keys() {
+            if let Slot::Param(path) = &self.slots[*vr as usize] {
+                params
+                    .refuse_replaced_key(&path_key(path))
+                    .map_err(|e| format!("'{}': params.{e}", self.vars[*vr as usize].name))?;
+            }
+        }
         params.validate().map_err(|e| format!("params.{e}"))?;
         Ok((j, params))
     }
 
     fn upper_level(&self) -> UpperLevel {
-        let u = self.params.upper;
+        self.upper_level_under(&self.params)
+    }
+
+    /// The upper-level commands under parameters `p`: those the master set, the rest `p`'s preset values.
+    fn upper_level_under(&self, p: &ControllerParams) -> UpperLevel {
+        let u = p.upper;
         let pick = |k: usize, preset: f64| {
             if self.upper_set[k] {
                 self.upper[k]
@@ -736,6 +761,10 @@ impl FmuModel for NeuralController {
                 // 1-based item; the layer checked it is one of the enumeration's.
                 let k = value.integer()? as usize - 1;
                 let (j, p) = self.effective(k, &self.overrides)?;
+                p.check_upper_level(&self.upper_level_under(&p))
+                    .map_err(|e| {
+                        format!("preset {} with the upper.* inputs set: {e}", PRESETS[k])
+                    })?;
                 self.preset = k;
                 self.params_json = j;
                 self.params = p;
@@ -747,6 +776,8 @@ impl FmuModel for NeuralController {
                 let mut o = self.overrides.clone();
                 o.insert(vr, value);
                 let (j, p) = self.effective(self.preset, &o)?;
+                p.check_upper_level(&self.upper_level_under(&p))
+                    .map_err(|e| format!("with the upper.* inputs set: {e}"))?;
                 self.overrides = o;
                 self.params_json = j;
                 self.params = p;
@@ -758,6 +789,17 @@ impl FmuModel for NeuralController {
                 self.upper_set[k] = true;
             }
             _ => return Err("not settable".into()),
+        }
+        Ok(())
+    }
+
+    fn check_input(&self, vr: u32, value: &Value) -> Result<(), String> {
+        if let Slot::Upper(k) = self.slots[vr as usize] {
+            let mut u = self.upper_level();
+            *[&mut u.u0, &mut u.speed, &mut u.turn][k] = value.real()?;
+            self.params
+                .check_upper_level(&u)
+                .map_err(|e| format!("{e} (preset {})", PRESETS[self.preset]))?;
         }
         Ok(())
     }
@@ -964,6 +1006,75 @@ mod tests {
             None,
             "out of an FMI Integer's range"
         );
+    }
+
+    fn model() -> NeuralController {
+        let ctx = Context {
+            instance_name: "c".into(),
+            resources: None,
+        };
+        NeuralController::new(&ctx).unwrap()
+    }
+
+    fn vr(m: &NeuralController, name: &str) -> u32 {
+        m.vars.iter().position(|v| v.name == name).unwrap() as u32
+    }
+
+    /// A parameter the speed command overwrites every period is refused over FMI as on the CLI, naming the key
+    /// and upper.speed, and changes nothing.
+    #[test]
+    fn a_parameter_the_speed_command_replaces_is_refused() {
+        let mut m = model();
+        let sd = m.params.reflex.as_ref().unwrap().spring_damper.unwrap();
+        let field = sd
+            .speed_command
+            .replaced_key()
+            .expect("the default preset has a speed command");
+        let name = format!("params.reflex.spring_damper.fore.{field}");
+        let before = m.params.clone();
+        let e = m.set(vr(&m, &name), Value::Real(0.5), false).unwrap_err();
+        assert!(e.contains(&name) && e.contains("upper.speed"), "{e}");
+        assert!(m.overrides.is_empty());
+        assert_eq!(m.params, before);
+    }
+
+    /// upper.turn carries the parameters' range in the table; upper.speed's sign is checked by the preset's
+    /// reading of it, when set and when the preset changes under it.
+    #[test]
+    fn upper_level_inputs_are_checked_by_the_controller() {
+        let mut m = model();
+        let turn = &m.vars[vr(&m, "upper.turn") as usize];
+        assert_eq!(
+            turn.ty,
+            VarType::Real {
+                unit: Some("rad"),
+                min: Some(-TURN_LIMIT),
+                max: Some(TURN_LIMIT)
+            }
+        );
+        let speed = vr(&m, "upper.speed");
+        // The default preset reads speed as the stance gain G5: not negative.
+        let e = m.check_input(speed, &Value::Real(-0.5)).unwrap_err();
+        assert!(
+            e.contains("upper.speed") && e.contains(DEFAULT_PRESET),
+            "{e}"
+        );
+        m.check_input(speed, &Value::Real(0.5)).unwrap();
+        // Under tekken-walk (θ_stance) a negative speed is an angle; switching back to a gain preset is refused.
+        let tekken = PRESETS.iter().position(|p| *p == "tekken-walk").unwrap();
+        m.set(vr(&m, "preset"), Value::Integer(tekken as i32 + 1), false)
+            .unwrap();
+        m.check_input(speed, &Value::Real(-0.9)).unwrap();
+        m.set(speed, Value::Real(-0.9), false).unwrap();
+        let e = m
+            .set(
+                vr(&m, "preset"),
+                Value::Integer(default_preset_index() as i32 + 1),
+                false,
+            )
+            .unwrap_err();
+        assert!(e.contains("upper.speed"), "{e}");
+        assert_eq!(m.preset, tekken, "the refused preset changed nothing");
     }
 
     #[test]
