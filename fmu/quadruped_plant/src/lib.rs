@@ -11,7 +11,8 @@
 //!
 //! **Events.** The plant's half of the scenario's `[[event]]`s (loads, pushes) applies at the communication point
 //! they are due at, before its outputs are read, as `spinal run` applies them (periods of the scenario's control
-//! period). The controller's half (u0, speed, turn, switched parameters) is the importer's to give the controller
+//! period). Scenario time starts at the experiment's startTime: an event `at = 0.01` applies at master time
+//! startTime + 0.01 (the controller FMU stamps its sensors with the master's time and has no events). The controller's half (u0, speed, turn, switched parameters) is the importer's to give the controller
 //! FMU as inputs and parameters; instantiating a scenario that has such events logs a warning naming them.
 //!
 //! **Variables.** Inputs: `lf.hip_pitch.torque`, … (every leg joint slot; passive joints ignore theirs).
@@ -247,6 +248,9 @@ struct Saved {
     /// Which of the scenario's events are applied (with the plant snapshot).
     #[serde(default)]
     schedule: Schedule,
+    /// The experiment's startTime, scenario time 0.
+    #[serde(default)]
+    start_time: f64,
     sensors: Sensors,
     truth: Truth,
 }
@@ -262,6 +266,8 @@ pub struct QuadrupedPlant {
     control_period: f64,
     /// The plant was built with the current setup.
     built_for: Option<Setup>,
+    /// The experiment's startTime (fmi2SetupExperiment), where scenario time 0 is.
+    start_time: f64,
     sensors: Sensors,
     truth: Truth,
 }
@@ -271,7 +277,12 @@ const FLAT: &str =
 
 impl QuadrupedPlant {
     fn scenario(&self) -> Result<Scenario, String> {
-        let mut s = match self.setup.scenario.as_str() {
+        self.scenario_for(&self.setup)
+    }
+
+    /// The scenario `setup` names, with its robot and internal step applied.
+    fn scenario_for(&self, setup: &Setup) -> Result<Scenario, String> {
+        let mut s = match setup.scenario.as_str() {
             "default" | "" => Scenario::default_scenario(),
             "flat" => Scenario::parse(FLAT, "builtin:flat").map_err(|e| e.to_string())?,
             path => {
@@ -293,10 +304,10 @@ impl QuadrupedPlant {
                 Scenario::load(&p).map_err(|e| format!("'scenario': {e}"))?
             }
         };
-        if !self.setup.robot.is_empty() {
-            s.robot = self.setup.robot.clone();
+        if !setup.robot.is_empty() {
+            s.robot = setup.robot.clone();
         }
-        if let Some(h) = self.setup.internal_step {
+        if let Some(h) = setup.internal_step {
             s.plant.internal_step = h;
         }
         Ok(s)
@@ -318,7 +329,8 @@ impl QuadrupedPlant {
         Ok(())
     }
 
-    /// The plant's half of the events due at the communication point `t`, before its outputs are read.
+    /// The plant's half of the events due at scenario time `t` (master time − startTime), before its outputs are
+    /// read.
     fn apply_events_due(&mut self, t: f64) -> Result<(), String> {
         let p = self.plant.as_mut().expect("built");
         let k = period_index(t, self.control_period);
@@ -391,6 +403,7 @@ impl FmuModel for QuadrupedPlant {
             schedule: Schedule::default(),
             control_period: 1e-3,
             built_for: None,
+            start_time: 0.0,
             sensors: Sensors::default(),
             truth: Truth::default(),
         })
@@ -453,7 +466,8 @@ impl FmuModel for QuadrupedPlant {
         Ok(())
     }
 
-    fn initialize(&mut self, _start_time: f64, log: Log) -> Result<(), String> {
+    fn initialize(&mut self, start_time: f64, log: Log) -> Result<(), String> {
+        self.start_time = start_time;
         self.ensure_built()?;
         let p = self.plant.as_ref().expect("built");
         log(
@@ -494,7 +508,7 @@ impl FmuModel for QuadrupedPlant {
             PlantError::Diverged(_) | PlantError::Stopped(_) => StepError::Discard(e.to_string()),
             PlantError::Input(_) => StepError::Error(e.to_string()),
         })?;
-        self.apply_events_due(t + h)?;
+        self.apply_events_due(t + h - self.start_time)?;
         self.sense();
         Ok(())
     }
@@ -509,6 +523,7 @@ impl FmuModel for QuadrupedPlant {
                 None
             },
             schedule: self.schedule.clone(),
+            start_time: self.start_time,
             sensors: self.sensors,
             truth: self.truth,
         };
@@ -517,16 +532,37 @@ impl FmuModel for QuadrupedPlant {
 
     fn restore(&mut self, bytes: &[u8]) -> Result<(), String> {
         let s: Saved = serde_json::from_slice(bytes).map_err(|e| format!("plant state: {e}"))?;
-        let old = std::mem::replace(&mut self.setup, s.setup);
-        if let Some(snap) = s.plant {
-            if let Err(e) = self.ensure_built() {
-                self.setup = old;
-                return Err(e);
+        let refused = |e: spinal_plant::KeyError| format!("plant state: {e}");
+        match s.plant {
+            // Built for the same setup: in place (Plant::restore checks the snapshot before it changes anything).
+            Some(snap) if self.plant.is_some() && self.built_for.as_ref() == Some(&s.setup) => {
+                self.plant
+                    .as_mut()
+                    .expect("built")
+                    .restore(snap)
+                    .map_err(refused)?;
+                self.schedule = s.schedule;
             }
-            let p = self.plant.as_mut().expect("built");
-            p.restore(snap).map_err(|e| format!("plant state: {e}"))?;
-            self.schedule = s.schedule;
+            // Built aside, so that a setup or snapshot refused leaves the current plant as it was.
+            Some(snap) => {
+                let scenario = self.scenario_for(&s.setup)?;
+                let mut lp = scenario.build().map_err(|e| e.to_string())?;
+                lp.plant.restore(snap).map_err(refused)?;
+                self.plant = Some(lp.plant);
+                self.control_period = scenario.control_period;
+                self.built_for = Some(s.setup.clone());
+                self.schedule = s.schedule;
+            }
+            // Saved before the plant was built: nothing built, as then, so the next initialization builds it
+            // afresh at scenario time 0 instead of running on from where this instance is.
+            None => {
+                self.plant = None;
+                self.built_for = None;
+                self.schedule = Schedule::default();
+            }
         }
+        self.setup = s.setup;
+        self.start_time = s.start_time;
         self.torques = s.torques;
         self.sensors = s.sensors;
         self.truth = s.truth;
@@ -560,6 +596,29 @@ mod tests {
     }
 }
 
+/// A scenario file for a test, removed when dropped (also when the test fails).
+#[cfg(test)]
+struct ScenarioFile(PathBuf);
+
+#[cfg(test)]
+impl ScenarioFile {
+    fn new(name: &str, text: &str) -> ScenarioFile {
+        let path = std::env::temp_dir().join(format!(
+            "spinal-plant-fmu-{name}-{}.toml",
+            std::process::id()
+        ));
+        std::fs::write(&path, text).unwrap();
+        ScenarioFile(path)
+    }
+}
+
+#[cfg(test)]
+impl Drop for ScenarioFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 #[cfg(test)]
 mod event_tests {
     use super::*;
@@ -572,11 +631,8 @@ mod event_tests {
             + "\n[[event]]\nat = 0.01\npush = { force = [0.0, 20.0, 0.0], duration = 0.02 }\n\
                [[event]]\nat = 0.015\nload = { mass = 0.5, position = [0.05, 0.0, 0.03] }\n\
                [[event]]\nat = 0.02\nspeed = 2.5\n";
-        let path = std::env::temp_dir().join(format!(
-            "spinal-plant-fmu-events-{}.toml",
-            std::process::id()
-        ));
-        std::fs::write(&path, text).unwrap();
+        let scenario = ScenarioFile::new("events", &text);
+        let path = scenario.0.clone();
         let ctx = Context {
             instance_name: "p".into(),
             resources: None,
@@ -636,7 +692,6 @@ mod event_tests {
                 );
             }
         }
-        let _ = std::fs::remove_file(&path);
     }
 }
 
@@ -677,5 +732,93 @@ mod restore_tests {
         m.restore(&saved).unwrap();
         let c = steps(&mut m, 0.3, 5);
         assert_eq!(a, c, "restore from bytes");
+    }
+}
+
+#[cfg(test)]
+mod start_time_tests {
+    use super::*;
+
+    fn plant_of(scenario: &ScenarioFile) -> QuadrupedPlant {
+        let ctx = Context {
+            instance_name: "p".into(),
+            resources: None,
+        };
+        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let vr = table()
+            .iter()
+            .position(|(_, s)| matches!(s, Slot::Scenario))
+            .unwrap() as u32;
+        m.set(vr, Value::String(scenario.0.display().to_string()), false)
+            .unwrap();
+        m
+    }
+
+    /// Scenario time starts at startTime: a push at 0.01 s acts at startTime + 0.01 s, so a run started at
+    /// 10 s sees the same sensors as one started at 0 (and the push does act, at its period).
+    #[test]
+    fn events_are_due_in_scenario_time_from_start_time() {
+        let text = spinal_runner::DEFAULT_SCENARIO.to_string()
+            + "\n[[event]]\nat = 0.01\npush = { force = [0.0, 20.0, 0.0], duration = 0.02 }\n";
+        let scenario = ScenarioFile::new("start-time", &text);
+        let (mut a, mut b) = (plant_of(&scenario), plant_of(&scenario));
+        a.initialize(0.0, &mut |_, _| {}).unwrap();
+        b.initialize(10.0, &mut |_, _| {}).unwrap();
+        for k in 0..30u32 {
+            let f = |m: &QuadrupedPlant| m.plant.as_ref().unwrap().trunk_force();
+            assert_eq!(f(&a), f(&b), "trunk force at period {k}");
+            if k == 15 {
+                assert_ne!(f(&a), [0.0; 3], "mid-push");
+            }
+            assert_eq!(a.sensors, b.sensors, "sensors at period {k}");
+            a.do_step(k as f64 * 1e-3, 1e-3, &mut |_, _| {}).unwrap();
+            b.do_step(10.0 + k as f64 * 1e-3, 1e-3, &mut |_, _| {})
+                .unwrap();
+        }
+    }
+
+    /// A state saved before the plant was built, restored after a run, brings back the unbuilt instance: the
+    /// next initialization starts afresh, not from where the run had got to.
+    #[test]
+    fn a_state_saved_before_the_build_restores_an_unbuilt_plant() {
+        let ctx = Context {
+            instance_name: "p".into(),
+            resources: None,
+        };
+        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let unbuilt = m.save().unwrap();
+        m.initialize(0.0, &mut |_, _| {}).unwrap();
+        let initial = m.sensors;
+        for k in 0..50 {
+            m.torques[0][1] = 0.5;
+            m.do_step(k as f64 * 1e-3, 1e-3, &mut |_, _| {}).unwrap();
+        }
+        assert_ne!(m.sensors, initial);
+        m.restore(&unbuilt).unwrap();
+        assert!(m.plant.is_none() && m.built_for.is_none());
+        m.initialize(0.0, &mut |_, _| {}).unwrap();
+        assert_eq!(m.sensors, initial, "built afresh at scenario time 0");
+        assert_eq!(m.plant.as_ref().unwrap().snapshot().time, 0.0);
+    }
+
+    /// A snapshot the plant refuses leaves the instance as it was: setup, plant and run progress.
+    #[test]
+    fn a_refused_snapshot_loses_nothing() {
+        let ctx = Context {
+            instance_name: "p".into(),
+            resources: None,
+        };
+        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        m.initialize(0.0, &mut |_, _| {}).unwrap();
+        m.do_step(0.0, 1e-3, &mut |_, _| {}).unwrap();
+        let mut bad: serde_json::Value = serde_json::from_slice(&m.save().unwrap()).unwrap();
+        // Another scenario's setup (so the plant is built aside) with a snapshot for another robot (no anchors).
+        bad["setup"]["scenario"] = "flat".into();
+        bad["plant"]["anchors"] = serde_json::json!([]);
+        let before = m.save().unwrap();
+        let e = m.restore(&serde_json::to_vec(&bad).unwrap()).unwrap_err();
+        assert!(e.contains("different robot"), "{e}");
+        assert_eq!(m.save().unwrap(), before, "nothing changed");
+        m.do_step(1e-3, 1e-3, &mut |_, _| {}).unwrap();
     }
 }
