@@ -663,8 +663,7 @@ fn a_rejected_multi_value_set_changes_nothing() {
         );
         let log = take_log();
         assert!(
-            log.iter()
-                .any(|(_, _, m)| m.contains("k = 7 is refused")),
+            log.iter().any(|(_, _, m)| m.contains("k = 7 is refused")),
             "{log:?}"
         );
         assert_eq!(values(c)[..2], [1.0, 0.5], "u as before the call");
