@@ -563,15 +563,16 @@ fn take_log() -> Vec<(Fmi2Status, String, String)> {
 /// An instance whose messages land in [`LOG`] (logging on, all categories).
 fn logged_instance() -> Fmi2Component {
     let guid = CString::new(spinal_fmi2::description::guid::<Toy>()).unwrap();
-    let logger: unsafe extern "C" fn(
+    type Record = unsafe extern "C" fn(
         Fmi2ComponentEnvironment,
         Fmi2String,
         Fmi2Status,
         Fmi2String,
         Fmi2String,
-    ) = record;
+    );
+    let logger: Record = record;
     let callbacks = Box::leak(Box::new(Fmi2CallbackFunctions {
-        logger: Some(unsafe { std::mem::transmute::<_, Fmi2Logger>(logger) }),
+        logger: Some(unsafe { std::mem::transmute::<Record, Fmi2Logger>(logger) }),
         allocate_memory: None,
         free_memory: None,
         step_finished: None,
