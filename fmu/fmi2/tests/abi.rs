@@ -164,6 +164,23 @@ fn init(c: Fmi2Component) {
     }
 }
 
+/// The bytes of FMU state `s` of instance `c`, through fmi2SerializedFMUstateSize and fmi2SerializeFMUstate.
+fn serialized(c: Fmi2Component, s: Fmi2FmuState) -> Vec<c_char> {
+    let mut size = 0usize;
+    unsafe {
+        assert_eq!(
+            abi::serialized_fmu_state_size::<Toy>(c, s, &mut size),
+            FMI2_OK
+        );
+        let mut buf = vec![0 as c_char; size];
+        assert_eq!(
+            abi::serialize_fmu_state::<Toy>(c, s, buf.as_mut_ptr(), size),
+            FMI2_OK
+        );
+        buf
+    }
+}
+
 fn y(c: Fmi2Component) -> f64 {
     let mut v = 0.0;
     assert_eq!(unsafe { abi::get_real::<Toy>(c, &2, 1, &mut v) }, FMI2_OK);
@@ -226,16 +243,8 @@ fn state_machine_checks_values_and_state_round_trip() {
         assert_eq!(abi::do_step::<Toy>(c, 0.0, 1e-3, 0), FMI2_OK);
         let mut s: Fmi2FmuState = std::ptr::null_mut();
         assert_eq!(abi::get_fmu_state::<Toy>(c, &mut s), FMI2_OK);
-        let mut size = 0usize;
-        assert_eq!(
-            abi::serialized_fmu_state_size::<Toy>(c, s, &mut size),
-            FMI2_OK
-        );
-        let mut buf = vec![0 as c_char; size];
-        assert_eq!(
-            abi::serialize_fmu_state::<Toy>(c, s, buf.as_mut_ptr(), size),
-            FMI2_OK
-        );
+        let mut buf = serialized(c, s);
+        let size = buf.len();
         assert_eq!(abi::do_step::<Toy>(c, 1e-3, 1e-3, 0), FMI2_OK);
         let after = y(c);
         // Another instance picks the serialized state up, time and machine state included.
@@ -601,16 +610,8 @@ fn a_corrupt_state_length_is_refused_by_name() {
         init(c);
         let mut s: Fmi2FmuState = std::ptr::null_mut();
         assert_eq!(abi::get_fmu_state::<Toy>(c, &mut s), FMI2_OK);
-        let mut size = 0usize;
-        assert_eq!(
-            abi::serialized_fmu_state_size::<Toy>(c, s, &mut size),
-            FMI2_OK
-        );
-        let mut buf = vec![0 as c_char; size];
-        assert_eq!(
-            abi::serialize_fmu_state::<Toy>(c, s, buf.as_mut_ptr(), size),
-            FMI2_OK
-        );
+        let mut buf = serialized(c, s);
+        let size = buf.len();
         // The payload length is the 8 bytes before the Toy's 24-byte payload.
         let at = size - 24 - 8;
         for b in &mut buf[at..at + 8] {

@@ -578,11 +578,7 @@ mod tests {
 
     #[test]
     fn steps_equal_the_runner_schedule_with_zero_torque() {
-        let ctx = Context {
-            instance_name: "p".into(),
-            resources: None,
-        };
-        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let mut m = fresh_plant();
         m.initialize(0.0, &mut |_, _| {}).unwrap();
         let mut lp = Scenario::default_scenario().build().unwrap();
         let mut t = 0.0;
@@ -594,6 +590,16 @@ mod tests {
             t += 1e-3;
         }
     }
+}
+
+/// A plant FMU model as fmi2Instantiate makes one (no resources folder).
+#[cfg(test)]
+fn fresh_plant() -> QuadrupedPlant {
+    let ctx = Context {
+        instance_name: "p".into(),
+        resources: None,
+    };
+    QuadrupedPlant::new(&ctx).unwrap()
 }
 
 /// A scenario file for a test, removed when dropped (also when the test fails).
@@ -633,11 +639,7 @@ mod event_tests {
                [[event]]\nat = 0.02\nspeed = 2.5\n";
         let scenario = ScenarioFile::new("events", &text);
         let path = scenario.0.clone();
-        let ctx = Context {
-            instance_name: "p".into(),
-            resources: None,
-        };
-        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let mut m = fresh_plant();
         m.set(
             table()
                 .iter()
@@ -713,11 +715,7 @@ mod restore_tests {
 
     #[test]
     fn save_step_restore_step_is_exact() {
-        let ctx = Context {
-            instance_name: "p".into(),
-            resources: None,
-        };
-        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let mut m = fresh_plant();
         m.initialize(0.0, &mut |_, _| {}).unwrap();
         steps(&mut m, 0.0, 300);
         let snap = m.plant.as_ref().unwrap().snapshot();
@@ -740,11 +738,7 @@ mod start_time_tests {
     use super::*;
 
     fn plant_of(scenario: &ScenarioFile) -> QuadrupedPlant {
-        let ctx = Context {
-            instance_name: "p".into(),
-            resources: None,
-        };
-        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let mut m = fresh_plant();
         let vr = table()
             .iter()
             .position(|(_, s)| matches!(s, Slot::Scenario))
@@ -781,11 +775,7 @@ mod start_time_tests {
     /// next initialization starts afresh, not from where the run had got to.
     #[test]
     fn a_state_saved_before_the_build_restores_an_unbuilt_plant() {
-        let ctx = Context {
-            instance_name: "p".into(),
-            resources: None,
-        };
-        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let mut m = fresh_plant();
         let unbuilt = m.save().unwrap();
         m.initialize(0.0, &mut |_, _| {}).unwrap();
         let initial = m.sensors;
@@ -804,11 +794,7 @@ mod start_time_tests {
     /// A snapshot the plant refuses leaves the instance as it was: setup, plant and run progress.
     #[test]
     fn a_refused_snapshot_loses_nothing() {
-        let ctx = Context {
-            instance_name: "p".into(),
-            resources: None,
-        };
-        let mut m = QuadrupedPlant::new(&ctx).unwrap();
+        let mut m = fresh_plant();
         m.initialize(0.0, &mut |_, _| {}).unwrap();
         m.do_step(0.0, 1e-3, &mut |_, _| {}).unwrap();
         let mut bad: serde_json::Value = serde_json::from_slice(&m.save().unwrap()).unwrap();
