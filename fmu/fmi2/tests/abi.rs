@@ -782,6 +782,11 @@ fn a_discarded_step_enters_step_failed() {
             values(c)[2].abs() > 1e3,
             "the failed state can be inspected"
         );
+        assert_eq!(
+            abi::do_step::<Toy>(c, 0.25, 1e-3, 0),
+            FMI2_ERROR,
+            "no step from stepFailed"
+        );
         assert_eq!(abi::set_fmu_state::<Toy>(c, saved), FMI2_OK);
         assert_eq!(abi::set_real::<Toy>(c, &1, 1, &0.0), FMI2_OK);
         assert_eq!(
