@@ -146,12 +146,56 @@ pub enum Value {
 }
 
 impl Value {
-    pub fn as_real(&self) -> f64 {
+    /// Which FMI function family carries this value.
+    pub fn kind(&self) -> Kind {
         match self {
-            Value::Real(x) => *x,
-            Value::Integer(i) => *i as f64,
-            Value::Boolean(b) => *b as i32 as f64,
-            Value::String(_) => f64::NAN,
+            Value::Real(_) => Kind::Real,
+            Value::Integer(_) => Kind::Integer,
+            Value::Boolean(_) => Kind::Boolean,
+            Value::String(_) => Kind::String,
+        }
+    }
+
+    /// The error of an accessor asked for another type than the value holds; the layer prefixes the variable's
+    /// name when a model returns it from `set`.
+    fn mismatch(&self, wanted: Kind) -> String {
+        format!(
+            "a {} value where a {} is needed",
+            self.kind().as_str(),
+            wanted.as_str()
+        )
+    }
+
+    /// The Real it holds. No conversion from the other types: a value of the wrong type is a bug the caller must
+    /// hear about, not a NaN or a 0 that runs on.
+    pub fn real(&self) -> Result<f64, String> {
+        match self {
+            Value::Real(x) => Ok(*x),
+            _ => Err(self.mismatch(Kind::Real)),
+        }
+    }
+
+    /// The Integer (or enumeration item) it holds.
+    pub fn integer(&self) -> Result<i32, String> {
+        match self {
+            Value::Integer(i) => Ok(*i),
+            _ => Err(self.mismatch(Kind::Integer)),
+        }
+    }
+
+    /// The Boolean it holds.
+    pub fn boolean(&self) -> Result<bool, String> {
+        match self {
+            Value::Boolean(b) => Ok(*b),
+            _ => Err(self.mismatch(Kind::Boolean)),
+        }
+    }
+
+    /// The String it holds.
+    pub fn string(&self) -> Result<&str, String> {
+        match self {
+            Value::String(s) => Ok(s),
+            _ => Err(self.mismatch(Kind::String)),
         }
     }
 }
@@ -266,6 +310,10 @@ pub struct ModelInfo {
     pub author: &'static str,
     pub default_step: f64,
     pub default_stop: f64,
+    /// The longest communicationStepSize fmi2DoStep accepts (s). A step runs to its end inside the call (no
+    /// asynchronous fmi2Pending), so this bounds how long one call can take: a step of 1e9 s is refused by name
+    /// instead of running for hours.
+    pub max_step: f64,
     pub enumerations: Vec<Enumeration>,
     /// Units used by the variables, each with its SI base-unit exponents (kg, m, s, rad, ...).
     pub units: Vec<Unit>,
@@ -322,6 +370,24 @@ impl Category {
     }
 }
 
+/// Why a step did not complete.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// The model cannot complete this step but is intact for inspection (e.g. the plant diverged): the layer
+    /// returns fmi2Discard and enters stepFailed, where the master may read the outputs and the status, restore
+    /// an earlier FMU state, reset or terminate.
+    Discard(String),
+    /// Anything else (an internal or I/O error): fmi2Error.
+    Error(String),
+}
+
+/// The `?` of a `Result<_, String>` inside `do_step` is an error, not a discard: discarding is a decision.
+impl From<String> for StepError {
+    fn from(e: String) -> Self {
+        StepError::Error(e)
+    }
+}
+
 /// What the instance tells its model at creation.
 #[derive(Clone, Debug)]
 pub struct Context {
@@ -346,12 +412,22 @@ pub trait FmuModel: Sized + Send + 'static {
     fn new(ctx: &Context) -> Result<Self, String>;
     /// The current value of variable `vr` (of the kind the table says).
     fn get(&mut self, vr: u32) -> Result<Value, String>;
-    /// Sets variable `vr`; `initialized` is false before fmi2ExitInitializationMode.
+    /// Sets variable `vr`; `initialized` is false before fmi2ExitInitializationMode. A multi-value fmi2Set* is
+    /// all or nothing: if the model rejects one value, the layer restores the model's state from before the call
+    /// (through `save`/`restore`), except for a call that sets inputs only (the one a master makes every step,
+    /// kept free of copies): there every value has passed the table's checks and [`Self::check_input`] first,
+    /// so setting an input must not fail.
     fn set(&mut self, vr: u32, value: Value, initialized: bool) -> Result<(), String>;
+    /// Whether input `vr` accepts `value` beyond the table's type and min/max (e.g. a command whose valid range
+    /// depends on the parameters), without changing anything. The layer asks it for every input of an fmi2Set*
+    /// before setting any.
+    fn check_input(&self, _vr: u32, _value: &Value) -> Result<(), String> {
+        Ok(())
+    }
     /// fmi2ExitInitializationMode: the parameters are final; build what the steps need.
     fn initialize(&mut self, start_time: f64, log: Log) -> Result<(), String>;
     /// One communication step over [t, t + h]; h may vary from call to call (internal sub-stepping).
-    fn do_step(&mut self, t: f64, h: f64, log: Log) -> Result<(), String>;
+    fn do_step(&mut self, t: f64, h: f64, log: Log) -> Result<(), StepError>;
     /// Everything needed to resume bit-identically, by value.
     fn save(&self) -> Result<Vec<u8>, String>;
     /// The inverse of `save`.
