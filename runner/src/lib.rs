@@ -17,7 +17,8 @@
 pub mod criteria;
 pub mod experiments;
 pub mod metrics;
-pub mod overrides;
+/// Parameters changed by dotted key: the controller's one home of `key = value` overrides, which scenarios use too.
+pub use spinal_controller::overrides;
 pub mod plot;
 pub mod record;
 mod scenario;

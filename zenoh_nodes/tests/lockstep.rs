@@ -391,7 +391,7 @@ fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
     // Refused, by key and reason; nothing changed.
     let cases = [
         (format!("{gain}=-1"), gain, "must be"),
-        (format!("{gain}=\"stiff\""), gain, "expected float"),
+        (format!("{gain}=\"stiff\""), gain, "expected f64"),
         (
             "reflex.no_such.gain=1".to_string(),
             "reflex.no_such.gain",

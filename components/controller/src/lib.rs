@@ -27,6 +27,7 @@
 //! cpg → [`CpgOutput`] → reflex; and one link back, reflex → [`ReflexFeedback`] → the cpg of period k + 1 (the
 //! corrective stepping response reads the corrective stepping reflex of the period before).
 
+pub mod overrides;
 pub mod params;
 pub mod presets;
 

@@ -2,6 +2,8 @@
 //! range-checked with its dotted key.
 
 use serde::{Deserialize, Serialize};
+
+use crate::overrides;
 use spinal_cpg::{NeuronState, OscillatorParams, ResponseParams, Weights};
 use spinal_msgs::UpperLevel;
 use spinal_params::{Key, KeyError};
@@ -185,53 +187,20 @@ impl ControllerParams {
         toml::to_string_pretty(self).expect("parameters are plain numbers, booleans and strings")
     }
 
-    /// Sets one parameter by its dotted key as the TOML dump names it (`reflex.spring_damper.fore.knee_c_gain`,
-    /// `cpg.initial[0].u_e`, `cpg.weights[1][0]`) to `value`, a TOML value (`20`, `-0.7`, `true`, `"text"`).
-    /// The value must have the parameter's type (an integer is taken for a float); the whole table is validated
-    /// as a loaded file is. On error nothing changes.
-    /// A key the preset's speed command overwrites every period is refused, naming `upper.speed` instead: a
-    /// search that varied it would vary nothing.
+    /// Sets one parameter by its dotted key as the dump names it (`reflex.spring_damper.fore.knee_c_gain`,
+    /// `cpg.initial[0].u_e`, `cpg.weights[1][0]`) to `value`, read as JSON (`20`, `-0.7`, `true`, `"text"`; a bare
+    /// word is a string). It is one override ([`overrides::apply`]), so every way of setting a parameter reads the
+    /// same keys, with the same types, checks and refusals: the value must have the parameter's type, the whole
+    /// table is validated as a loaded file is, and a key the preset's speed command overwrites every period is
+    /// refused, naming `upper.speed` instead. On error nothing changes.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), KeyError> {
-        self.refuse_replaced_key(key)?;
-        let new = toml::from_str::<toml::Table>(&format!("value = {value}"))
-            .ok()
-            .and_then(|mut t| t.remove("value"))
-            .ok_or_else(|| {
-                KeyError::new(
-                    key,
-                    format!("'{value}' is not a value (a number, true/false or a \"string\")"),
-                )
-            })?;
-        let mut root =
-            toml::Value::try_from(&*self).map_err(|e| KeyError::new(key, e.to_string()))?;
-        let slot = lookup(&mut root, key)?;
-        *slot = match (&*slot, new) {
-            (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
-            (old, new) if old.same_type(&new) => new,
-            (old, new) => {
-                return Err(KeyError::new(
-                    key,
-                    format!(
-                        "expected {}, got {} '{value}'",
-                        old.type_str(),
-                        new.type_str()
-                    ),
-                ));
-            }
-        };
-        let params: ControllerParams = root
-            .try_into()
-            .map_err(|e: toml::de::Error| KeyError::new(key, e.message().to_string()))?;
-        params.validate()?;
-        *self = params;
+        *self = overrides::apply(self, &[overrides::Override::from_text(key, value)])?;
         Ok(())
     }
 
-    /// The parameter at a dotted key, as [`Self::set`] reads keys, in the TOML dump's form.
-    pub fn get(&self, key: &str) -> Result<toml::Value, KeyError> {
-        let mut root =
-            toml::Value::try_from(self).map_err(|e| KeyError::new(key, e.to_string()))?;
-        lookup(&mut root, key).map(|v| v.clone())
+    /// The parameter at a dotted key, as [`Self::set`] reads keys, in the serde form.
+    pub fn get(&self, key: &str) -> Result<serde_json::Value, KeyError> {
+        overrides::get_path(self, key)
     }
 
     /// The one check of upper-level commands under these parameters, for the preset's `[upper]` (in
@@ -295,42 +264,4 @@ impl ControllerParams {
         })?;
         self.set(key, if on { "true" } else { "false" })
     }
-}
-
-/// The value at a dotted key, each part a table key with optional `[i]` indices.
-fn lookup<'v>(root: &'v mut toml::Value, key: &str) -> Result<&'v mut toml::Value, KeyError> {
-    let missing = |what: &str| KeyError::new(key, format!("no such parameter ({what})"));
-    if key.is_empty() {
-        return Err(missing("empty key"));
-    }
-    let mut node = root;
-    for part in key.split('.') {
-        let (name, indices) = part
-            .split_once('[')
-            .map_or((part, ""), |(n, rest)| (n, rest));
-        node = match node {
-            toml::Value::Table(t) => t
-                .get_mut(name)
-                .ok_or_else(|| missing(&format!("no '{name}' here")))?,
-            _ => return Err(missing(&format!("'{name}' is inside a value, not a table"))),
-        };
-        if indices.is_empty() {
-            continue;
-        }
-        for index in format!("[{indices}").split_terminator(']') {
-            let i: usize = index
-                .strip_prefix('[')
-                .and_then(|i| i.parse().ok())
-                .ok_or_else(|| missing(&format!("bad index '{index}]' in '{part}'")))?;
-            node = match node {
-                toml::Value::Array(a) => {
-                    let n = a.len();
-                    a.get_mut(i)
-                        .ok_or_else(|| missing(&format!("index {i} of '{name}', which has {n}")))?
-                }
-                _ => return Err(missing(&format!("'{name}' is not an array"))),
-            };
-        }
-    }
-    Ok(node)
 }

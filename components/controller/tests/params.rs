@@ -134,7 +134,7 @@ fn get_reads_a_key_as_set_writes_it() {
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(
         p.get("cpg.weights[1][0]").unwrap(),
-        toml::Value::Float(-0.25)
+        serde_json::json!(-0.25)
     );
     let e = p.get("cpg.weights[9][0]").unwrap_err();
     assert_eq!(e.key, "cpg.weights[9][0]");

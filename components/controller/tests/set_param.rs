@@ -44,12 +44,12 @@ fn bad_keys_and_values_are_refused_by_name_and_reason() {
         (
             "reflex.spring_damper.fore.knee_c_gain",
             "\"stiff\"",
-            "expected float, got string",
+            "invalid type: string \"stiff\", expected f64",
         ),
         (
             "reflex.spring_damper.fore.knee_c_gain",
             "20 x",
-            "is not a value",
+            "invalid type: string \"20 x\", expected f64",
         ),
         (
             "reflex.spring_damper.fore.no_such_gain",
@@ -60,7 +60,7 @@ fn bad_keys_and_values_are_refused_by_name_and_reason() {
         (
             "reflex.spring_damper.fore.knee_c_gain.x",
             "1",
-            "inside a value",
+            "holds a value, not a table",
         ),
         ("", "1", "no such parameter"),
         // Tekken2's speed command (G5) overwrites the stance hip gain every period.

@@ -28,7 +28,8 @@
 use serde::{Deserialize, Serialize};
 use serde_json::Value as Json;
 use spinal_controller::{
-    Controller, ControllerParams, ControllerState, MECHANISMS, PRESETS, TURN_LIMIT, preset,
+    Controller, ControllerParams, ControllerState, MECHANISMS, PRESETS, TURN_LIMIT, overrides,
+    preset,
 };
 use spinal_fmi2::{
     Category, Causality, Context, Enumeration, FmuModel, Log, ModelInfo, StepError, Value, VarType,
@@ -141,13 +142,6 @@ fn lookup<'a>(v: &'a Json, path: &[Seg]) -> Option<&'a Json> {
     path.iter().try_fold(v, |v, s| match s {
         Seg::Key(k) => v.get(k),
         Seg::Index(i) => v.get(i),
-    })
-}
-
-fn lookup_mut<'a>(v: &'a mut Json, path: &[Seg]) -> Option<&'a mut Json> {
-    path.iter().try_fold(v, |v, s| match s {
-        Seg::Key(k) => v.get_mut(k),
-        Seg::Index(i) => v.get_mut(i),
     })
 }
 
@@ -554,30 +548,33 @@ impl NeuralController {
         overrides: &BTreeMap<u32, Value>,
     ) -> Result<(Json, ControllerParams), String> {
         let name = PRESETS[preset_index];
-        let mut j = preset_json(name);
+        // The rows the master set are overrides of the preset by their dotted keys, applied as the CLI's are
+        // (`spinal_controller::overrides::apply`): typed, validated, and refused where the speed command replaces
+        // them, judged on the result.
+        let mut set = Vec::new();
+        let mut rows = Vec::new();
         for (vr, v) in overrides {
-            let path = match &self.slots[*vr as usize] {
-                Slot::Param(p) => p.clone(),
-                Slot::Mechanism(k) => key_path(MECHANISMS[*k].1),
+            let key = match &self.slots[*vr as usize] {
+                Slot::Param(p) => path_key(p),
+                Slot::Mechanism(k) => MECHANISMS[*k].1.to_string(),
                 _ => continue,
             };
             let var = &self.vars[*vr as usize].name;
-            let slot = lookup_mut(&mut j, &path)
-                .ok_or_else(|| format!("'{var}': preset '{name}' has no such parameter"))?;
-            *slot = value_to_json(v).map_err(|e| format!("'{var}': {e}"))?;
+            let value = value_to_json(v).map_err(|e| format!("'{var}': {e}"))?;
+            set.push(overrides::Override {
+                key: key.clone(),
+                value,
+            });
+            rows.push((key, var));
         }
-        let params: ControllerParams = serde_json::from_value(j.clone())
-            .map_err(|e| format!("preset '{name}' with the parameters set: {e}"))?;
-        // As the CLI's overrides (spinal_runner::overrides::apply): judged on the result, so a set that also
-        // changes the speed command is judged by the command it sets.
-        for vr in overrides.keys() {
-            if let Slot::Param(path) = &self.slots[*vr as usize] {
-                params
-                    .refuse_replaced_key(&path_key(path))
-                    .map_err(|e| format!("'{}': params.{e}", self.vars[*vr as usize].name))?;
+        let base = preset(name).map_err(|e| format!("preset '{name}': {e}"))?;
+        let params = overrides::apply(&base, &set).map_err(|e| {
+            match rows.iter().find(|(key, _)| *key == e.key) {
+                Some((_, var)) => format!("'{var}' under preset '{name}': {}", e.reason),
+                None => format!("preset '{name}' with the parameters set: params.{e}"),
             }
-        }
-        params.validate().map_err(|e| format!("params.{e}"))?;
+        })?;
+        let j = serde_json::to_value(&params).expect("parameters serialize");
         Ok((j, params))
     }
 
@@ -954,6 +951,16 @@ spinal_fmi2::export_fmu!(NeuralController);
 mod tests {
     use super::*;
 
+    /// The JSON pointer of a parameter's path.
+    fn pointer(path: &[Seg]) -> String {
+        path.iter()
+            .map(|s| match s {
+                Seg::Key(k) => format!("/{k}"),
+                Seg::Index(i) => format!("/{i}"),
+            })
+            .collect()
+    }
+
     #[test]
     fn names_are_unique_and_structured() {
         let vars = NeuralController::variables();
@@ -988,7 +995,7 @@ mod tests {
             })
             .unwrap();
         assert!(matches!(m.get(vr), Ok(Value::Real(x)) if x.is_finite()));
-        *lookup_mut(&mut m.params_json, &path).unwrap() = Json::Bool(true);
+        *m.params_json.pointer_mut(&pointer(&path)).unwrap() = Json::Bool(true);
         let e = m.get(vr).unwrap_err();
         assert!(
             e.contains(DEFAULT_PRESET) && e.contains("not a Real"),

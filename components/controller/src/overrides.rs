@@ -1,6 +1,6 @@
-//! Parameters changed by dotted key, the runner's one home of `key = value` overrides: a scenario's `[controller]`
-//! table, `spinal run --set`, `spinal sweep --vary` and the `switch` events all come here. (The FMU and the Zenoh
-//! nodes set one controller parameter at a time through `ControllerParams::set`, which reads the same keys.)
+//! Parameters changed by dotted key, the one home of `key = value` overrides: a scenario's `[controller]` table
+//! (and its other keys, through the runner), `spinal run --set`, `spinal sweep --vary`, the `switch` events, the
+//! FMU's `params.*` rows and the Zenoh nodes' parameter service (`ControllerParams::set`) all come here.
 //!
 //! A key names a value in the serde form of the thing it changes, the way `--dump-params` prints it:
 //! `reflex.spring_damper.fore.knee_c_gain`, `cpg.weights[0][1]` (or `cpg.weights.0.1`). The value replaces the
@@ -13,7 +13,7 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 use serde_json::Value;
 
-use spinal_controller::{ControllerParams, KeyError};
+use crate::{ControllerParams, KeyError};
 
 /// One `key = value`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -37,12 +37,18 @@ impl Override {
                 reason: "the key is empty".into(),
             });
         }
+        Ok(Override::from_text(key, text))
+    }
+
+    /// `key` set to `text` read as JSON (`20`, `true`, `[1, 2]`, `"text"`), or as a plain string when it is not
+    /// JSON (`tekken-walk`).
+    pub fn from_text(key: &str, text: &str) -> Override {
         let text = text.trim();
         let value = serde_json::from_str(text).unwrap_or_else(|_| Value::String(text.to_string()));
-        Ok(Override {
-            key: key.to_string(),
+        Override {
+            key: key.trim().to_string(),
             value,
-        })
+        }
     }
 }
 
@@ -82,15 +88,16 @@ enum Part<'a> {
     Index(usize),
 }
 
-/// Replaces the value at `key` in a serde tree; the key must already exist there (no new keys by typo).
-pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), KeyError> {
+/// The value at `key` in a serde tree, for [`set_path`] and [`get_path`]: each part a table key or an array index,
+/// errors naming the part that is not there and what is.
+fn walk<'v>(tree: &'v mut Value, key: &str) -> Result<&'v mut Value, KeyError> {
     let bad = |reason: String| KeyError {
         key: key.to_string(),
         reason,
     };
     let mut node = tree;
     let mut walked = String::new();
-    for part in parts(key).map_err(bad)? {
+    for part in parts(key).map_err(|e| bad(format!("no such parameter: {e}")))? {
         node = match part {
             Part::Name(name) => {
                 let Value::Object(map) = node else {
@@ -106,7 +113,7 @@ pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), KeyErro
                             format!("'{walked}'")
                         };
                         return Err(bad(format!(
-                            "no '{name}' in {place} (there: {})",
+                            "no such parameter: no '{name}' in {place} (there: {})",
                             known.join(", ")
                         )));
                     }
@@ -130,16 +137,31 @@ pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), KeyErro
             Part::Index(i) => i.to_string(),
         };
     }
+    Ok(node)
+}
+
+/// Replaces the value at `key` in a serde tree; the key must already exist there (no new keys by typo).
+pub fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<(), KeyError> {
+    let node = walk(tree, key)?;
     if node.is_object() && !value.is_object() {
-        return Err(bad(format!(
-            "is a table ({}); give one of its values",
-            node.as_object()
-                .map(|m| m.keys().cloned().collect::<Vec<_>>().join(", "))
-                .unwrap_or_default()
-        )));
+        return Err(KeyError {
+            key: key.to_string(),
+            reason: format!(
+                "is a table ({}); give one of its values",
+                node.as_object()
+                    .map(|m| m.keys().cloned().collect::<Vec<_>>().join(", "))
+                    .unwrap_or_default()
+            ),
+        });
     }
     *node = value;
     Ok(())
+}
+
+/// The value at `key` in the serde form of `base`, read as [`set_path`] reads keys.
+pub fn get_path<T: Serialize>(base: &T, key: &str) -> Result<Value, KeyError> {
+    let mut tree = serde_json::to_value(base).expect("parameter sets serialize");
+    walk(&mut tree, key).map(|v| v.take())
 }
 
 /// `T` with the overrides applied over its serde form, read back with its types (errors name the key at fault).
@@ -210,7 +232,7 @@ mod tests {
     use super::*;
 
     fn trot() -> ControllerParams {
-        spinal_controller::preset("tekken2-trot").unwrap()
+        crate::preset("tekken2-trot").unwrap()
     }
 
     #[test]
@@ -268,7 +290,7 @@ mod tests {
         let e = apply(&base, &[Override::parse("cpg.weights[9][0]=1").unwrap()]).unwrap_err();
         assert!(e.reason.contains("out of range"), "{e}");
         assert!(Override::parse("knee").is_err());
-        let owaki = spinal_controller::preset("owaki-walk").unwrap();
+        let owaki = crate::preset("owaki-walk").unwrap();
         let e = apply(
             &owaki,
             &[Override::parse("reflex.stretch_reflex.enabled=false").unwrap()],
@@ -282,7 +304,7 @@ mod tests {
     /// switched off in the same list, the key counts again.
     #[test]
     fn a_key_the_speed_command_replaces_is_refused() {
-        let walk = spinal_controller::preset("tekken-walk").unwrap();
+        let walk = crate::preset("tekken-walk").unwrap();
         let key = "reflex.spring_damper.fore.hip_c_target";
         let e = apply(&walk, &[Override::parse(&format!("{key}=-0.9")).unwrap()]).unwrap_err();
         assert_eq!(e.key, key);
@@ -303,9 +325,8 @@ mod tests {
 
     #[test]
     fn nested_tables_flatten_to_dotted_keys() {
-        let table: serde_json::Map<String, Value> = spinal_plant::scenario::parse_toml(
+        let table: serde_json::Map<String, Value> = toml::from_str(
             "reflex.stretch_reflex.enabled = false\n\"cpg.oscillator.tau\" = 0.05\n",
-            "t.toml",
         )
         .unwrap();
         let keys: Vec<String> = flatten(&table).into_iter().map(|o| o.key).collect();
