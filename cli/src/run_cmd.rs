@@ -27,7 +27,7 @@ pub struct RunArgs {
     plots: Option<PathBuf>,
     /// Changes one value by its dotted key, over the scenario file (repeatable): a controller parameter
     /// (`reflex.spring_damper.fore.knee_c_gain=20`, the keys of `[controller]`) or the scenario's own
-    /// (`duration=5`, `terrain.ground.pitch_deg=4`, `event[0].speed=-0.8`). The value is JSON, or a plain string.
+    /// (`duration=5`, `terrain.ground.pitch_deg=4`, `event[0].speed=2.0`). The value is JSON, or a plain string.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
 }

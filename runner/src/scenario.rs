@@ -15,7 +15,7 @@
 //!
 //! [[event]]                  # see `schedule`
 //! at = 3.5
-//! speed = -0.8
+//! speed = 2.5                # the speed command: G5 for tekken2-trot
 //! ```
 //!
 //! An `[experiment]` table (`experiments`) may stand beside these; the scenario keeps it as it is.

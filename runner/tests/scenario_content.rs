@@ -35,7 +35,8 @@ fn upper_level_events_act_from_their_control_period_on() {
         Some(50)
     );
     assert_eq!(
-        first_difference(&format!("{at}speed = -1.2\n"), |p| p.commands.legs),
+        // tekken2-trot's speed command is the stance hip gain G5 (2.91 in the preset).
+        first_difference(&format!("{at}speed = 2.0\n"), |p| p.commands.legs),
         Some(50)
     );
     // `at` between two communication points acts at the next one.
