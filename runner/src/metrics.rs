@@ -569,8 +569,9 @@ pub struct MetricsAccumulator {
     cpg_stances: [Vec<(f64, bool)>; 4],
     /// Σ and Σ² of the trunk's height above its stance feet, and their count.
     heave: (f64, f64, usize),
-    /// The first sample's trunk position, yaw and time: a window's accumulator starts mid-run.
-    start: Option<([f64; 3], f64, f64)>,
+    /// The first sample's trunk position and time: a window's accumulator starts mid-run.
+    start: Option<([f64; 3], f64)>,
+    /// The latest sample's trunk position, yaw and time.
     last: Option<([f64; 3], f64, f64)>,
     /// The trunk's yaw change summed period by period: the net yaw between the first and last samples alone would
     /// read a turn through 370° as 10°.
@@ -683,7 +684,7 @@ impl MetricsAccumulator {
             }
         }
         let yaw = yaw_of(p.truth.orientation);
-        self.start.get_or_insert((p.truth.position, yaw, t));
+        self.start.get_or_insert((p.truth.position, t));
         if let Some((_, last_yaw, _)) = self.last {
             self.turned += wrapped(yaw - last_yaw);
         }
@@ -782,9 +783,9 @@ impl MetricsAccumulator {
         let phase_coherence =
             locks.map(|l| l.iter().map(|lock| lock.coherence).fold(1.0, f64::min));
         let diag = phases.map(|p| diagonality(p[0]));
-        let ((x0, _, t0), (x1, _, t1)) = match (self.start, self.last) {
+        let ((x0, t0), (x1, _, t1)) = match (self.start, self.last) {
             (Some(s), Some(l)) => (s, l),
-            _ => (([0.0; 3], 0.0, 0.0), ([0.0; 3], 0.0, 0.0)),
+            _ => (([0.0; 3], 0.0), ([0.0; 3], 0.0, 0.0)),
         };
         let distance = x1[0] - x0[0];
         let duration = t1 - t0 + self.period;
