@@ -251,6 +251,7 @@ CROSS_PROCESS = textwrap.dedent("""
         a = loop.ctl.fmu.serializeFMUstate(loop.ctl.fmu.getFMUstate())
         b = loop.plant.fmu.serializeFMUstate(loop.plant.fmu.getFMUstate())
         json.dump({{"t": loop.t, "ctl": bytes(a).hex(), "plant": bytes(b).hex()}}, open(blob, "w"))
+        loop.free()   # frees the instances and removes the directories the FMUs were unzipped into
     else:
         d = json.load(open(blob))
         from fmpy.fmi2 import FMU2Slave
@@ -269,6 +270,7 @@ CROSS_PROCESS = textwrap.dedent("""
         loop.t = d["t"]
         recs = [loop.step() for _ in range(n2)]
         json.dump(recs, open(blob + ".out", "w"))
+        loop.free()
 """)
 
 
