@@ -817,8 +817,8 @@ fn tekken2_trot() -> ControllerParams {
 /// 0.8 s; components/PROVENANCE.md, the provenance table) and the corrective stepping references with the landings they
 /// stand for. Under the experiments' sensor noise it fell in none of 60 draws of the default course and none of 30
 /// of 10 s on flat ground, where tekken2-trot fell in 33 and 9 (components/NOTEBOOK.md, "P1 and P2 against
-/// tekken2-trot"). It does not hold E15's step down or E13's margin band, which is why the experiment rows keep
-/// tekken2-trot.
+/// tekken2-trot"). The experiment rows E13–E18 run it since session 17: on flat ground it is a clean trot and
+/// tekken2-trot is not (components/NOTEBOOK.md, "The Tekken2 rows move to tekken2-low-trot").
 fn tekken2_low_trot() -> ControllerParams {
     let mut p = tekken2_trot();
     p.preset = "tekken2-low-trot".into();
