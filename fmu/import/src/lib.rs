@@ -7,7 +7,8 @@
 //! disagrees with the XML shows up as a wrong value, not as a silently consistent one.
 //!
 //! Used by the tests (`tests/import.rs`: the FMUs against the in-process models; `tests/c_abi.rs`: random call
-//! sequences through the raw C functions) and by `benches/do_step.rs` (fmi2DoStep through the importer vs the
+//! sequences through the raw C functions; `tests/foreign_pointers.rs`: both binaries in one process, each handed
+//! the other's pointers) and by `benches/do_step.rs` (fmi2DoStep through the importer vs the
 //! same step in process).
 
 use fmi::fmi2::binding::fmi2ValueReference;
