@@ -76,7 +76,10 @@ impl Loaded {
     fn time(&self) -> f64 {
         let mut t = f64::NAN;
         let kind = binding::fmi2StatusKind_fmi2LastSuccessfulTime;
-        assert_eq!(unsafe { self.api.fmi2GetRealStatus(self.c, kind, &mut t) }, OK);
+        assert_eq!(
+            unsafe { self.api.fmi2GetRealStatus(self.c, kind, &mut t) },
+            OK
+        );
         t
     }
 }
@@ -95,21 +98,39 @@ fn refuses_as_component(api: &Fmi2Binding, c: fmi2Component, what: &str) {
     let mut size = 0usize;
     unsafe {
         let calls: [(&str, u32); 10] = [
-            ("fmi2SetupExperiment", api.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)),
-            ("fmi2EnterInitializationMode", api.fmi2EnterInitializationMode(c)),
+            (
+                "fmi2SetupExperiment",
+                api.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+            ),
+            (
+                "fmi2EnterInitializationMode",
+                api.fmi2EnterInitializationMode(c),
+            ),
             ("fmi2DoStep", api.fmi2DoStep(c, 0.0, 1e-3, 1)),
             ("fmi2GetReal", api.fmi2GetReal(c, &vr, 1, &mut real)),
             ("fmi2SetReal", api.fmi2SetReal(c, &vr, 1, &1.0)),
             ("fmi2GetFMUstate", api.fmi2GetFMUstate(c, &mut state)),
-            ("fmi2SerializedFMUstateSize", api.fmi2SerializedFMUstateSize(c, state, &mut size)),
+            (
+                "fmi2SerializedFMUstateSize",
+                api.fmi2SerializedFMUstateSize(c, state, &mut size),
+            ),
             ("fmi2Reset", api.fmi2Reset(c)),
             ("fmi2Terminate", api.fmi2Terminate(c)),
-            ("fmi2SetDebugLogging", api.fmi2SetDebugLogging(c, 1, 0, std::ptr::null())),
+            (
+                "fmi2SetDebugLogging",
+                api.fmi2SetDebugLogging(c, 1, 0, std::ptr::null()),
+            ),
         ];
         for (name, status) in calls {
-            assert_eq!(status, ERROR, "{name} on {what} returned {status}, not fmi2Error");
+            assert_eq!(
+                status, ERROR,
+                "{name} on {what} returned {status}, not fmi2Error"
+            );
         }
-        assert!(state.is_null(), "fmi2GetFMUstate on {what} handed out a state");
+        assert!(
+            state.is_null(),
+            "fmi2GetFMUstate on {what} handed out a state"
+        );
         // Must do nothing: the instance is not this binary's to free.
         api.fmi2FreeInstance(c);
     }
@@ -136,13 +157,25 @@ fn a_state_is_no_component_and_a_component_is_no_state() {
         assert_eq!(plant.api.fmi2GetFMUstate(plant.c, &mut saved), OK);
         assert!(!saved.is_null());
         // The plant's state where its own or the controller's component belongs.
-        refuses_as_component(&plant.api, saved as fmi2Component, "the plant's own FMU state");
-        refuses_as_component(&controller.api, saved as fmi2Component, "the plant's FMU state");
+        refuses_as_component(
+            &plant.api,
+            saved as fmi2Component,
+            "the plant's own FMU state",
+        );
+        refuses_as_component(
+            &controller.api,
+            saved as fmi2Component,
+            "the plant's FMU state",
+        );
         // Offered where a state belongs: each to a fresh instance, whose state machine allows the call, so the
         // fmi2Error is the pointer's (it also ends that instance in the error state, as any fmi2Error does).
         let refusals: [(&str, &str, fmi2FMUstate); 3] = [
             (CONTROLLER, "the plant's FMU state", saved),
-            (PLANT, "the controller's component", controller.c as fmi2FMUstate),
+            (
+                PLANT,
+                "the controller's component",
+                controller.c as fmi2FMUstate,
+            ),
             (PLANT, "the plant's own component", plant.c as fmi2FMUstate),
         ];
         for (identifier, what, state) in refusals {
@@ -152,7 +185,10 @@ fn a_state_is_no_component_and_a_component_is_no_state() {
             let fresh = Loaded::new(identifier);
             let mut foreign = state;
             let status = fresh.api.fmi2FreeFMUstate(fresh.c, &mut foreign);
-            assert_eq!(status, ERROR, "{identifier}'s fmi2FreeFMUstate freed {what}");
+            assert_eq!(
+                status, ERROR,
+                "{identifier}'s fmi2FreeFMUstate freed {what}"
+            );
             assert_eq!(foreign, state);
         }
         // The real state still restores: step on, go back, and the FMU is at the saved time again.
