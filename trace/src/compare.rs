@@ -6,9 +6,13 @@
 //! A sample is outside the tolerance tube when |a − b| > abs + rel·|a|; strings must match exactly.
 //!
 //! A comparison passes only when it is complete: both traces cover the same times on every compared topic, and
-//! every topic and signal is in both. A trace cut short (a killed recorder, a run that stopped early) or missing a
-//! channel fails, whatever its common part says; [`Report::allow_partial`] judges the common part alone, and the
-//! report still lists what was left out.
+//! every topic and signal is in both. A trace cut short (a killed recorder, a run that stopped early), one with a
+//! hole (a stamp spacing over [`GAP_FACTOR`] times the topic's median: periods a real-time run did not record) or
+//! missing a channel fails, whatever its common part says; nothing is interpolated across a hole.
+//! [`Report::allow_partial`] judges the common part alone, and the report still lists what was left out.
+//!
+//! A JSON `null` is compared as NaN: serde_json writes NaN and ±∞ as `null` (and an absent `Option` is `null`
+//! too), so a value that diverged in one run and not in the other is an infinite error, not a missing signal.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -54,9 +58,10 @@ pub struct TopicCoverage {
     pub first_messages: usize,
     pub compared: usize,
     /// Time spans [from, to] (s) of the first trace's messages that were not compared: those outside the
-    /// second trace's time range on this topic.
+    /// second trace's time range on this topic, or inside a hole of it.
     pub first_not_compared: Vec<(f64, f64)>,
-    /// Messages of the second trace, and the spans of them outside the first trace's time range.
+    /// Messages of the second trace, and the spans of them outside the first trace's time range or inside a
+    /// hole of it.
     pub second_messages: usize,
     pub second_not_compared: Vec<(f64, f64)>,
 }
@@ -185,7 +190,9 @@ fn flatten(prefix: &str, value: &Value, out: &mut BTreeMap<String, Leaf>) {
         Value::Object(fields) => fields
             .iter()
             .for_each(|(k, v)| flatten(&format!("{prefix}/{k}"), v, out)),
-        Value::Null => {}
+        Value::Null => {
+            out.insert(prefix.to_string(), Leaf::Number(f64::NAN));
+        }
     }
 }
 
@@ -214,17 +221,15 @@ impl Accumulator {
 
     fn add(&mut self, time: f64, a: &Leaf, b: &Leaf, tol: &Tolerance) {
         let (error, out) = match (a, b) {
-            (Leaf::Number(x), Leaf::Number(y)) => {
-                let e = (x - y).abs();
-                let e = if x.is_nan() && y.is_nan() {
-                    0.0
-                } else if e.is_nan() {
-                    f64::INFINITY
-                } else {
-                    e
-                };
-                (e, e > tol.abs + tol.rel * x.abs())
-            }
+            // NaN equals only NaN (the tube around a NaN would be NaN wide, and compare false).
+            (Leaf::Number(x), Leaf::Number(y)) => match (x.is_nan(), y.is_nan()) {
+                (true, true) => (0.0, false),
+                (true, false) | (false, true) => (f64::INFINITY, true),
+                (false, false) => {
+                    let e = (x - y).abs();
+                    (e, e > tol.abs + tol.rel * x.abs())
+                }
+            },
             (Leaf::Text(x), Leaf::Text(y)) => (if x == y { 0.0 } else { 1.0 }, x != y),
             _ => (1.0, true),
         };
@@ -271,6 +276,47 @@ fn spans_outside<T>(msgs: &[(u64, T)], kept: &std::ops::Range<usize>) -> Vec<(f6
     spans
 }
 
+/// A spacing of a topic's stamps this many times its median is a hole: periods the recorder did not get (a
+/// real-time run's skipped or incomplete periods), not a slower rate.
+pub const GAP_FACTOR: f64 = 3.0;
+
+/// The holes of a topic (sorted by time): the open spans between consecutive stamps spaced more than
+/// [`GAP_FACTOR`] times the median spacing. A topic of fewer than three messages has no rate to judge by.
+fn holes<T>(msgs: &[(u64, T)]) -> Vec<(u64, u64)> {
+    if msgs.len() < 3 {
+        return Vec::new();
+    }
+    let mut spacing: Vec<u64> = msgs.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    spacing.sort_unstable();
+    let limit = GAP_FACTOR * spacing[spacing.len() / 2] as f64;
+    msgs.windows(2)
+        .filter(|w| (w[1].0 - w[0].0) as f64 > limit)
+        .map(|w| (w[0].0, w[1].0))
+        .collect()
+}
+
+/// Which of `msgs[kept]` lie strictly inside one of `holes`, and the spans (s) they cover, one per hole.
+fn inside_holes<T>(
+    msgs: &[(u64, T)],
+    kept: &std::ops::Range<usize>,
+    holes: &[(u64, u64)],
+) -> (Vec<bool>, Vec<(f64, f64)>) {
+    let mut inside = vec![false; kept.len()];
+    let mut spans = Vec::new();
+    let part = &msgs[kept.clone()];
+    for (lo, hi) in holes {
+        let r = part.partition_point(|(t, _)| *t <= *lo)..part.partition_point(|(t, _)| *t < *hi);
+        if !r.is_empty() {
+            spans.push((
+                part[r.start].0 as f64 * 1e-9,
+                part[r.end - 1].0 as f64 * 1e-9,
+            ));
+            inside[r].iter_mut().for_each(|x| *x = true);
+        }
+    }
+    (inside, spans)
+}
+
 type Flat = Vec<(u64, BTreeMap<String, Leaf>)>;
 
 /// Compares the topics common to both traces (all of them, or those listed in `only`). `pass` needs the
@@ -302,6 +348,10 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
             _ => (0..0, 0..0),
         };
         let (oa, ob) = (&fa[ra.clone()], &fb[rb.clone()]);
+        // Each trace's messages inside the other's holes are not compared (the other has nothing there to
+        // interpolate between), and are reported like the ends.
+        let (a_in_hole, a_hole_spans) = inside_holes(&fa, &ra, &holes(&fb));
+        let (_, b_hole_spans) = inside_holes(&fb, &rb, &holes(&fa));
         // Identical stamps over the overlap (fixed-step runs, one of them perhaps cut short): sample by sample.
         let exact = oa.len() == ob.len() && oa.iter().zip(ob).all(|(x, y)| x.0 == y.0);
         let alignment = if exact {
@@ -310,7 +360,12 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
             Alignment::Resampled
         };
         let mut k = 0;
+        let mut compared = 0;
         for (i, (t, leaves_a)) in oa.iter().enumerate() {
+            if a_in_hole[i] {
+                continue;
+            }
+            compared += 1;
             let time = *t as f64 * 1e-9;
             let resampled;
             let leaves_b: &BTreeMap<String, Leaf> = if exact {
@@ -349,14 +404,18 @@ pub fn compare(first: &Trace, second: &Trace, tol: Tolerance, only: Option<&[Str
                 mismatched.insert(name.clone());
             }
         }
+        let by_time = |mut v: Vec<(f64, f64)>| {
+            v.sort_by(|x, y| x.0.total_cmp(&y.0));
+            v
+        };
         coverage.push(TopicCoverage {
             topic: topic.to_string(),
             alignment,
             first_messages: fa.len(),
-            compared: oa.len(),
-            first_not_compared: spans_outside(&fa, &ra),
+            compared,
+            first_not_compared: by_time([spans_outside(&fa, &ra), a_hole_spans].concat()),
             second_messages: fb.len(),
-            second_not_compared: spans_outside(&fb, &rb),
+            second_not_compared: by_time([spans_outside(&fb, &rb), b_hole_spans].concat()),
         });
     }
     let reports: Vec<SignalReport> = signals
@@ -579,5 +638,55 @@ mod tests {
         assert!(!r.pass);
         assert_eq!(r.left_out("A", "B"), vec!["/cpg: channel in neither trace"]);
         assert!(compare(&a, &a, EXACT, Some(&only[..1])).pass);
+    }
+
+    #[test]
+    fn a_nan_written_as_null_diverges_from_a_number_and_equals_another_nan() {
+        // serde_json writes NaN as null, which is how a diverged value reaches a trace.
+        let a = trace("/s", &ms(0..=4));
+        let mut samples = ms(0..=4);
+        samples[2].1 = f64::NAN;
+        let b = trace("/s", &samples);
+        assert!(b.topics["/s"][2].1["x"].is_null());
+        for (first, second) in [(&a, &b), (&b, &a)] {
+            let r = compare(first, second, EXACT, None);
+            assert!(r.complete && !r.agrees && !r.pass, "{r:?}");
+            assert_eq!(r.first_divergence(), Some(("/s/x", 0.002)));
+            let x = r.signals.iter().find(|s| s.signal == "/s/x").unwrap();
+            assert_eq!(x.max_abs_error, f64::INFINITY);
+            assert!(!compare(first, second, EXACT, None).allow_partial().pass);
+        }
+        assert!(compare(&b, &b, EXACT, None).pass, "NaN where both have NaN");
+    }
+
+    #[test]
+    fn a_hole_inside_a_trace_is_reported_and_not_interpolated_across() {
+        // The second trace lost 4–6 ms (a real-time run's unrecorded periods); the first has other values there,
+        // which an interpolation across the hole (3 → 7 ms) would have flagged.
+        let mut values = ms(0..=10);
+        for v in &mut values[4..=6] {
+            v.1 = 100.0;
+        }
+        let full = trace("/s", &values);
+        let holed: Vec<_> = ms(0..=10)
+            .into_iter()
+            .filter(|(t, _)| !(4_000_000..=6_000_000).contains(t))
+            .collect();
+        let holed = trace("/s", &holed);
+        let r = compare(&full, &holed, EXACT, None);
+        assert!(r.agrees && !r.complete && !r.pass, "{r:?}");
+        let c = &r.topics[0];
+        assert_eq!(c.alignment, Alignment::Resampled);
+        assert_eq!((c.first_messages, c.compared), (11, 8));
+        assert_eq!(c.first_not_compared, vec![(0.004, 0.006)]);
+        assert!(c.second_not_compared.is_empty());
+        assert!(r.left_out("A", "B")[0].contains("in A only: 0.004000–0.006000 s"));
+        assert!(compare(&full, &holed, EXACT, None).allow_partial().pass);
+        // The other way round, the first trace's hole holds the second's messages.
+        let r = compare(&holed, &full, EXACT, None);
+        assert!(!r.complete && r.topics[0].second_not_compared == vec![(0.004, 0.006)]);
+        // A slower but regular rate is no hole: every 2 ms against every 1 ms compares whole.
+        let half = trace("/s", &ms(0..=10).into_iter().step_by(2).collect::<Vec<_>>());
+        assert!(compare(&half, &trace("/s", &ms(0..=10)), EXACT, None).pass);
     }
 }
