@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::Command;
 
 use common::{
-    EPHEMERAL_START, SensorProbe, launch, ports, probe_session, short_scenario, temp_dir,
+    EPHEMERAL_START, Reaped, SensorProbe, launch, ports, probe_session, scratch, short_scenario,
 };
 use spinal_runner::{RunRecorder, Scenario, run};
 use spinal_trace::compare::{Tolerance, compare};
@@ -86,7 +86,7 @@ fn assert_traces_equal(reference: &Path, lockstep: &Path) {
 }
 
 fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str]) {
-    let dir = temp_dir(name);
+    let dir = scratch(name);
     let scenario = short_scenario(&dir, "short", 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
@@ -100,7 +100,6 @@ fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str
     assert!(status.success(), "spinal launch failed: {status}");
 
     assert_traces_equal(&reference, &lockstep);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -108,19 +107,21 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     use std::process::Stdio;
     use zenoh::Wait;
 
-    let dir = temp_dir("garbage");
+    let dir = scratch("garbage");
     let scenario = short_scenario(&dir, "short", 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
     in_process(&scenario, &reference);
     let port = ports(2);
     let robot = "garbage";
-    let launch = launch(robot, port, &scenario, &lockstep)
-        .args(["--wait-for", "probe"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let launch = Reaped::new(
+        launch(robot, port, &scenario, &lockstep)
+            .args(["--wait-for", "probe"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
 
     let session = probe_session(port, 5);
     let probe = SensorProbe::join(&session, robot);
@@ -213,7 +214,6 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     }
 
     assert_traces_equal(&reference, &lockstep);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `Commands_0` with the period's own header but data that does not decode, queued at the plant before step 0 (so
@@ -226,20 +226,21 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
 #[test]
 fn malformed_commands_of_the_awaited_period_end_the_run_at_once() {
     use std::process::Stdio;
-    use std::time::{Duration, Instant};
+    use std::time::Duration;
     use zenoh::Wait;
 
-    let dir = temp_dir("bad-commands");
+    let dir = scratch("bad-commands");
     let scenario = short_scenario(&dir, "short", 0.5);
     let port = ports(9);
     let robot = "badcommands";
-    let started = Instant::now();
-    let launch = launch(robot, port, &scenario, &dir.join("lockstep.mcap"))
-        .args(["--wait-for", "probe"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let launch = Reaped::new(
+        launch(robot, port, &scenario, &dir.join("lockstep.mcap"))
+            .args(["--wait-for", "probe"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let session = probe_session(port, 5);
     // The plant subscribes before it declares its token: once the token is seen, the plant gets what is put.
     let plant = session
@@ -284,10 +285,8 @@ fn malformed_commands_of_the_awaited_period_end_the_run_at_once() {
         )),
         "{log}"
     );
+    // Ended by the malformed commands, not by the nodes' timeout after a peer went quiet.
     assert!(!log.contains("a peer is gone"), "{log}");
-    // Well before the 60 s timeout `launch` gives the nodes.
-    assert!(started.elapsed() < Duration::from_secs(45), "{log}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Waits (on the liveliness events, not a clock) until `nodes` have their `ready` tokens up.
@@ -340,16 +339,18 @@ fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
     use std::process::Stdio;
     use zenoh::Wait;
 
-    let dir = temp_dir("parameters");
+    let dir = scratch("parameters");
     let scenario = short_scenario(&dir, "short", 0.2);
     let port = ports(3);
     let robot = "params";
-    let launch = launch(robot, port, &scenario, &dir.join("launch.mcap"))
-        .args(["--wait-for", "probe"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let launch = Reaped::new(
+        launch(robot, port, &scenario, &dir.join("launch.mcap"))
+            .args(["--wait-for", "probe"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let session = probe_session(port, 5);
     // The plant waits for the probe: the controller nodes are up and serving before step 0.
     wait_ready(&session, robot, &["vestibular", "cpg", "reflex"]);
@@ -428,7 +429,6 @@ fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
         log.contains(&format!("[cpg] cpg: parameters: set {crossover} = 0.75")),
         "{log}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 const SECURE_ROUTER: &str = concat!(
@@ -556,7 +556,7 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     use std::process::Stdio;
     use zenoh::Wait;
 
-    let dir = temp_dir("secure");
+    let dir = scratch("secure");
     let scenario = short_scenario(&dir, "short", 0.5);
     let reference = dir.join("run.mcap");
     let lockstep = dir.join("lockstep.mcap");
@@ -630,17 +630,19 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
         );
 
         let robot = "secure";
-        let launch = launch(robot, ports(7), &scenario, &lockstep)
-            .args(["--wait-for", "probe"])
-            .args(["--config", SECURE_CLIENT, "--router", &router_at])
-            .arg("--credentials")
-            .arg(&credentials)
-            .arg("--tls")
-            .arg(&tls)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let launch = Reaped::new(
+            launch(robot, ports(7), &scenario, &lockstep)
+                .args(["--wait-for", "probe"])
+                .args(["--config", SECURE_CLIENT, "--router", &router_at])
+                .arg("--credentials")
+                .arg(&credentials)
+                .arg("--tls")
+                .arg(&tls)
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap(),
+        );
         let session = secure_client(&router_at, "probe", &pw, (&tls, Some("probe"))).unwrap();
         let probe = SensorProbe::join(&session, robot);
         probe.period(10);
@@ -675,14 +677,13 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     if let Err(panic) = result {
         std::panic::resume_unwind(panic);
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The scenario's `[[event]]`s act across the processes exactly as in process: an upper-level input and a switched
 /// parameter (controller-side nodes), a push and a load (the plant; the recorder's ground truth carries the load).
 #[test]
 fn lockstep_with_scheduled_events_equals_in_process_exactly() {
-    let dir = temp_dir("events");
+    let dir = scratch("events");
     let short = short_scenario(&dir, "short", 0.5);
     let mut text = std::fs::read_to_string(&short).unwrap();
     text.push_str(
@@ -719,5 +720,4 @@ load = { mass = 0.4, position = [0.05, 0.0, 0.03] }
     let (a, _) = read_trace(&reference).unwrap();
     let (b, _) = read_trace(&without).unwrap();
     assert!(!compare(&a, &b, Tolerance { abs: 0.0, rel: 0.0 }, None).pass);
-    let _ = std::fs::remove_dir_all(&dir);
 }

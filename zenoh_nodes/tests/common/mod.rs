@@ -1,8 +1,10 @@
 //! What the integration tests share: the node binary, a scratch directory and ports per test, the default scenario
-//! cut short, `spinal launch` of a deployment, and a probe session on its peer mesh.
+//! cut short, `spinal launch` of a deployment, the processes a test starts (reaped however it ends), and a probe
+//! session on its peer mesh.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Output};
+use std::sync::OnceLock;
 
 pub const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
 
@@ -13,16 +15,100 @@ pub fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// A loopback port range of this test's own (tests of other runs may be listening too), `slot` apart per test:
-/// 16 slots per test process, room for 8 nodes each. All of it lies below Linux's ephemeral range (32768 and up),
-/// where the kernel hands out the local ports of outgoing connections: a node that listened up there once found
-/// its port taken by another test's connection ("Address already in use").
+/// A scratch directory under the target's temporary directory, removed when the test ends, passed or failed.
+#[allow(dead_code)] // each test binary compiles this module; not every one uses every helper
+pub struct Scratch(PathBuf);
+
+#[allow(dead_code)]
+pub fn scratch(name: &str) -> Scratch {
+    Scratch(temp_dir(name))
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A process the test started, killed and reaped when the test ends, passed or failed: a node left running would
+/// hold its ports until its own timeout, and one the test stopped (SIGSTOP) would never time out, so it is sent
+/// SIGCONT before the kill.
+#[allow(dead_code)]
+pub struct Reaped(Option<Child>);
+
+#[allow(dead_code)]
+impl Reaped {
+    pub fn new(child: Child) -> Reaped {
+        Reaped(Some(child))
+    }
+
+    /// Waits for the process to end by itself and takes what it wrote to its piped outputs.
+    pub fn wait_with_output(mut self) -> std::io::Result<Output> {
+        self.0.take().unwrap().wait_with_output()
+    }
+}
+
+impl std::ops::Deref for Reaped {
+    type Target = Child;
+    fn deref(&self) -> &Child {
+        self.0.as_ref().unwrap()
+    }
+}
+
+impl std::ops::DerefMut for Reaped {
+    fn deref_mut(&mut self) -> &mut Child {
+        self.0.as_mut().unwrap()
+    }
+}
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take()
+            && let Ok(None) = child.try_wait()
+        {
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGCONT) };
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// A loopback port range of this test's own, `slot` apart per test: 16 slots per test process, room for 8 nodes
+/// each. All of it lies below Linux's ephemeral range (32768 and up), where the kernel hands out the local ports of
+/// outgoing connections: a node that listened up there once found its port taken by another test's connection
+/// ("Address already in use"). Tests of other runs may be listening too: the range starts at the block the
+/// process id picks, or the next whose every port can be bound now.
 pub fn ports(slot: u16) -> u16 {
     assert!(slot < 16, "port slot {slot} is past this process's range");
     const FIRST: u16 = 20000;
     const PER_PROCESS: u16 = 128;
     const PROCESSES: u16 = (EPHEMERAL_START - FIRST) / PER_PROCESS;
-    FIRST + (std::process::id() % PROCESSES as u32) as u16 * PER_PROCESS + slot * 8
+    static BASE: OnceLock<u16> = OnceLock::new();
+    let base = *BASE.get_or_init(|| {
+        let free = |base: u16| {
+            (base..base + PER_PROCESS)
+                .all(|p| std::net::TcpListener::bind(("127.0.0.1", p)).is_ok())
+        };
+        let picked = (std::process::id() % PROCESSES as u32) as u16;
+        (0..PROCESSES)
+            .map(|i| FIRST + (picked + i) % PROCESSES * PER_PROCESS)
+            .find(|&b| free(b))
+            .expect("no free block of test ports below the ephemeral range")
+    });
+    base + slot * 8
 }
 
 /// Linux's default `net.ipv4.ip_local_port_range` begins here.
