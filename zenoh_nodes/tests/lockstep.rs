@@ -548,9 +548,11 @@ fn secure_client_without_mtls(
 }
 
 /// The secured set: TLS with mTLS, user/password on every node and the ACL under which only the reflex node may
-/// put on the commands. The lock-step run through it still equals the in-process one; a wrong password, an
-/// unknown user, no client certificate and a certificate of another CA are refused; the probe's puts on `events`
-/// reach the nodes while its puts on `commands` are stopped at the router.
+/// put on the commands and the parameter changes, and only the operator may query the parameters. The lock-step
+/// run through it still equals the in-process one; a wrong password, an unknown user, no client certificate and a
+/// certificate of another CA are refused; the probe's puts on `events` reach the nodes while its puts on
+/// `commands` and `parameters/changed` and its set of a parameter are stopped at the router, and the operator
+/// reads the parameters.
 #[test]
 fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     use std::process::Stdio;
@@ -563,7 +565,15 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     in_process(&scenario, &reference);
     // Passwords of this run only, never committed.
     let seed = std::process::id();
-    let users = ["plant", "vestibular", "cpg", "reflex", "recorder", "probe"];
+    let users = [
+        "plant",
+        "vestibular",
+        "cpg",
+        "reflex",
+        "recorder",
+        "probe",
+        "operator",
+    ];
     let lines: Vec<String> = users
         .iter()
         .enumerate()
@@ -589,6 +599,7 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
             "reflex",
             "recorder",
             "probe",
+            "operator",
         ],
     );
     let rogue = dir.join("rogue");
@@ -644,6 +655,44 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
                 .unwrap(),
         );
         let session = secure_client(&router_at, "probe", &pw, (&tls, Some("probe"))).unwrap();
+        // Before step 0 (the run waits for the probe's token), with the controller nodes serving their
+        // parameters: the probe may not set one, neither by a query (stopped at the router: no reply at all) ...
+        wait_ready(&session, robot, &["vestibular", "cpg", "reflex"]);
+        let params = format!("spinal/{robot}/parameters");
+        let replies: Vec<_> = session
+            .get(&params)
+            .payload(b"reflex.spring_damper.fore.knee_c_gain=20".to_vec())
+            .timeout(std::time::Duration::from_secs(2))
+            .wait()
+            .unwrap()
+            .iter()
+            .collect();
+        assert!(replies.is_empty(), "the probe's set was answered");
+        // ... nor by a change put straight to the copies of the cpg and vestibular nodes (a τ the run would show).
+        let change = serde_json::json!({
+            "schema": "spinal.ParameterChange", "version": spinal_msgs::SCHEMA_VERSION, "robot": robot,
+            "seq": 0, "data": {"key": "cpg.oscillator.tau", "value": "0.05"}
+        });
+        session
+            .put(
+                format!("{params}/changed"),
+                serde_json::to_vec(&change).unwrap(),
+            )
+            .wait()
+            .unwrap();
+        // The operator, by user name and certificate, may read them.
+        let operator = secure_client(
+            &router_at,
+            "operator",
+            &password("operator"),
+            (&tls, Some("operator")),
+        )
+        .expect("the operator with its password and certificate");
+        let all = get_json(&operator, &params, None).expect("the parameters");
+        assert!(
+            all["reflex"]["spring_damper"]["fore"]["knee_c_gain"].is_number(),
+            "{all}"
+        );
         let probe = SensorProbe::join(&session, robot);
         probe.period(10);
         for suffix in ["commands", "events"] {
@@ -664,10 +713,15 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
             )),
             "{log}"
         );
-        // ... the commands did not, at the plant or the recorder.
+        // ... the commands did not, at the plant or the recorder, nor the parameter change (and the trace, below,
+        // equals the in-process run's: nothing was set).
         assert!(
             !log.contains(&format!("malformed message on spinal/{robot}/commands")),
             "a non-reflex put on commands got through:\n{log}"
+        );
+        assert!(
+            !log.contains("parameters: set"),
+            "a non-reflex parameter change got through:\n{log}"
         );
         assert_traces_equal(&reference, &lockstep);
     });
