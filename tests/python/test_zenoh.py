@@ -17,14 +17,9 @@ import time
 
 import pytest
 
-zenoh = pytest.importorskip("zenoh")
+import zenoh  # eclipse-zenoh, pinned in requirements.txt: a missing package is a failure, not a skip
 
 from conftest import spinal_bin, REPO
-
-if '"zenoh_nodes"' not in (REPO / "Cargo.toml").read_text():
-    # The crate is committed before it is registered in the workspace (it did not build in time): no `spinal launch`.
-    pytest.skip("zenoh_nodes is not a workspace member yet: `spinal launch` does not exist", allow_module_level=True)
-
 
 NODES = 5  # plant, vestibular, cpg, reflex, recorder: `spinal launch` listens on PORT … PORT+4
 
