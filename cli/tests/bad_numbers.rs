@@ -1,21 +1,33 @@
 //! Numbers on the command line that once panicked (`--timeout inf`, `--stale-after 1e20` in
 //! `Duration::from_secs_f64`) or hung (`plant bench --seconds nan`) are refused with the flag and the value.
 
-use std::process::Command;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn refused(args: &[&str], flag: &str) {
-    let start = Instant::now();
-    let run = Command::new(env!("CARGO_BIN_EXE_spinal"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spinal"))
         .args(args)
-        .output()
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
         .unwrap();
+    // A refusal comes at once; a process still running after a minute hangs (as `--seconds nan` once did), and is
+    // killed rather than left to hang the test.
+    let give_up = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > give_up {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{args:?}: still running after 60 s, not refused");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let run = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success(), "{args:?}: {stderr}");
     // An error, not a panic (exit status 101 and a "panicked at" line).
     assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     assert!(stderr.contains(flag), "{args:?}: {stderr}");
-    assert!(start.elapsed() < Duration::from_secs(20), "{args:?}");
 }
 
 #[test]
