@@ -70,6 +70,7 @@
 
 pub mod cli;
 pub mod envelope;
+mod gather;
 pub mod keys;
 pub mod nodes;
 pub mod watchdog;

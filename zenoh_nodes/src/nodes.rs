@@ -5,7 +5,7 @@
 //! that consumes its outputs (whose subscriptions, declared before their tokens, have then reached it) it declares
 //! `ready/<node>`. The plant starts step 0 when every node is ready, so no message of the run can be missed.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, TryRecvError, channel};
 use std::time::{Duration, Instant};
@@ -20,11 +20,12 @@ use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 use spinal_controller::{Controller, CpgOutput, ReflexFeedback};
-use spinal_msgs::{Attitude, Commands, Leg, Reflex, Sensors};
-use spinal_plant::{Plant, PlantSnapshot};
+use spinal_msgs::{Commands, Leg, Reflex, Sensors};
+use spinal_plant::Plant;
 use spinal_runner::{Period, RunRecorder, Scenario, Schedule};
 
 use crate::envelope::{Decoder, Dropped, Envelope, RealtimeReport, RunEvent, schema};
+use crate::gather::{CpgFeedback, CpgInputs, Gather, RecordInputs, ReflexInputs};
 use crate::keys::{self, Keys};
 use crate::watchdog::{Watchdog, WatchdogConfig, hold_newest, safe_posture};
 
@@ -251,69 +252,6 @@ fn announce(session: &Session, setup: &NodeSetup, node: &str) -> Result<Presence
         _alive: alive,
         _ready: ready,
     })
-}
-
-/// The inputs of the periods still being gathered from several keys, in any arrival order.
-struct Gather<P> {
-    pending: BTreeMap<u64, P>,
-    next: u64,
-    in_order: bool,
-}
-
-/// In real time, the periods kept waiting for their last input before they count as lost.
-const MAX_PENDING: usize = 64;
-
-impl<P: Default> Gather<P> {
-    fn new(mode: Mode) -> Self {
-        Gather {
-            pending: BTreeMap::new(),
-            next: 0,
-            in_order: mode == Mode::Lockstep,
-        }
-    }
-
-    /// The slot of period `seq`, unless that period is done.
-    fn slot(&mut self, seq: u64) -> Option<&mut P> {
-        (seq >= self.next).then(|| self.pending.entry(seq).or_default())
-    }
-
-    /// Decodes one input and files it in its period's slot (`field` picks the input's place); what does not
-    /// decode is the decoder's to count, a period already done drops it.
-    fn fill<T: serde::de::DeserializeOwned>(
-        &mut self,
-        decoder: &mut Decoder,
-        key: &str,
-        schema: &str,
-        bytes: &[u8],
-        field: impl FnOnce(&mut P) -> &mut Option<T>,
-    ) {
-        if let Some(e) = decoder.decode::<T>(key, schema, bytes)
-            && let Some(slot) = self.slot(e.seq)
-        {
-            *field(slot) = Some(e.data);
-        }
-    }
-
-    /// Lock-step: the next period in order, once `complete`. Real time: the newest complete period; the older
-    /// ones are stale and dropped.
-    fn take(&mut self, complete: impl Fn(u64, &P) -> bool) -> Option<(u64, P)> {
-        let k = if self.in_order {
-            let k = self.next;
-            self.pending
-                .get(&k)
-                .is_some_and(|p| complete(k, p))
-                .then_some(k)?
-        } else {
-            while self.pending.len() > MAX_PENDING {
-                self.pending.pop_first();
-            }
-            *self.pending.iter().rev().find(|(k, p)| complete(**k, p))?.0
-        };
-        let p = self.pending.remove(&k)?;
-        self.pending = self.pending.split_off(&(k + 1));
-        self.next = k + 1;
-        Some((k, p))
-    }
 }
 
 /// A controller-side node (vestibular, cpg, reflex or the combined controller) set up in the order start-up needs:
@@ -1099,14 +1037,6 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     })
 }
 
-#[derive(Default)]
-struct CpgInputs {
-    sensors: Option<Sensors>,
-    attitude: Option<Attitude>,
-    /// The reflex's feedback of period k − 1.
-    feedback: Option<ReflexFeedback>,
-}
-
 /// The cpg node: `Sensors_k`, `Attitude_k` and the reflex's feedback of period k − 1 in, the cpg output of period
 /// k out (`Controller::cpg_stage`).
 pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
@@ -1120,36 +1050,23 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let stage = Stage::open(setup, keys::CPG, &inputs)?;
     let cpg_pub = stage.publisher(robot_keys.cpg(), Carries::Loop)?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
-    // Period 0 has no period before it: the reflex layer's initial state, as in process.
-    let initial = stage.controller.controller.reflex_feedback();
-    // In real time, the newest feedback there is (a restarted cpg, or one whose feedback is late, goes on).
-    let mut latest = initial;
-    let realtime = setup.mode == Mode::Realtime;
+    let mut feedback = CpgFeedback::new(stage.controller.controller.reflex_feedback(), setup.mode);
     stage.serve(|d, controller, key, bytes| {
         match inputs.iter().position(|t| t == key) {
             Some(0) => periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors),
             Some(1) => periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude),
             Some(2) => {
                 if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
-                    latest = e.data;
-                    if let Some(slot) = periods.slot(e.seq + 1) {
-                        slot.feedback = Some(e.data);
-                    }
+                    feedback.received(&mut periods, e.seq, e.data);
                 }
             }
             _ => {}
         }
-        while let Some((k, p)) = periods.take(|k, p| {
-            p.sensors.is_some()
-                && p.attitude.is_some()
-                && (k == 0 || realtime || p.feedback.is_some())
-        }) {
+        while let Some((k, p)) = periods.take(|k, p| feedback.complete(k, p)) {
             let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
                 unreachable!("taken complete")
             };
-            let feedback = p
-                .feedback
-                .unwrap_or(if realtime { latest } else { initial });
+            let feedback = feedback.for_period(&p);
             let out = controller
                 .at(k)?
                 .cpg_stage(&sensors, &attitude, &feedback, h);
@@ -1160,13 +1077,6 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
         }
         Ok(())
     })
-}
-
-#[derive(Default)]
-struct ReflexInputs {
-    sensors: Option<Sensors>,
-    attitude: Option<Attitude>,
-    cpg: Option<CpgOutput>,
 }
 
 /// The reflex node: `Sensors_k`, `Attitude_k` and the cpg output of period k in; the feedback for the cpg of
@@ -1191,9 +1101,7 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
             Some(2) => periods.fill(d, key, schema::CPG, bytes, |p| &mut p.cpg),
             _ => {}
         }
-        while let Some((k, p)) =
-            periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
-        {
+        while let Some((k, p)) = periods.take(|_, p| p.complete()) {
             let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg) else {
                 unreachable!("taken complete")
             };
@@ -1252,15 +1160,6 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     })
 }
 
-#[derive(Default)]
-struct Partial {
-    sensors: Option<Sensors>,
-    attitude: Option<Attitude>,
-    cpg: Option<CpgOutput>,
-    commands: Option<Commands>,
-    state: Option<PlantSnapshot>,
-}
-
 /// The recorder node: the same MCAP channels as `spinal run` (`spinal_runner::RunRecorder`). It keeps a plant of
 /// its own built from the scenario and restores the plant's published state into it, so the ground truth, the
 /// frames and the scene come from the very code `spinal run` uses.
@@ -1288,9 +1187,9 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
         yield_to_the_loop(NODE, setup.recorder_nice);
     }
     let mut decoder = Decoder::new(NODE, &setup.keys.robot);
-    let mut periods: Gather<Partial> = Gather::new(setup.mode);
+    let mut periods: Gather<RecordInputs> = Gather::new(setup.mode);
     let mut end = None;
-    while end.is_none_or(|n| periods.next < n) {
+    while end.is_none_or(|n| periods.next() < n) {
         let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "messages")? else {
             continue;
         };
@@ -1323,13 +1222,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
             _ => {}
         }
         // Record every complete period, in order.
-        while let Some((k, p)) = periods.take(|_, p| {
-            p.sensors.is_some()
-                && p.attitude.is_some()
-                && p.cpg.is_some()
-                && p.commands.is_some()
-                && p.state.is_some()
-        }) {
+        while let Some((k, p)) = periods.take(|_, p| p.complete()) {
             let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
                 (p.sensors, p.attitude, p.cpg, p.commands, p.state)
             else {
@@ -1353,7 +1246,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     recorder.finish().map_err(err)?;
     log(
         NODE,
-        &format!("{} periods written to {}", periods.next, out.display()),
+        &format!("{} periods written to {}", periods.next(), out.display()),
     );
     report_dropped(NODE, &decoder);
     drop(presence);
