@@ -212,7 +212,7 @@ impl Decoder {
         }
     }
 
-    fn count_dropped(&mut self, key: &str, kind: &str, detail: &str) {
+    pub(crate) fn count_dropped(&mut self, key: &str, kind: &str, detail: &str) {
         let n = self.dropped.entry(format!("{key}: {kind}")).or_insert(0);
         *n += 1;
         if *n == 1 {

@@ -16,12 +16,45 @@ use crate::nodes::Mode;
 pub(crate) const MAX_PENDING: usize = 64;
 
 /// The inputs of the periods still being gathered from several keys, in any arrival order.
+///
+/// `seq` comes from the wire, so it is bounded before it moves anything: a period far beyond the newest one
+/// seen is refused (one stray envelope, say from another deployment under the same robot id, would otherwise
+/// carry `next` past every real period), unless the next message beyond confirms the jump (a node that was
+/// descheduled and reads only its newest samples jumps for real). A key whose periods go far back, below `next`,
+/// has a new sender (the plant restarted from period 0): the gathering starts over there, rather than dropping
+/// every period until the new run catches up with the old one.
 #[derive(Debug)]
 pub(crate) struct Gather<P> {
     pending: BTreeMap<u64, P>,
     /// The first period not yet taken: inputs of earlier ones come too late.
     next: u64,
     in_order: bool,
+    /// The newest period an input was filed for.
+    newest: Option<u64>,
+    /// The last period filed per input key: a key's messages come in order (one publisher, reliable), so going
+    /// back is a new publisher, not a late message.
+    last: BTreeMap<String, u64>,
+    /// The jump ahead refused last: a second one near it confirms it.
+    jumped: Option<u64>,
+}
+
+/// Why an input was not filed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Refused {
+    /// Its period was taken or given up already.
+    Late,
+    /// Its period is more than [`MAX_PENDING`] beyond the newest one seen, and no other input confirms the jump.
+    Ahead,
+}
+
+impl Refused {
+    /// The drop's kind in the node's counts.
+    pub(crate) fn kind(self) -> &'static str {
+        match self {
+            Refused::Late => "late period",
+            Refused::Ahead => "future period",
+        }
+    }
 }
 
 impl<P: Default> Gather<P> {
@@ -30,6 +63,9 @@ impl<P: Default> Gather<P> {
             pending: BTreeMap::new(),
             next: 0,
             in_order: mode == Mode::Lockstep,
+            newest: None,
+            last: BTreeMap::new(),
+            jumped: None,
         }
     }
 
@@ -38,13 +74,45 @@ impl<P: Default> Gather<P> {
         self.next
     }
 
-    /// The slot of period `seq`, unless that period is done.
-    pub(crate) fn slot(&mut self, seq: u64) -> Option<&mut P> {
-        (seq >= self.next).then(|| self.pending.entry(seq).or_default())
+    /// The slot of period `seq` for an input on `key`, or why it is refused; a key gone far back starts the
+    /// gathering over ([`Gather::restart`]) and is filed.
+    pub(crate) fn slot(&mut self, key: &str, seq: u64) -> Result<&mut P, Refused> {
+        let far = MAX_PENDING as u64;
+        let went_back = self
+            .last
+            .get(key)
+            .is_some_and(|&last| seq.saturating_add(far) < last);
+        if went_back && seq.saturating_add(far) < self.next {
+            self.restart(seq);
+        }
+        if seq < self.next {
+            return Err(Refused::Late);
+        }
+        if let Some(newest) = self.newest
+            && seq > newest.saturating_add(far)
+        {
+            let confirmed = self.jumped.is_some_and(|j| seq.abs_diff(j) <= far);
+            self.jumped = Some(seq);
+            if !confirmed {
+                return Err(Refused::Ahead);
+            }
+        }
+        self.newest = Some(self.newest.map_or(seq, |n| n.max(seq)));
+        self.last.insert(key.to_string(), seq);
+        Ok(self.pending.entry(seq).or_default())
+    }
+
+    /// Forgets every period gathered: the run goes on from period `seq`.
+    fn restart(&mut self, seq: u64) {
+        self.pending.clear();
+        self.next = seq;
+        self.newest = None;
+        self.last.clear();
+        self.jumped = None;
     }
 
     /// Decodes one input and files it in its period's slot (`field` picks the input's place); what does not
-    /// decode is the decoder's to count, a period already done drops it.
+    /// decode, or is refused, is counted as dropped.
     pub(crate) fn fill<T: serde::de::DeserializeOwned>(
         &mut self,
         decoder: &mut Decoder,
@@ -53,10 +121,13 @@ impl<P: Default> Gather<P> {
         bytes: &[u8],
         field: impl FnOnce(&mut P) -> &mut Option<T>,
     ) {
-        if let Some(e) = decoder.decode::<T>(key, schema, bytes)
-            && let Some(slot) = self.slot(e.seq)
-        {
-            *field(slot) = Some(e.data);
+        if let Some(e) = decoder.decode::<T>(key, schema, bytes) {
+            match self.slot(key, e.seq) {
+                Ok(slot) => *field(slot) = Some(e.data),
+                Err(refused) => {
+                    decoder.count_dropped(key, refused.kind(), &format!(" (period {})", e.seq))
+                }
+            }
         }
     }
 
@@ -111,17 +182,25 @@ impl CpgFeedback {
         }
     }
 
-    /// The reflex's feedback of period `seq`, filed for period `seq + 1`.
+    /// The reflex's feedback of period `seq`, filed for period `seq + 1`. Late feedback is no drop: it is still
+    /// the newest (real time runs on it); feedback of a refused jump ahead is not.
     pub(crate) fn received(
         &mut self,
         periods: &mut Gather<CpgInputs>,
+        decoder: &mut Decoder,
+        key: &str,
         seq: u64,
         feedback: ReflexFeedback,
     ) {
-        self.latest = feedback;
-        if let Some(slot) = periods.slot(seq + 1) {
-            slot.feedback = Some(feedback);
+        match periods.slot(key, seq.saturating_add(1)) {
+            Ok(slot) => slot.feedback = Some(feedback),
+            Err(Refused::Late) => {}
+            Err(refused @ Refused::Ahead) => {
+                decoder.count_dropped(key, refused.kind(), &format!(" (period {seq})"));
+                return;
+            }
         }
+        self.latest = feedback;
     }
 
     pub(crate) fn complete(&self, k: u64, p: &CpgInputs) -> bool {
@@ -192,7 +271,7 @@ mod tests {
     }
 
     fn file(g: &mut Gather<Two>, seq: u64, b: bool) {
-        if let Some(slot) = g.slot(seq) {
+        if let Ok(slot) = g.slot(if b { "b" } else { "a" }, seq) {
             if b {
                 slot.b = Some(seq);
             } else {
@@ -217,7 +296,7 @@ mod tests {
         assert_eq!(taken(&mut g), [0, 1]);
         assert_eq!(g.next(), 2);
         // A period already run takes no more inputs.
-        assert!(g.slot(1).is_none());
+        assert_eq!(g.slot("a", 1).err(), Some(Refused::Late));
     }
 
     /// Real time: a period with a missing input is passed over for a newer whole one, and its input that comes
@@ -255,6 +334,70 @@ mod tests {
         assert_eq!(taken(&mut g), [10]);
     }
 
+    /// One envelope claiming a far future period is refused and counted, and the real periods go on; a jump
+    /// that the next input confirms (a node that slept and reads only its newest samples) is followed.
+    #[test]
+    fn a_jump_ahead_is_refused_unless_the_next_input_confirms_it() {
+        for mode in [Mode::Lockstep, Mode::Realtime] {
+            let mut g = Gather::new(mode);
+            let mut d = Decoder::new("test", "r1");
+            let fill = |g: &mut Gather<Two>, d: &mut Decoder, key: &str, seq: u64| {
+                let bytes = crate::Envelope::new("x", "r1", seq, seq).encode();
+                g.fill(d, key, "x", &bytes, |p| {
+                    if key == "a" { &mut p.a } else { &mut p.b }
+                });
+            };
+            fill(&mut g, &mut d, "a", 0);
+            fill(&mut g, &mut d, "b", 0);
+            assert_eq!(taken(&mut g), [0]);
+            fill(&mut g, &mut d, "a", 1_000_000);
+            fill(&mut g, &mut d, "a", 1);
+            fill(&mut g, &mut d, "b", 1);
+            assert_eq!(taken(&mut g), [1], "{mode:?}");
+            assert_eq!(d.dropped.get("a: future period"), Some(&1), "{mode:?}");
+            if mode == Mode::Realtime {
+                fill(&mut g, &mut d, "a", 5_000);
+                fill(&mut g, &mut d, "b", 5_000);
+                fill(&mut g, &mut d, "a", 5_001);
+                fill(&mut g, &mut d, "b", 5_001);
+                assert_eq!(taken(&mut g), [5_001]);
+                assert_eq!(d.dropped.get("a: future period"), Some(&2));
+            }
+        }
+    }
+
+    /// A key whose periods go back far below the next period has a new sender (the plant restarted from 0): the
+    /// periods are gathered anew from there, not dropped until the new run passes the old one. A key merely
+    /// behind the others (the cpg's feedback in real time) starts nothing over.
+    #[test]
+    fn a_restart_from_zero_gathers_anew() {
+        for mode in [Mode::Lockstep, Mode::Realtime] {
+            let mut g = Gather::new(mode);
+            for k in 0..200 {
+                file(&mut g, k, false);
+                file(&mut g, k, true);
+            }
+            assert_eq!(taken(&mut g).last(), Some(&199), "{mode:?}");
+            file(&mut g, 0, false);
+            file(&mut g, 0, true);
+            assert_eq!(taken(&mut g), [0], "{mode:?}");
+            file(&mut g, 1, true);
+            file(&mut g, 1, false);
+            assert_eq!(taken(&mut g), [1], "{mode:?}");
+            assert_eq!(g.next(), 2);
+        }
+        // Key c only lags behind the others (its 90, then its 100): late, no restart.
+        let mut g = Gather::new(Mode::Realtime);
+        for k in 0..200 {
+            file(&mut g, k, false);
+        }
+        g.slot("c", 90).unwrap();
+        file(&mut g, 199, true);
+        assert_eq!(taken(&mut g), [199]);
+        assert_eq!(g.slot("c", 100).err(), Some(Refused::Late));
+        assert_eq!(g.next(), 200);
+    }
+
     /// The cpg waits for the feedback of k − 1 in lock-step (but at period 0) and runs on the newest in real time.
     #[test]
     fn the_cpg_runs_on_the_feedback_of_the_period_before_or_the_newest() {
@@ -274,10 +417,17 @@ mod tests {
 
         let mut realtime = CpgFeedback::new(initial, Mode::Realtime);
         let mut g = Gather::new(Mode::Realtime);
-        realtime.received(&mut g, 6, held([true, false, false, false]));
+        let mut d = Decoder::new("cpg", "r1");
+        realtime.received(
+            &mut g,
+            &mut d,
+            "feedback",
+            6,
+            held([true, false, false, false]),
+        );
         // Filed for period 7, and the newest for any period without its own.
         assert_eq!(
-            g.slot(7).unwrap().feedback,
+            g.slot("sensors", 7).unwrap().feedback,
             Some(held([true, false, false, false]))
         );
         assert!(realtime.complete(9, &whole(None)));

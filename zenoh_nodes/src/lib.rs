@@ -27,6 +27,10 @@
 //! that fell behind decodes only the newest unread sample of each input). The loop's per-period messages are
 //! express at zenoh's real-time priority (`nodes::Carries`), and the recorder's working thread yields to the
 //! loop's nodes (`--recorder-nice`).
+//! A message's period comes from the wire and is bounded (`gather`): the plant drops and counts commands of a
+//! period it has not reached (`future period`); a stage refuses a period far beyond the newest it has seen unless
+//! the next message confirms the jump, and a key whose periods go far back (a plant restarted from period 0)
+//! starts the node's gathering over, so a restarted plant is followed.
 //! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing, and
 //! so are those a node skipped to catch up).
 //! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods

@@ -968,8 +968,17 @@ fn plant_realtime(
                         if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
                             && decoder.accept(&key, "servo law", e.data.check())
                         {
-                            latencies.received(e.seq, Instant::now());
-                            watchdog.received(e.seq, e.data);
+                            if watchdog.received(k, e.seq, e.data) {
+                                latencies.received(e.seq, Instant::now());
+                            } else {
+                                // No sensors of that period went out from this run: another run's commands
+                                // (a plant restarted from period 0, or another deployment under this robot id).
+                                decoder.count_dropped(
+                                    &key,
+                                    "future period",
+                                    &format!(" (period {} at {k})", e.seq),
+                                );
+                            }
                         }
                     }
                     Ok(Input::Query(_)) => {}
@@ -1057,7 +1066,7 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
             Some(1) => periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude),
             Some(2) => {
                 if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
-                    feedback.received(&mut periods, e.seq, e.data);
+                    feedback.received(&mut periods, d, key, e.seq, e.data);
                 }
             }
             _ => {}

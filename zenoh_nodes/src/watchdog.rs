@@ -58,8 +58,13 @@ impl Watchdog {
         }
     }
 
-    /// Commands that arrived, decoded and accepted; older ones than the newest are ignored.
-    pub fn received(&mut self, seq: u64, commands: Commands) {
+    /// Commands that arrived in period `k`, decoded and accepted, answering period `seq`; older ones than the
+    /// newest are ignored. Commands of a period beyond `k` answer no sensors this plant published: refused
+    /// (`false`), for held they would never age and the watchdog would never trip.
+    pub fn received(&mut self, k: u64, seq: u64, commands: Commands) -> bool {
+        if seq > k {
+            return false;
+        }
         if self
             .newest
             .as_ref()
@@ -67,6 +72,7 @@ impl Watchdog {
         {
             self.newest = Some((seq, commands));
         }
+        true
     }
 
     /// Period `k` at its deadline: `elapsed` is the wall-clock time since period 0 began, `time` the period's
@@ -155,11 +161,8 @@ pub fn safe_posture(
 /// `Commands_k` as they came; after a missed deadline (seq < k) the older commands' servo laws closed on this
 /// period's `Sensors_k` ([`Commands::evaluated_on`]), as a robot's servo loops at its motors would, not the torques
 /// they gave on the sensors they answered.
+/// (`seq` is at most `k`: [`Watchdog::received`] refuses commands of later periods.)
 pub(crate) fn hold_newest(seq: u64, newest: &Commands, k: u64, sensors: &Sensors) -> Commands {
-    debug_assert!(
-        seq <= k,
-        "commands for period {seq} held in period {k}: no sensors of it were published"
-    );
     if seq == k {
         *newest
     } else {
@@ -196,7 +199,7 @@ mod tests {
         assert_eq!((d.late, &d.event, d.hold), (true, &None, None));
         let c = Commands::default();
         for k in 1..=5 {
-            w.received(k, c);
+            w.received(k, k, c);
             let d = w.decide(k, 0.0, millis(k), &none);
             assert_eq!((d.late, &d.event, d.hold), (false, &None, Some((k, c))));
         }
@@ -204,7 +207,7 @@ mod tests {
         let d = w.decide(105, 0.105, millis(105), &none);
         assert_eq!((d.late, &d.event, d.hold), (true, &None, Some((5, c))));
         // A late arrival of an older period does not replace the newest.
-        w.received(3, c);
+        w.received(106, 3, c);
         let d = w.decide(106, 0.106, millis(106), &none);
         assert!(matches!(
             d.event,
@@ -214,7 +217,7 @@ mod tests {
         assert_eq!(d.hold, None);
         let d = w.decide(107, 0.107, millis(107), &none);
         assert_eq!((&d.event, d.hold), (&None, None));
-        w.received(108, c);
+        w.received(108, 108, c);
         let d = w.decide(108, 0.108, millis(108), &none);
         assert_eq!(
             (d.late, &d.event, d.hold),
@@ -229,13 +232,34 @@ mod tests {
         );
     }
 
+    /// Commands claiming a period the plant has not reached (another run's) are refused: they are never held,
+    /// so they cannot keep the watchdog from tripping, and the plant's own commands still count.
+    #[test]
+    fn commands_of_a_future_period_are_refused() {
+        let mut w = watchdog();
+        let none = BTreeSet::new();
+        let c = Commands::default();
+        assert!(w.received(4, 4, c));
+        assert!(!w.received(5, 5_000, c), "a period beyond the current one");
+        let d = w.decide(5, 0.005, millis(5), &none);
+        assert_eq!((d.late, d.hold), (true, Some((4, c))));
+        // Still not held once stale: the watchdog trips on the plant's own newest commands.
+        assert!(!w.received(200, 5_000, c));
+        let d = w.decide(200, 0.2, millis(200), &none);
+        assert!(
+            matches!(d.event, Some(RunEvent::SafePosture { .. })),
+            "{d:?}"
+        );
+        assert_eq!(d.hold, None);
+    }
+
     /// A lost liveliness token takes over even from fresh commands, and its return resumes.
     #[test]
     fn the_watchdog_enters_the_safe_posture_on_lost_liveliness() {
         let mut w = watchdog();
         let c = Commands::default();
         let lost = BTreeSet::from(["cpg".to_string(), "reflex".to_string()]);
-        w.received(0, c);
+        w.received(0, 0, c);
         let d = w.decide(0, 0.0, millis(0), &lost);
         assert_eq!(
             d.event,
@@ -246,7 +270,7 @@ mod tests {
             })
         );
         assert_eq!((d.late, d.hold), (false, None));
-        w.received(1, c);
+        w.received(1, 1, c);
         let d = w.decide(1, 0.001, millis(1), &BTreeSet::new());
         assert!(matches!(d.event, Some(RunEvent::Resumed { period: 1, .. })));
         assert_eq!(d.hold, Some((1, c)));
