@@ -80,7 +80,9 @@ fn consumers(node: &str) -> &'static [&'static str] {
 /// What a node's one input queue carries: samples (key and payload) and parameter queries.
 enum Input {
     Sample(String, Vec<u8>),
-    Query(Query),
+    /// A query with the key of the queryable that got it: the query's own key expression is the querier's
+    /// selector, which may be a wildcard matching several of them (`parameters/**`).
+    Query(Query, String),
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -319,8 +321,9 @@ impl<'a> Stage<'a> {
             }
             let input = queued.pop_front().expect("one input at least");
             let (key, bytes) = match input {
-                Input::Query(query) => {
-                    self.params.answer(&query, &mut self.controller.controller);
+                Input::Query(query, served) => {
+                    self.params
+                        .answer(&query, &served, &mut self.controller.controller);
                     continue;
                 }
                 Input::Sample(key, bytes) => (key, bytes),
@@ -355,7 +358,7 @@ fn newest_inputs_only(queued: &mut std::collections::VecDeque<Input>, every_one:
     while let Some(input) = queued.pop_back() {
         let keep = match &input {
             Input::Sample(key, _) => every_one.contains(&key) || seen.insert(key.clone()),
-            Input::Query(_) => true,
+            Input::Query(..) => true,
         };
         if keep {
             kept.push(input);
@@ -406,6 +409,8 @@ struct ParameterChange {
 struct Parameters {
     node: &'static str,
     robot: String,
+    /// `spinal/<robot>/parameters`, the one key a set is taken on (by the authority alone).
+    authority_key: String,
     changed: String,
     changed_pub: Option<Publisher<'static>>,
     _queryables: Vec<Queryable<()>>,
@@ -434,9 +439,9 @@ impl Parameters {
             let tx = tx.clone();
             queryables.push(
                 session
-                    .declare_queryable(key)
+                    .declare_queryable(key.clone())
                     .callback(move |q| {
-                        let _ = tx.send(Input::Query(q));
+                        let _ = tx.send(Input::Query(q, key.clone()));
                     })
                     .wait()
                     .map_err(err)?,
@@ -454,14 +459,17 @@ impl Parameters {
         Ok(Parameters {
             node,
             robot: robot_keys.robot.clone(),
+            authority_key: robot_keys.parameters(),
             changed: robot_keys.parameters_changed(),
             changed_pub,
             _queryables: queryables,
         })
     }
 
-    /// Answers one query; a failed reply (the querier gone) is only logged: the loop must go on.
-    fn answer(&self, query: &Query, controller: &mut Controller) {
+    /// Answers one query that the queryable of `served` got, on `served`: a set only through `parameters`,
+    /// this node's own copy read-only, whatever the selector matched. A failed reply (the querier gone) is only
+    /// logged: the loop must go on.
+    fn answer(&self, query: &Query, served: &str, controller: &mut Controller) {
         let request = match query.payload() {
             Some(p) if !p.is_empty() => String::from_utf8_lossy(&p.to_bytes()).into_owned(),
             _ => query.parameters().as_str().to_string(),
@@ -469,11 +477,7 @@ impl Parameters {
         let request = request.trim();
         let result = if request.is_empty() {
             Ok(serde_json::to_vec(controller.params()).expect("parameters serialize"))
-        } else if query
-            .key_expr()
-            .as_str()
-            .ends_with(&format!("/{}", self.node))
-        {
+        } else if served != self.authority_key {
             Err(serde_json::json!({
                 "key": "",
                 "reason": "this node's copy is read-only: set parameters through the parameters key",
@@ -484,7 +488,7 @@ impl Parameters {
         };
         let sent = match result {
             Ok(body) => query
-                .reply(query.key_expr().clone(), body)
+                .reply(served, body)
                 .encoding(Encoding::APPLICATION_JSON)
                 .wait(),
             Err(body) => {
@@ -981,7 +985,7 @@ fn plant_realtime(
                             }
                         }
                     }
-                    Ok(Input::Query(_)) => {}
+                    Ok(Input::Query(..)) => {}
                     Err(RecvTimeoutError::Timeout) => break,
                     Err(RecvTimeoutError::Disconnected) => {
                         return Err(format!("{NODE}: the session closed"));
@@ -1320,6 +1324,89 @@ mod tests {
         );
     }
 
+    /// A session that reaches only itself: its queries meet its own queryables.
+    fn local_setup(robot: &str) -> NodeSetup {
+        NodeSetup {
+            keys: Keys::new(robot).unwrap(),
+            scenario: Scenario::default_scenario(),
+            zenoh: zenoh::Config::from_json5(
+                r#"{mode: "peer", listen: {endpoints: []}, connect: {endpoints: []},
+                    scouting: {multicast: {enabled: false}, gossip: {enabled: false}}}"#,
+            )
+            .unwrap(),
+            timeout: Duration::from_secs(5),
+            wait_for: Vec::new(),
+            combined: false,
+            mode: Mode::Lockstep,
+            recorder_nice: 0,
+            watchdog: WatchdogConfig {
+                stale_after: Duration::from_millis(100),
+                kp: 30.0,
+                kd: 0.25,
+            },
+        }
+    }
+
+    /// A set on a wildcard selector reaches every parameter queryable, but only the authority's `parameters`
+    /// sets: the read-only copies (vestibular's, and the reflex's own `parameters/reflex`) refuse it, the
+    /// authority sets it once, and every reply names the key that answered.
+    #[test]
+    fn a_wildcard_set_sets_only_through_the_parameters_key() {
+        let setup = local_setup("wild");
+        let session = zenoh::open(setup.zenoh.clone()).wait().unwrap();
+        let (tx, rx) = channel();
+        let nodes = [keys::VESTIBULAR, keys::REFLEX];
+        let params: Vec<Parameters> = nodes
+            .iter()
+            .map(|n| Parameters::declare(&session, &setup, n, &tx).unwrap())
+            .collect();
+        let mut controllers: Vec<Controller> = nodes
+            .iter()
+            .map(|_| {
+                ScheduledController::new(&setup.scenario)
+                    .unwrap()
+                    .controller
+            })
+            .collect();
+        let key = "reflex.spring_damper.fore.knee_c_gain";
+        let before = controllers[0].params().get(key).unwrap();
+        assert_ne!(before, serde_json::json!(20.0));
+        let replies = session
+            .get("spinal/wild/parameters/**")
+            .payload(format!("{key}=20"))
+            .timeout(Duration::from_secs(5))
+            .wait()
+            .unwrap();
+        // vestibular's parameters/vestibular; the reflex's parameters and parameters/reflex.
+        for _ in 0..3 {
+            let Input::Query(query, served) = rx.recv_timeout(Duration::from_secs(5)).unwrap()
+            else {
+                panic!("a sample on no subscription");
+            };
+            let i = nodes.iter().position(|n| served.ends_with(n)).unwrap_or(1);
+            params[i].answer(&query, &served, &mut controllers[i]);
+        }
+        drop(params);
+        let (mut ok, mut refused) = (Vec::new(), 0);
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
+                Ok(sample) => ok.push(sample.key_expr().as_str().to_string()),
+                Err(e) => {
+                    let text = String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
+                    assert!(text.contains("read-only"), "{text}");
+                    refused += 1;
+                }
+            }
+        }
+        assert_eq!(ok, ["spinal/wild/parameters"]);
+        assert_eq!(refused, 2);
+        assert_eq!(controllers[0].params().get(key).unwrap(), before);
+        assert_eq!(
+            controllers[1].params().get(key).unwrap(),
+            serde_json::json!(20.0)
+        );
+    }
+
     /// A backlog of two periods' sensors and attitudes with an event and a parameter change between them: the
     /// newest sample of each input key is kept, every event and change too, in arrival order.
     #[test]
@@ -1343,7 +1430,7 @@ mod tests {
             .iter()
             .map(|i| match i {
                 Input::Sample(_, b) => String::from_utf8_lossy(b).into_owned(),
-                Input::Query(_) => "query".into(),
+                Input::Query(..) => "query".into(),
             })
             .collect();
         assert_eq!(left, ["e1", "c1", "s2", "e2", "a2", "c2"]);
