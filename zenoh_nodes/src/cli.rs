@@ -488,6 +488,11 @@ pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
         }
         std::thread::sleep(Duration::from_millis(20));
     }
+    if failure.is_some()
+        && let Some((_, recorder)) = children.iter_mut().find(|(r, _)| *r == Role::Recorder)
+    {
+        finish_recorder(recorder);
+    }
     stop(children.iter_mut().map(|(_, c)| c).chain(router.as_mut()));
     for f in forwarders {
         let _ = f.join();
@@ -530,6 +535,32 @@ fn spawn(
         }
     }
     Ok(child)
+}
+
+/// How long a failed deployment's recorder gets to finish its trace before it is killed.
+const RECORDER_GRACE: Duration = Duration::from_secs(5);
+
+/// Asks a recorder that still runs to finish its trace (SIGTERM; the run that failed is the one whose trace is
+/// wanted whole) and waits for it up to [`RECORDER_GRACE`]; [`stop`] kills it after that.
+fn finish_recorder(recorder: &mut Child) {
+    if !matches!(recorder.try_wait(), Ok(None)) {
+        return;
+    }
+    #[cfg(unix)]
+    // SAFETY: kill(2) on our own child's pid reads no memory of ours.
+    unsafe {
+        libc::kill(recorder.id() as libc::pid_t, libc::SIGTERM);
+    }
+    let start = std::time::Instant::now();
+    while start.elapsed() < RECORDER_GRACE {
+        if !matches!(recorder.try_wait(), Ok(None)) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    eprintln!(
+        "the recorder did not finish its trace within {RECORDER_GRACE:?}: killed, the trace may lack its tail"
+    );
 }
 
 /// Kills what still runs (the nodes that finished are only reaped).

@@ -42,7 +42,8 @@
 //! controller-side node's `alive` token is gone (also before the first commands), publishes `safe_posture` and
 //! `resumed` events on `spinal/<robot>/events`, and resumes by itself when the node is back: a restarted node
 //! rejoins without restarting the others (the peers reconnect to their configured endpoints). `spinal launch`
-//! still stops every node when one fails; to kill and restart a node, start the nodes one by one with
+//! still stops every node when one fails (the recorder first gets SIGTERM and a few seconds to finish its trace; a
+//! plant that fails after step 0 still publishes its `end` event, with the reason, so the others end at once); to kill and restart a node, start the nodes one by one with
 //! `spinal node` (as the real-time test does with [`cli::node_args`]).
 //!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client

@@ -656,8 +656,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let started = Instant::now();
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
-            let (done, stopped) =
-                plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps)?;
+            let (done, stopped) = plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps);
             (done, stopped, None)
         }
         Mode::Realtime => {
@@ -674,7 +673,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
                 &mut watch,
                 &mut decoder,
                 steps,
-            )?;
+            );
             (done, stopped, Some(report))
         }
     };
@@ -751,7 +750,9 @@ struct PlantOutputs {
     robot: String,
 }
 
-/// Lock-step periods; returns how many were done and why the run stopped early, if it did.
+/// Lock-step periods; returns how many were done and why the run stopped early, if it did. Every failure after
+/// step 0 is such a stop, so that the plant still ends the run for the other nodes (the recorder finishes its
+/// trace on it) instead of leaving them to time out.
 fn plant_lockstep(
     setup: &NodeSetup,
     plant: &mut ScheduledPlant,
@@ -759,23 +760,28 @@ fn plant_lockstep(
     rx: &Receiver<Input>,
     decoder: &mut Decoder,
     steps: u64,
-) -> Result<(u64, Option<String>), String> {
+) -> (u64, Option<String>) {
     const NODE: &str = keys::PLANT;
     let h = setup.scenario.control_period;
     let robot = &out.robot;
     for k in 0..steps {
         let plant = match plant.at(k, h) {
             Ok(p) => p,
-            Err(e) => return Ok((k, Some(e))),
+            Err(e) => return (k, Some(e)),
         };
         let sensors = plant.sensors();
-        put(
+        if let Err(e) = put(
             &out.sensors,
             &Envelope::new(schema::SENSORS, robot, k, &sensors),
-        )?;
+        ) {
+            return (k, Some(format!("cannot publish the sensors: {e}")));
+        }
         let commands = loop {
             // A peer that is gone and one whose messages were all dropped look alike from here: the counts say.
-            let input = recv(rx, setup, NODE, "commands").map_err(|e| with_drops(e, decoder))?;
+            let input = match recv(rx, setup, NODE, "commands") {
+                Ok(input) => input,
+                Err(e) => return (k, Some(with_drops(e, decoder))),
+            };
             let Input::Sample(key, bytes) = input else {
                 continue;
             };
@@ -793,28 +799,30 @@ fn plant_lockstep(
                     seq: Some(seq),
                     reason,
                 }) if seq == k => {
-                    return Ok((
+                    return (
                         k,
                         Some(format!(
                             "the commands of period {k} on {key} were dropped as {kind}: {reason}"
                         )),
-                    ));
+                    );
                 }
                 Err(_) => {}
             }
         };
         if let Err(e) = plant.hold_commands(&commands) {
-            return Ok((k, Some(e.to_string())));
+            return (k, Some(e.to_string()));
         }
         if let Err(e) = plant.advance(h) {
-            return Ok((k, Some(e.to_string())));
+            return (k, Some(e.to_string()));
         }
-        put(
+        if let Err(e) = put(
             &out.state,
             &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
-        )?;
+        ) {
+            return (k, Some(format!("cannot publish the state: {e}")));
+        }
     }
-    Ok((steps, None))
+    (steps, None)
 }
 
 /// The controller-side nodes' liveliness as the plant's watchdog sees it.
@@ -915,7 +923,8 @@ impl Latencies {
 
 /// Real-time periods: period k starts at `start + k h` on the wall clock; the plant publishes `Sensors_k`, takes
 /// commands as they arrive until the period's deadline, then holds the newest over the period ([`hold_newest`]) or
-/// the safe posture. Returns the periods done, why the run stopped early, and the deadline statistics.
+/// the safe posture. Returns the periods done, why the run stopped early (every failure after step 0, as in
+/// lock-step), and the deadline statistics.
 fn plant_realtime(
     setup: &NodeSetup,
     plant: &mut ScheduledPlant,
@@ -924,7 +933,7 @@ fn plant_realtime(
     watch: &mut Liveliness,
     decoder: &mut Decoder,
     steps: u64,
-) -> Result<(u64, Option<String>, RealtimeReport), String> {
+) -> (u64, Option<String>, RealtimeReport) {
     const NODE: &str = keys::PLANT;
     let h = setup.scenario.control_period;
     let period = Duration::from_secs_f64(h);
@@ -951,10 +960,12 @@ fn plant_realtime(
             };
             let sensors = plant.sensors();
             latencies.sent(k, Instant::now());
-            put(
+            if let Err(e) = put(
                 &out.sensors,
                 &Envelope::new(schema::SENSORS, robot, k, &sensors),
-            )?;
+            ) {
+                break 'run (k, Some(format!("cannot publish the sensors: {e}")));
+            }
             // Until the deadline, and past it (a plant that overran) whatever has arrived: a plant catching up
             // after a stall still holds the newest commands there are, not those of before the stall.
             loop {
@@ -988,7 +999,7 @@ fn plant_realtime(
                     Ok(Input::Query(..)) => {}
                     Err(RecvTimeoutError::Timeout) => break,
                     Err(RecvTimeoutError::Disconnected) => {
-                        return Err(format!("{NODE}: the session closed"));
+                        break 'run (k, Some(format!("{NODE}: the session closed")));
                     }
                 }
             }
@@ -1004,7 +1015,9 @@ fn plant_realtime(
             }
             if let Some(event) = decision.event {
                 log(NODE, &format!("watchdog: {event:?}"));
-                put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
+                if let Err(e) = put(&out.events, &Envelope::new(schema::EVENT, robot, k, event)) {
+                    break 'run (k, Some(format!("cannot publish a watchdog event: {e}")));
+                }
             }
             let commands = match &decision.hold {
                 Some((seq, c)) => hold_newest(*seq, c, k, &sensors),
@@ -1019,15 +1032,17 @@ fn plant_realtime(
             if let Err(e) = plant.advance(h) {
                 break 'run (k, Some(e.to_string()));
             }
-            put(
+            if let Err(e) = put(
                 &out.state,
                 &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
-            )?;
+            ) {
+                break 'run (k, Some(format!("cannot publish the state: {e}")));
+            }
         }
         (steps, None)
     };
     latencies.report(&mut report);
-    Ok((done, stopped, report))
+    (done, stopped, report)
 }
 
 /// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
@@ -1184,6 +1199,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     let parameters = lp.controller.params().to_toml();
     let mut recorder =
         RunRecorder::create(out, &setup.scenario, &plant, &parameters).map_err(err)?;
+    finish_on_sigterm();
     let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let topics = [
@@ -1201,70 +1217,127 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     }
     let mut decoder = Decoder::new(NODE, &setup.keys.robot);
     let mut periods: Gather<RecordInputs> = Gather::new(setup.mode);
-    let mut end = None;
-    while end.is_none_or(|n| periods.next() < n) {
-        let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "messages")? else {
-            continue;
-        };
-        if key == topics[5] {
-            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
-                && let RunEvent::End { periods, .. } = e.data
-            {
-                if setup.mode == Mode::Realtime {
-                    // Periods with a lost input never complete: what is complete has been written.
-                    break;
+    // Every way out of the loop, errors too, goes through the trace's finish: a failed run is the one whose
+    // trace must be whole, summary included.
+    let recorded = (|| -> Result<(), String> {
+        let mut end = None;
+        while end.is_none_or(|n| periods.next() < n) {
+            let Input::Sample(key, bytes) = recv_unless_terminated(&rx, setup, NODE)? else {
+                continue;
+            };
+            if key == topics[5] {
+                if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
+                    && let RunEvent::End { periods, .. } = e.data
+                {
+                    if setup.mode == Mode::Realtime {
+                        // Periods with a lost input never complete: what is complete has been written.
+                        break;
+                    }
+                    end = Some(periods);
                 }
-                end = Some(periods);
+                continue;
             }
-            continue;
+            match topics.iter().position(|t| *t == key) {
+                Some(0) => periods.fill(&mut decoder, &key, schema::SENSORS, &bytes, |p| {
+                    &mut p.sensors
+                }),
+                Some(1) => periods.fill(&mut decoder, &key, schema::ATTITUDE, &bytes, |p| {
+                    &mut p.attitude
+                }),
+                Some(2) => periods.fill(&mut decoder, &key, schema::CPG, &bytes, |p| &mut p.cpg),
+                Some(3) => periods.fill(&mut decoder, &key, schema::COMMANDS, &bytes, |p| {
+                    &mut p.commands
+                }),
+                Some(4) => periods.fill(&mut decoder, &key, schema::PLANT_STATE, &bytes, |p| {
+                    &mut p.state
+                }),
+                _ => {}
+            }
+            // Record every complete period, in order.
+            while let Some((k, p)) = periods.take(|_, p| p.complete()) {
+                let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
+                    (p.sensors, p.attitude, p.cpg, p.commands, p.state)
+                else {
+                    unreachable!("taken complete")
+                };
+                // The ground truth at t_k is the plant's before the period, with the loads fixed at t_k (the restore
+                // after it brings the same); the frames are taken after it.
+                schedule.apply_to_plant(k, h, &mut plant)?;
+                let truth = plant.ground_truth();
+                plant.restore(state).map_err(err)?;
+                let period = Period {
+                    sensors,
+                    attitude,
+                    cpg: cpg.cpg,
+                    commands,
+                    truth,
+                };
+                recorder.record(period, &plant).map_err(err)?;
+            }
         }
-        match topics.iter().position(|t| *t == key) {
-            Some(0) => periods.fill(&mut decoder, &key, schema::SENSORS, &bytes, |p| {
-                &mut p.sensors
-            }),
-            Some(1) => periods.fill(&mut decoder, &key, schema::ATTITUDE, &bytes, |p| {
-                &mut p.attitude
-            }),
-            Some(2) => periods.fill(&mut decoder, &key, schema::CPG, &bytes, |p| &mut p.cpg),
-            Some(3) => periods.fill(&mut decoder, &key, schema::COMMANDS, &bytes, |p| {
-                &mut p.commands
-            }),
-            Some(4) => periods.fill(&mut decoder, &key, schema::PLANT_STATE, &bytes, |p| {
-                &mut p.state
-            }),
-            _ => {}
-        }
-        // Record every complete period, in order.
-        while let Some((k, p)) = periods.take(|_, p| p.complete()) {
-            let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
-                (p.sensors, p.attitude, p.cpg, p.commands, p.state)
-            else {
-                unreachable!("taken complete")
-            };
-            // The ground truth at t_k is the plant's before the period, with the loads fixed at t_k (the restore
-            // after it brings the same); the frames are taken after it.
-            schedule.apply_to_plant(k, h, &mut plant)?;
-            let truth = plant.ground_truth();
-            plant.restore(state).map_err(err)?;
-            let period = Period {
-                sensors,
-                attitude,
-                cpg: cpg.cpg,
-                commands,
-                truth,
-            };
-            recorder.record(period, &plant).map_err(err)?;
-        }
-    }
-    recorder.finish().map_err(err)?;
+        Ok(())
+    })();
+    let finished = recorder
+        .finish()
+        .map_err(|e| format!("{NODE}: {}: cannot finish the trace: {e}", out.display()));
     log(
         NODE,
         &format!("{} periods written to {}", periods.next(), out.display()),
     );
     report_dropped(NODE, &decoder);
     drop(presence);
-    session.close().wait().map_err(err)?;
-    Ok(())
+    let closed = session.close().wait().map_err(err);
+    recorded.map_err(|e| with_drops(e, &decoder))?;
+    finished?;
+    closed
+}
+
+/// Set by SIGTERM in the recorder: `spinal launch`, stopping a failed deployment, asks it to finish its trace
+/// before it is killed.
+static TERMINATED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+#[cfg(unix)]
+extern "C" fn on_sigterm(_: libc::c_int) {
+    // Only an atomic store: all a signal handler may safely do here.
+    TERMINATED.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// From now on SIGTERM finishes the recorder's trace instead of killing the process mid-write.
+fn finish_on_sigterm() {
+    #[cfg(unix)]
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGTERM, on_sigterm as *const () as libc::sighandler_t);
+    }
+}
+
+/// The recorder's next message, as [`recv`], or an error once SIGTERM asked it to stop: waited for in slices so
+/// that the request is seen while the loop idles.
+fn recv_unless_terminated(
+    rx: &Receiver<Input>,
+    setup: &NodeSetup,
+    node: &str,
+) -> Result<Input, String> {
+    let slice = Duration::from_millis(100);
+    let start = Instant::now();
+    loop {
+        if TERMINATED.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(format!("{node}: stopped by SIGTERM"));
+        }
+        match rx.recv_timeout(slice) {
+            Ok(input) => return Ok(input),
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(format!("{node}: the session closed"));
+            }
+            Err(RecvTimeoutError::Timeout) if start.elapsed() >= setup.timeout => {
+                return Err(format!(
+                    "{node}: no messages for {:?}: a peer is gone",
+                    setup.timeout
+                ));
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+    }
 }
 
 /// Lowers the calling thread's priority to niceness `nice`: in real time the recorder's own work waits for the
