@@ -139,9 +139,13 @@ pub struct NodeArgs {
     /// Endpoints to connect to (replace the config's).
     #[arg(long)]
     pub connect: Vec<String>,
-    /// The recorder's MCAP trace.
+    /// The recorder's MCAP trace. An existing file is refused (a recorder restarted on the trace of the one that
+    /// was killed would wipe it) unless --force.
     #[arg(long, default_value = "lockstep.mcap")]
     pub out: PathBuf,
+    /// The recorder overwrites an existing --out.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Clone, Debug, clap::Args)]
@@ -307,9 +311,24 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
     Ok(s)
 }
 
+/// The recorder's `--out` unless it exists: it may be the readable trace of a recorder that was killed.
+fn refuse_existing_trace(out: &Path, force: bool) -> Result<(), String> {
+    if !force && out.exists() {
+        return Err(format!(
+            "--out {}: the file exists (perhaps the trace of a recorder that stopped); pass --force to \
+             overwrite it, or give another --out",
+            out.display()
+        ));
+    }
+    Ok(())
+}
+
 /// `spinal node ROLE …`.
 pub fn node(args: NodeArgs) -> Result<(), String> {
     let (timeout, stale_after) = args.common.durations()?;
+    if args.role == Role::Recorder {
+        refuse_existing_trace(&args.out, args.force)?;
+    }
     let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
     if let Some(file) = &args.common.credentials {
         authenticate(&mut zenoh, file, args.role.name())?;
@@ -404,6 +423,8 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
         }
     }
     if role == Role::Recorder {
+        // How long it takes late messages after the end, as the plant's patience with late commands.
+        a.extend(["--stale-after".into(), c.stale_after.to_string()]);
         a.extend(["--out".into(), launch.out.display().to_string()]);
         a.extend(["--recorder-nice".into(), c.recorder_nice.to_string()]);
     }
@@ -416,6 +437,18 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
     // The nodes would refuse them one by one; refused here before anything starts.
     args.common.durations()?;
+    // The launcher's --out is its own run's trace: a repeated launch replaces it (its recorder, like a restarted
+    // one, refuses an existing file).
+    match std::fs::remove_file(&args.out) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => {
+            return Err(format!(
+                "--out {}: cannot remove the earlier trace: {e}",
+                args.out.display()
+            ));
+        }
+    }
     let nodes = deployment(args.common.combined);
     if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
         return Err(format!(
@@ -620,6 +653,22 @@ mod tests {
                 "{flag} {value}: {e}"
             );
         }
+    }
+
+    /// A restarted recorder would truncate the trace its killed predecessor left: refused by name, unless
+    /// --force.
+    #[test]
+    fn the_recorder_refuses_an_existing_trace_unless_forced() {
+        let dir = std::env::temp_dir().join(format!("spinal-zenoh-refuse-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("kept.mcap");
+        assert!(refuse_existing_trace(&out, false).is_ok());
+        std::fs::write(&out, b"a trace").unwrap();
+        let e = refuse_existing_trace(&out, false).unwrap_err();
+        assert!(e.starts_with("--out ") && e.contains("--force"), "{e}");
+        assert!(refuse_existing_trace(&out, true).is_ok());
+        assert_eq!(std::fs::read(&out).unwrap(), b"a trace");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -255,6 +255,42 @@ impl RecordInputs {
     }
 }
 
+/// The plant's state after each period, filed as it arrives whether or not its period is recorded: period k's
+/// ground truth is the state at t_k, the snapshot of period k − 1, which in real time may belong to a period that
+/// was never recorded (an input missing, or skipped by a node catching up).
+#[derive(Debug, Default)]
+pub(crate) struct Snapshots {
+    by_period: BTreeMap<u64, PlantSnapshot>,
+}
+
+impl Snapshots {
+    /// Files the state after period `seq`. A period far below the newest filed is a new run (the plant
+    /// restarted): the old run's states are forgotten. Only the newest [`MAX_PENDING`] + 1 are kept.
+    pub(crate) fn file(&mut self, seq: u64, state: PlantSnapshot) {
+        if self
+            .by_period
+            .last_key_value()
+            .is_some_and(|(&newest, _)| seq.saturating_add(MAX_PENDING as u64) < newest)
+        {
+            self.by_period.clear();
+        }
+        self.by_period.insert(seq, state);
+        while self.by_period.len() > MAX_PENDING + 1 {
+            self.by_period.pop_first();
+        }
+    }
+
+    /// Whether period `k`'s ground truth is known: the state before it (period 0 starts from the initial one).
+    pub(crate) fn ready(&self, k: u64) -> bool {
+        k == 0 || self.by_period.contains_key(&(k - 1))
+    }
+
+    /// The state at t_k, after period k − 1; `None` for period 0 (the initial state).
+    pub(crate) fn before(&self, k: u64) -> Option<&PlantSnapshot> {
+        k.checked_sub(1).and_then(|j| self.by_period.get(&j))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -455,6 +491,28 @@ mod tests {
         assert!(p.complete());
         p.cpg = None;
         assert!(!p.complete());
+    }
+
+    /// Period k is recorded only with the state of k − 1 at hand, which may be of a period never recorded; a
+    /// restart of the plant forgets the old run's states.
+    #[test]
+    fn the_truth_of_a_period_is_the_state_of_the_one_before() {
+        let mut s = Snapshots::default();
+        let a = snapshot();
+        assert!(s.ready(0));
+        assert_eq!(s.before(0), None);
+        assert!(!s.ready(8));
+        s.file(7, a.clone());
+        assert!(s.ready(8));
+        assert_eq!(s.before(8), Some(&a));
+        assert!(!s.ready(7));
+        for k in 8..8 + MAX_PENDING as u64 + 5 {
+            s.file(k, a.clone());
+        }
+        assert!(!s.ready(8), "the oldest are trimmed");
+        s.file(0, a.clone());
+        assert!(s.ready(1));
+        assert!(!s.ready(100), "a restart forgets the old run");
     }
 
     fn snapshot() -> PlantSnapshot {

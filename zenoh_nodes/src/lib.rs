@@ -32,7 +32,10 @@
 //! the next message confirms the jump, and a key whose periods go far back (a plant restarted from period 0)
 //! starts the node's gathering over, so a restarted plant is followed.
 //! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing, and
-//! so are those a node skipped to catch up).
+//! so are those a node skipped to catch up), each with the ground truth of the plant's state after the period
+//! before (filed as it comes, recorded or not), and after the `end` event still takes the late messages for
+//! `--stale-after`. A recorder refuses an existing `--out` unless `--force` (a restarted one would wipe the trace
+//! its predecessor left; `spinal launch` replaces its own).
 //! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods
 //! (two real-time deployments on 2 cores: every period late), the simulated closed loop can diverge, and the
 //! plant then stops the run with the divergence's joint and reason.

@@ -21,11 +21,13 @@ use zenoh::{Session, Wait};
 
 use spinal_controller::{Controller, CpgOutput, ReflexFeedback};
 use spinal_msgs::{Commands, Leg, Reflex, Sensors};
-use spinal_plant::Plant;
+use spinal_plant::{Plant, PlantSnapshot};
 use spinal_runner::{Period, RunRecorder, Scenario, Schedule};
 
 use crate::envelope::{Decoder, Dropped, Envelope, RealtimeReport, RunEvent, schema};
-use crate::gather::{CpgFeedback, CpgInputs, Gather, RecordInputs, ReflexInputs};
+use crate::gather::{
+    CpgFeedback, CpgInputs, Gather, RecordInputs, ReflexInputs, Refused, Snapshots,
+};
 use crate::keys::{self, Keys};
 use crate::watchdog::{Watchdog, WatchdogConfig, hold_newest, safe_posture};
 
@@ -1219,10 +1221,27 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     let mut periods: Gather<RecordInputs> = Gather::new(setup.mode);
     // Every way out of the loop, errors too, goes through the trace's finish: a failed run is the one whose
     // trace must be whole, summary included.
+    // Real time: period k's truth is the state after k − 1, filed whether or not k − 1 was recorded.
+    let mut snapshots = Snapshots::default();
+    // The period whose state the recorder's plant holds (`None`: the initial state).
+    let mut restored: Option<u64> = None;
+    let initial = plant.snapshot();
+    let mut written = 0u64;
     let recorded = (|| -> Result<(), String> {
         let mut end = None;
+        // Real time: after the end, the messages still on their way (commands past their deadline) for a while.
+        let mut drain_until: Option<Instant> = None;
         while end.is_none_or(|n| periods.next() < n) {
-            let Input::Sample(key, bytes) = recv_unless_terminated(&rx, setup, NODE)? else {
+            let input = match drain_until {
+                None => recv_unless_terminated(&rx, setup, NODE)?,
+                Some(until) => {
+                    match rx.recv_timeout(until.saturating_duration_since(Instant::now())) {
+                        Ok(input) => input,
+                        Err(_) => break,
+                    }
+                }
+            };
+            let Input::Sample(key, bytes) = input else {
                 continue;
             };
             if key == topics[5] {
@@ -1230,8 +1249,9 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
                     && let RunEvent::End { periods, .. } = e.data
                 {
                     if setup.mode == Mode::Realtime {
-                        // Periods with a lost input never complete: what is complete has been written.
-                        break;
+                        // Periods with a lost input never complete; the drain is bounded like the plant's
+                        // patience with late commands.
+                        drain_until = Some(Instant::now() + setup.watchdog.stale_after);
                     }
                     end = Some(periods);
                 }
@@ -1248,23 +1268,49 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
                 Some(3) => periods.fill(&mut decoder, &key, schema::COMMANDS, &bytes, |p| {
                     &mut p.commands
                 }),
-                Some(4) => periods.fill(&mut decoder, &key, schema::PLANT_STATE, &bytes, |p| {
-                    &mut p.state
-                }),
+                Some(4) => {
+                    if let Some(e) =
+                        decoder.decode::<PlantSnapshot>(&key, schema::PLANT_STATE, &bytes)
+                    {
+                        match periods.slot(&key, e.seq) {
+                            Ok(slot) => {
+                                slot.state = Some(e.data.clone());
+                                snapshots.file(e.seq, e.data);
+                            }
+                            // Too late for its own period, but still the truth of the next one.
+                            Err(Refused::Late) => snapshots.file(e.seq, e.data),
+                            Err(refused @ Refused::Ahead) => decoder.count_dropped(
+                                &key,
+                                refused.kind(),
+                                &format!(" (period {})", e.seq),
+                            ),
+                        }
+                    }
+                }
                 _ => {}
             }
             // Record every complete period, in order.
-            while let Some((k, p)) = periods.take(|_, p| p.complete()) {
+            while let Some((k, p)) = periods.take(|k, p| p.complete() && snapshots.ready(k)) {
                 let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
                     (p.sensors, p.attitude, p.cpg, p.commands, p.state)
                 else {
                     unreachable!("taken complete")
                 };
+                // The plant at t_k: in lock-step it holds the state of k − 1 already (the period recorded last);
+                // in real time after a gap it is restored to it, or to the initial state for a new run's period 0.
+                if restored.is_some() && k.checked_sub(1) != restored {
+                    let before = snapshots.before(k).unwrap_or(&initial);
+                    plant.restore(before.clone()).map_err(err)?;
+                    if k == 0 {
+                        schedule = Schedule::new(&setup.scenario.events, h);
+                    }
+                }
                 // The ground truth at t_k is the plant's before the period, with the loads fixed at t_k (the restore
                 // after it brings the same); the frames are taken after it.
                 schedule.apply_to_plant(k, h, &mut plant)?;
                 let truth = plant.ground_truth();
                 plant.restore(state).map_err(err)?;
+                restored = Some(k);
                 let period = Period {
                     sensors,
                     attitude,
@@ -1273,6 +1319,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
                     truth,
                 };
                 recorder.record(period, &plant).map_err(err)?;
+                written += 1;
             }
         }
         Ok(())
@@ -1282,7 +1329,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
         .map_err(|e| format!("{NODE}: {}: cannot finish the trace: {e}", out.display()));
     log(
         NODE,
-        &format!("{} periods written to {}", periods.next(), out.display()),
+        &format!("{written} periods written to {}", out.display()),
     );
     report_dropped(NODE, &decoder);
     drop(presence);
