@@ -25,8 +25,9 @@
 //! cannot run, say a NaN gain or a negative limit, are dropped whole and counted like a malformed message). The
 //! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped; a node
 //! that fell behind decodes only the newest unread sample of each input). The loop's per-period messages are
-//! express at zenoh's real-time priority (`nodes::Carries`), and the recorder's working thread yields to the
-//! loop's nodes (`--recorder-nice`).
+//! express at zenoh's real-time priority and dropped rather than waited for on a congested link
+//! (`nodes::Carries`, `nodes::congestion`: a peer that stops reading must not stall the plant's clock), and the
+//! recorder's working thread yields to the loop's nodes (`--recorder-nice`).
 //! A message's period comes from the wire and is bounded (`gather`): the plant drops and counts commands of a
 //! period it has not reached (`future period`); a stage refuses a period far beyond the newest it has seen unless
 //! the next message confirms the jump, and a key whose periods go far back (a plant restarted from period 0)

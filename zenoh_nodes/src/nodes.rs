@@ -104,9 +104,10 @@ fn open(setup: &NodeSetup, node: &str) -> Result<Session, String> {
     Ok(session)
 }
 
-/// What a publisher carries, which sets how its messages travel. Every publisher is reliable and blocks rather
-/// than drops when the link is congested (lock-step must lose nothing); none of this changes what arrives or in
-/// what order per key, so lock-step is unaffected.
+/// What a publisher carries, which sets how its messages travel. Every publisher is reliable. In lock-step every
+/// one blocks rather than drops when the link is congested (lock-step must lose nothing); in real time the
+/// per-period messages are dropped instead ([`congestion`]). None of this changes what arrives or in what order
+/// per key, so lock-step is unaffected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Carries {
     /// A message on the control loop's critical path, every period (sensors, attitude, cpg output, the reflex's
@@ -121,15 +122,37 @@ pub enum Carries {
     Occasional,
 }
 
-/// A publisher of `key` for what it carries.
+/// How a publisher of what `carries` meets a full transmit queue in `mode`. Real time drops the per-period
+/// messages: a peer that stops reading (stopped, hung, swapped out) would otherwise block the plant's wall-clock
+/// loop inside a put for up to zenoh's `wait_before_close` (5 s), without its watchdog, and the stages copes with a
+/// lost sample already (the newest period is taken, older ones are counted). Lock-step, and the events in either
+/// mode, must lose nothing: they block.
+pub fn congestion(carries: Carries, mode: Mode) -> CongestionControl {
+    match (mode, carries) {
+        (Mode::Realtime, Carries::Loop | Carries::Record) => CongestionControl::Drop,
+        _ => CongestionControl::Block,
+    }
+}
+
+/// A publisher of `key` for what it carries, as lock-step has it (the benchmarks' lock-step cycle).
 pub fn publisher(
     session: &Session,
     key: String,
     carries: Carries,
 ) -> Result<Publisher<'static>, String> {
+    publisher_in(session, key, carries, Mode::Lockstep)
+}
+
+/// A publisher of `key` for what it carries, in `mode`.
+pub fn publisher_in(
+    session: &Session,
+    key: String,
+    carries: Carries,
+    mode: Mode,
+) -> Result<Publisher<'static>, String> {
     let p = session
         .declare_publisher(key)
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(congestion(carries, mode))
         .encoding(Encoding::APPLICATION_JSON);
     let p = match carries {
         Carries::Loop => p.express(true).priority(Priority::RealTime),
@@ -296,7 +319,7 @@ impl<'a> Stage<'a> {
     }
 
     fn publisher(&self, key: String, carries: Carries) -> Result<Publisher<'static>, String> {
-        publisher(&self.session, key, carries)
+        publisher_in(&self.session, key, carries, self.setup.mode)
     }
 
     /// Announces the node, then reads its inputs until the plant's end-of-run event: parameter queries and
@@ -450,10 +473,11 @@ impl Parameters {
             );
         }
         let changed_pub = if authority {
-            Some(publisher(
+            Some(publisher_in(
                 session,
                 robot_keys.parameters_changed(),
                 Carries::Occasional,
+                setup.mode,
             )?)
         } else {
             None
@@ -617,9 +641,19 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let out = PlantOutputs {
-        sensors: publisher(&session, robot_keys.sensors(), Carries::Loop)?,
-        state: publisher(&session, robot_keys.plant_state(), Carries::Record)?,
-        events: publisher(&session, robot_keys.events(), Carries::Occasional)?,
+        sensors: publisher_in(&session, robot_keys.sensors(), Carries::Loop, setup.mode)?,
+        state: publisher_in(
+            &session,
+            robot_keys.plant_state(),
+            Carries::Record,
+            setup.mode,
+        )?,
+        events: publisher_in(
+            &session,
+            robot_keys.events(),
+            Carries::Occasional,
+            setup.mode,
+        )?,
         robot: robot_keys.robot.clone(),
     };
     let (_subs, _tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
@@ -1389,8 +1423,8 @@ fn recv_unless_terminated(
 
 /// Lowers the calling thread's priority to niceness `nice`: in real time the recorder's own work waits for the
 /// control loop's nodes. Only this thread: zenoh's receiving threads, started with the session, keep theirs, so the
-/// recorder still drains its links at once (a reader that lags would fill the plant's blocking transmit queue and
-/// stall the loop); its queue holds what it has not recorded yet.
+/// recorder still drains its links at once (a reader that lags would fill the plant's transmit queue, and the
+/// trace would lose the periods zenoh then drops); its queue holds what it has not recorded yet.
 #[cfg(unix)]
 fn yield_to_the_loop(node: &str, nice: i32) {
     if nice == 0 {
@@ -1524,6 +1558,30 @@ mod tests {
         assert_eq!(
             controllers[1].params().get(key).unwrap(),
             serde_json::json!(20.0)
+        );
+    }
+
+    /// Real time drops the per-period messages on a congested link rather than stall the plant's clock; lock-step
+    /// and the events never drop.
+    #[test]
+    fn only_real_time_per_period_messages_are_dropped_on_congestion() {
+        for carries in [Carries::Loop, Carries::Record, Carries::Occasional] {
+            assert_eq!(
+                congestion(carries, Mode::Lockstep),
+                CongestionControl::Block
+            );
+        }
+        assert_eq!(
+            congestion(Carries::Loop, Mode::Realtime),
+            CongestionControl::Drop
+        );
+        assert_eq!(
+            congestion(Carries::Record, Mode::Realtime),
+            CongestionControl::Drop
+        );
+        assert_eq!(
+            congestion(Carries::Occasional, Mode::Realtime),
+            CongestionControl::Block
         );
     }
 
