@@ -139,6 +139,11 @@ pub struct NodeArgs {
     /// Endpoints to connect to (replace the config's).
     #[arg(long)]
     pub connect: Vec<String>,
+    /// Without --config: the built-in client config (zenoh_config/client.json5) instead of the peer one, for a
+    /// node of a routed deployment (the peer config listens on tcp/127.0.0.1:7447, which the router or another
+    /// node holds).
+    #[arg(long)]
+    pub client: bool,
     /// The recorder's MCAP trace. An existing file is refused (a recorder restarted on the trace of the one that
     /// was killed would wipe it) unless --force.
     #[arg(long, default_value = "lockstep.mcap")]
@@ -159,8 +164,8 @@ pub struct LaunchArgs {
     /// recorder (with --combined: plant, controller, recorder).
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
-    /// Route through this router instead of a peer mesh: every node connects to it alone and listens nowhere
-    /// (use with a client config, e.g. zenoh_config/client.json5).
+    /// Route through this router instead of a peer mesh: every node connects to it alone and listens nowhere, as a
+    /// client (without --config, the built-in zenoh_config/client.json5; a peer --config is refused).
     #[arg(long)]
     pub router: Option<String>,
     /// Start the router too: `zenohd` with this config (e.g. zenoh_config/router.json5), listening on --router,
@@ -211,11 +216,14 @@ fn json(v: &str) -> String {
 
 fn zenoh_config(
     path: Option<&Path>,
+    client: bool,
     listen: &[String],
     connect: &[String],
 ) -> Result<zenoh::Config, String> {
     let mut config = match path {
         Some(p) => zenoh::Config::from_file(p).map_err(|e| format!("{}: {e}", p.display()))?,
+        None if client => zenoh::Config::from_json5(crate::DEFAULT_CLIENT_CONFIG)
+            .map_err(|e| format!("zenoh_config/client.json5: {e}"))?,
         None => zenoh::Config::from_json5(crate::DEFAULT_PEER_CONFIG)
             .map_err(|e| format!("zenoh_config/peer.json5: {e}"))?,
     };
@@ -311,6 +319,24 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
     Ok(s)
 }
 
+/// With `--router` every node is a client of the router: a peer config (also one that names no mode, zenoh's
+/// default being peer) would have each node listen on its config's endpoints, all the same port.
+fn refuse_peer_config_with_router(config: &Path) -> Result<(), String> {
+    let c = zenoh::Config::from_file(config)
+        .map_err(|e| format!("--config {}: {e}", config.display()))?;
+    let mode = c.get_json("mode").unwrap_or_default();
+    let mode = serde_json::from_str::<Option<String>>(&mode).ok().flatten();
+    match mode.as_deref() {
+        Some("client") => Ok(()),
+        other => Err(format!(
+            "--config {} is a {} config, but --router makes every node a client of the router: give a client \
+             config (e.g. zenoh_config/client.json5) or leave --config out",
+            config.display(),
+            other.unwrap_or("peer (no mode given)")
+        )),
+    }
+}
+
 /// The recorder's `--out` unless it exists: it may be the readable trace of a recorder that was killed.
 fn refuse_existing_trace(out: &Path, force: bool) -> Result<(), String> {
     if !force && out.exists() {
@@ -329,7 +355,12 @@ pub fn node(args: NodeArgs) -> Result<(), String> {
     if args.role == Role::Recorder {
         refuse_existing_trace(&args.out, args.force)?;
     }
-    let mut zenoh = zenoh_config(args.common.config.as_deref(), &args.listen, &args.connect)?;
+    let mut zenoh = zenoh_config(
+        args.common.config.as_deref(),
+        args.client,
+        &args.listen,
+        &args.connect,
+    )?;
     if let Some(file) = &args.common.credentials {
         authenticate(&mut zenoh, file, args.role.name())?;
     }
@@ -414,7 +445,12 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
         }
     }
     match &launch.router {
-        Some(router) => a.extend(["--connect".into(), router.clone()]),
+        Some(router) => {
+            a.extend(["--connect".into(), router.clone()]);
+            if c.config.is_none() {
+                a.push("--client".into());
+            }
+        }
         None => {
             a.extend(["--listen".into(), ep(at)]);
             for i in 0..at {
@@ -437,6 +473,11 @@ pub fn node_args(launch: &LaunchArgs, role: Role) -> Vec<String> {
 pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
     // The nodes would refuse them one by one; refused here before anything starts.
     args.common.durations()?;
+    if args.router.is_some()
+        && let Some(config) = &args.common.config
+    {
+        refuse_peer_config_with_router(config)?;
+    }
     // The launcher's --out is its own run's trace: a repeated launch replaces it (its recorder, like a restarted
     // one, refuses an existing file).
     match std::fs::remove_file(&args.out) {
@@ -668,6 +709,60 @@ mod tests {
         assert!(e.starts_with("--out ") && e.contains("--force"), "{e}");
         assert!(refuse_existing_trace(&out, true).is_ok());
         assert_eq!(std::fs::read(&out).unwrap(), b"a trace");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// `--router` without `--config` gives the nodes the built-in client config, which listens nowhere; a peer
+    /// config with `--router` is refused naming the flag.
+    #[test]
+    fn a_routed_launch_makes_clients_and_refuses_a_peer_config() {
+        #[derive(Parser)]
+        struct Launch {
+            #[command(flatten)]
+            launch: LaunchArgs,
+        }
+        let parse = |extra: &[&str]| {
+            Launch::try_parse_from(
+                ["launch", "--router", "tcp/127.0.0.1:7999"]
+                    .iter()
+                    .chain(extra),
+            )
+            .unwrap()
+            .launch
+        };
+        let args = node_args(&parse(&[]), Role::Cpg);
+        assert!(args.contains(&"--client".to_string()), "{args:?}");
+        assert!(!args.contains(&"--listen".to_string()), "{args:?}");
+        let config = zenoh_config(None, true, &[], &["tcp/127.0.0.1:7999".into()]).unwrap();
+        assert_eq!(config.get_json("mode").unwrap(), "\"client\"");
+        // The listen endpoints are per mode: a client's, none.
+        let listen: serde_json::Value =
+            serde_json::from_str(&config.get_json("listen/endpoints").unwrap()).unwrap();
+        assert!(
+            listen
+                .get("client")
+                .is_none_or(|e| e == &serde_json::json!([])),
+            "{listen}"
+        );
+
+        let dir = std::env::temp_dir().join(format!("spinal-zenoh-router-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let peer = dir.join("peer.json5");
+        std::fs::write(&peer, crate::DEFAULT_PEER_CONFIG).unwrap();
+        let e = refuse_peer_config_with_router(&peer).unwrap_err();
+        assert!(e.contains("--router") && e.contains("a peer config"), "{e}");
+        let unnamed = dir.join("unnamed.json5");
+        std::fs::write(&unnamed, "{}").unwrap();
+        assert!(
+            refuse_peer_config_with_router(&unnamed)
+                .unwrap_err()
+                .contains("no mode given")
+        );
+        let client = dir.join("client.json5");
+        std::fs::write(&client, crate::DEFAULT_CLIENT_CONFIG).unwrap();
+        assert!(refuse_peer_config_with_router(&client).is_ok());
+        let with_config = parse(&["--config", client.to_str().unwrap()]);
+        assert!(!node_args(&with_config, Role::Cpg).contains(&"--client".to_string()));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -88,3 +88,7 @@ pub use envelope::{Decoder, Envelope};
 
 /// The peer config of `zenoh_config/peer.json5`, used when a node is given no `--config`.
 pub const DEFAULT_PEER_CONFIG: &str = include_str!("../../zenoh_config/peer.json5");
+
+/// The client config of `zenoh_config/client.json5`, used by a node given `--client` and no `--config` (the nodes
+/// `spinal launch --router` starts).
+pub const DEFAULT_CLIENT_CONFIG: &str = include_str!("../../zenoh_config/client.json5");
