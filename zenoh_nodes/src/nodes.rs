@@ -656,7 +656,9 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
         )?,
         robot: robot_keys.robot.clone(),
     };
-    let (_subs, _tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
+    let (_subs, tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
+    // No queries come here: only the subscriptions keep the queue open, so a closed session reads as one.
+    drop(tx);
     // Declared before step 0, so every later change of the controller-side nodes' liveliness is an event here.
     let (alive_tx, alive_rx) = channel();
     let alive_prefix = robot_keys.alive("");
@@ -1246,7 +1248,9 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
         robot_keys.plant_state(),
         robot_keys.events(),
     ];
-    let (_subs, _tx, rx) = subscribe(&session, &topics)?;
+    let (_subs, tx, rx) = subscribe(&session, &topics)?;
+    // No queries come here: only the subscriptions keep the queue open, so a closed session reads as one.
+    drop(tx);
     let presence = announce(&session, setup, NODE)?;
     if setup.mode == Mode::Realtime {
         yield_to_the_loop(NODE, setup.recorder_nice);
@@ -1558,6 +1562,21 @@ mod tests {
         assert_eq!(
             controllers[1].params().get(key).unwrap(),
             serde_json::json!(20.0)
+        );
+    }
+
+    /// With the queue's own sender dropped (the plant's and the recorder's, which serve no queries), a closed
+    /// session is `Disconnected` on the queue, not a timeout blamed on a peer.
+    #[test]
+    fn a_queue_without_queries_reports_its_closed_session() {
+        let setup = local_setup("closed");
+        let session = zenoh::open(setup.zenoh.clone()).wait().unwrap();
+        let (_subs, tx, rx) = subscribe(&session, &[setup.keys.commands()]).unwrap();
+        drop(tx);
+        session.close().wait().unwrap();
+        assert_eq!(
+            rx.recv_timeout(Duration::from_secs(5)).err(),
+            Some(RecvTimeoutError::Disconnected)
         );
     }
 
