@@ -749,16 +749,24 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
         stopped: stopped.clone(),
         realtime,
     };
-    put(
+    let ended = put(
         &out.events,
         &Envelope::new(schema::EVENT, &out.robot, done, end),
-    )?;
+    )
+    .map_err(|e| format!("{NODE}: cannot publish the end of the run: {e}"));
     // The peers leave once they have all they need; closing before would drop what is still queued for them.
-    wait_peers(&session, setup, NODE, Token::Alive, &ready, true)?;
-    session.close().wait().map_err(err)?;
+    let left = ended.and_then(|()| wait_peers(&session, setup, NODE, Token::Alive, &ready, true));
+    let closed = session.close().wait().map_err(err);
     match stopped {
-        Some(s) => Err(format!("{NODE}: the run stopped early: {s}")),
-        None => Ok(()),
+        // Why the run stopped is the error to report; a peer that does not leave (the one that failed, perhaps)
+        // is only logged.
+        Some(s) => {
+            if let Err(e) = left.and(closed) {
+                log(NODE, &e);
+            }
+            Err(format!("{NODE}: the run stopped early: {s}"))
+        }
+        None => left.and(closed),
     }
 }
 
