@@ -478,6 +478,14 @@ pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
     {
         refuse_peer_config_with_router(config)?;
     }
+    let nodes = deployment(args.common.combined);
+    if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
+        return Err(format!(
+            "--port {} leaves no room for {} ports",
+            args.port,
+            nodes.len()
+        ));
+    }
     // The launcher's --out is its own run's trace: a repeated launch replaces it (its recorder, like a restarted
     // one, refuses an existing file).
     match std::fs::remove_file(&args.out) {
@@ -489,14 +497,6 @@ pub fn launch(args: LaunchArgs, exe: &Path) -> Result<(), String> {
                 args.out.display()
             ));
         }
-    }
-    let nodes = deployment(args.common.combined);
-    if args.port as usize + nodes.len() > u16::MAX as usize + 1 {
-        return Err(format!(
-            "--port {} leaves no room for {} ports",
-            args.port,
-            nodes.len()
-        ));
     }
     let mut forwarders = Vec::new();
     let mut router = match (&args.router_config, &args.router) {
