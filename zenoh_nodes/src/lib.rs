@@ -25,10 +25,18 @@
 //! cannot run, say a NaN gain or a negative limit, are dropped whole and counted like a malformed message). The
 //! other nodes run on arrival, each on the newest complete period it has (older, incomplete ones are dropped; a node
 //! that fell behind decodes only the newest unread sample of each input). The loop's per-period messages are
-//! express at zenoh's real-time priority (`nodes::Carries`), and the recorder's working thread yields to the
-//! loop's nodes (`--recorder-nice`).
+//! express at zenoh's real-time priority and dropped rather than waited for on a congested link
+//! (`nodes::Carries`, `nodes::congestion`: a peer that stops reading must not stall the plant's clock), and the
+//! recorder's working thread yields to the loop's nodes (`--recorder-nice`).
+//! A message's period comes from the wire and is bounded (`gather`): the plant drops and counts commands of a
+//! period it has not reached (`future period`); a stage refuses a period far beyond the newest it has seen unless
+//! the next message confirms the jump, and a key whose periods go far back (a plant restarted from period 0)
+//! starts the node's gathering over, so a restarted plant is followed.
 //! The recorder writes the periods whose messages all arrived (while a node is down, its periods are missing, and
-//! so are those a node skipped to catch up).
+//! so are those a node skipped to catch up), each with the ground truth of the plant's state after the period
+//! before (filed as it comes, recorded or not), and after the `end` event still takes the late messages for
+//! `--stale-after`. A recorder refuses an existing `--out` unless `--force` (a restarted one would wipe the trace
+//! its predecessor left; `spinal launch` replaces its own).
 //! The controller was tuned for commands of the same period: on a loaded machine, where they lag several periods
 //! (two real-time deployments on 2 cores: every period late), the simulated closed loop can diverge, and the
 //! plant then stops the run with the divergence's joint and reason.
@@ -38,7 +46,8 @@
 //! controller-side node's `alive` token is gone (also before the first commands), publishes `safe_posture` and
 //! `resumed` events on `spinal/<robot>/events`, and resumes by itself when the node is back: a restarted node
 //! rejoins without restarting the others (the peers reconnect to their configured endpoints). `spinal launch`
-//! still stops every node when one fails; to kill and restart a node, start the nodes one by one with
+//! still stops every node when one fails (the recorder first gets SIGTERM and a few seconds to finish its trace; a
+//! plant that fails after step 0 still publishes its `end` event, with the reason, so the others end at once); to kill and restart a node, start the nodes one by one with
 //! `spinal node` (as the real-time test does with [`cli::node_args`]).
 //!
 //! **Encoding**: one envelope for every message, JSON (`application/json`), see [`Envelope`]; a Python client
@@ -70,6 +79,7 @@
 
 pub mod cli;
 pub mod envelope;
+mod gather;
 pub mod keys;
 pub mod nodes;
 pub mod watchdog;
@@ -78,3 +88,7 @@ pub use envelope::{Decoder, Envelope};
 
 /// The peer config of `zenoh_config/peer.json5`, used when a node is given no `--config`.
 pub const DEFAULT_PEER_CONFIG: &str = include_str!("../../zenoh_config/peer.json5");
+
+/// The client config of `zenoh_config/client.json5`, used by a node given `--client` and no `--config` (the nodes
+/// `spinal launch --router` starts).
+pub const DEFAULT_CLIENT_CONFIG: &str = include_str!("../../zenoh_config/client.json5");

@@ -5,7 +5,7 @@
 //! that consumes its outputs (whose subscriptions, declared before their tokens, have then reached it) it declares
 //! `ready/<node>`. The plant starts step 0 when every node is ready, so no message of the run can be missed.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, TryRecvError, channel};
 use std::time::{Duration, Instant};
@@ -20,11 +20,14 @@ use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 use spinal_controller::{Controller, CpgOutput, ReflexFeedback};
-use spinal_msgs::{Attitude, Commands, Leg, Reflex, Sensors};
+use spinal_msgs::{Commands, Leg, Reflex, Sensors};
 use spinal_plant::{Plant, PlantSnapshot};
 use spinal_runner::{Period, RunRecorder, Scenario, Schedule};
 
 use crate::envelope::{Decoder, Dropped, Envelope, RealtimeReport, RunEvent, schema};
+use crate::gather::{
+    CpgFeedback, CpgInputs, Gather, RecordInputs, ReflexInputs, Refused, Snapshots,
+};
 use crate::keys::{self, Keys};
 use crate::watchdog::{Watchdog, WatchdogConfig, hold_newest, safe_posture};
 
@@ -79,7 +82,9 @@ fn consumers(node: &str) -> &'static [&'static str] {
 /// What a node's one input queue carries: samples (key and payload) and parameter queries.
 enum Input {
     Sample(String, Vec<u8>),
-    Query(Query),
+    /// A query with the key of the queryable that got it: the query's own key expression is the querier's
+    /// selector, which may be a wildcard matching several of them (`parameters/**`).
+    Query(Query, String),
 }
 
 fn err(e: impl std::fmt::Display) -> String {
@@ -99,9 +104,10 @@ fn open(setup: &NodeSetup, node: &str) -> Result<Session, String> {
     Ok(session)
 }
 
-/// What a publisher carries, which sets how its messages travel. Every publisher is reliable and blocks rather
-/// than drops when the link is congested (lock-step must lose nothing); none of this changes what arrives or in
-/// what order per key, so lock-step is unaffected.
+/// What a publisher carries, which sets how its messages travel. Every publisher is reliable. In lock-step every
+/// one blocks rather than drops when the link is congested (lock-step must lose nothing); in real time the
+/// per-period messages are dropped instead ([`congestion`]). None of this changes what arrives or in what order
+/// per key, so lock-step is unaffected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Carries {
     /// A message on the control loop's critical path, every period (sensors, attitude, cpg output, the reflex's
@@ -116,15 +122,37 @@ pub enum Carries {
     Occasional,
 }
 
-/// A publisher of `key` for what it carries.
+/// How a publisher of what `carries` meets a full transmit queue in `mode`. Real time drops the per-period
+/// messages: a peer that stops reading (stopped, hung, swapped out) would otherwise block the plant's wall-clock
+/// loop inside a put for up to zenoh's `wait_before_close` (5 s), without its watchdog, and the stages copes with a
+/// lost sample already (the newest period is taken, older ones are counted). Lock-step, and the events in either
+/// mode, must lose nothing: they block.
+pub fn congestion(carries: Carries, mode: Mode) -> CongestionControl {
+    match (mode, carries) {
+        (Mode::Realtime, Carries::Loop | Carries::Record) => CongestionControl::Drop,
+        _ => CongestionControl::Block,
+    }
+}
+
+/// A publisher of `key` for what it carries, as lock-step has it (the benchmarks' lock-step cycle).
 pub fn publisher(
     session: &Session,
     key: String,
     carries: Carries,
 ) -> Result<Publisher<'static>, String> {
+    publisher_in(session, key, carries, Mode::Lockstep)
+}
+
+/// A publisher of `key` for what it carries, in `mode`.
+pub fn publisher_in(
+    session: &Session,
+    key: String,
+    carries: Carries,
+    mode: Mode,
+) -> Result<Publisher<'static>, String> {
     let p = session
         .declare_publisher(key)
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(congestion(carries, mode))
         .encoding(Encoding::APPLICATION_JSON);
     let p = match carries {
         Carries::Loop => p.express(true).priority(Priority::RealTime),
@@ -253,69 +281,6 @@ fn announce(session: &Session, setup: &NodeSetup, node: &str) -> Result<Presence
     })
 }
 
-/// The inputs of the periods still being gathered from several keys, in any arrival order.
-struct Gather<P> {
-    pending: BTreeMap<u64, P>,
-    next: u64,
-    in_order: bool,
-}
-
-/// In real time, the periods kept waiting for their last input before they count as lost.
-const MAX_PENDING: usize = 64;
-
-impl<P: Default> Gather<P> {
-    fn new(mode: Mode) -> Self {
-        Gather {
-            pending: BTreeMap::new(),
-            next: 0,
-            in_order: mode == Mode::Lockstep,
-        }
-    }
-
-    /// The slot of period `seq`, unless that period is done.
-    fn slot(&mut self, seq: u64) -> Option<&mut P> {
-        (seq >= self.next).then(|| self.pending.entry(seq).or_default())
-    }
-
-    /// Decodes one input and files it in its period's slot (`field` picks the input's place); what does not
-    /// decode is the decoder's to count, a period already done drops it.
-    fn fill<T: serde::de::DeserializeOwned>(
-        &mut self,
-        decoder: &mut Decoder,
-        key: &str,
-        schema: &str,
-        bytes: &[u8],
-        field: impl FnOnce(&mut P) -> &mut Option<T>,
-    ) {
-        if let Some(e) = decoder.decode::<T>(key, schema, bytes)
-            && let Some(slot) = self.slot(e.seq)
-        {
-            *field(slot) = Some(e.data);
-        }
-    }
-
-    /// Lock-step: the next period in order, once `complete`. Real time: the newest complete period; the older
-    /// ones are stale and dropped.
-    fn take(&mut self, complete: impl Fn(u64, &P) -> bool) -> Option<(u64, P)> {
-        let k = if self.in_order {
-            let k = self.next;
-            self.pending
-                .get(&k)
-                .is_some_and(|p| complete(k, p))
-                .then_some(k)?
-        } else {
-            while self.pending.len() > MAX_PENDING {
-                self.pending.pop_first();
-            }
-            *self.pending.iter().rev().find(|(k, p)| complete(**k, p))?.0
-        };
-        let p = self.pending.remove(&k)?;
-        self.pending = self.pending.split_off(&(k + 1));
-        self.next = k + 1;
-        Some((k, p))
-    }
-}
-
 /// A controller-side node (vestibular, cpg, reflex or the combined controller) set up in the order start-up needs:
 /// its session, the subscriptions to its inputs, the end-of-run event and (but for the authority) the parameter
 /// changes, its parameter queryables; the node then declares its publishers, and [`Stage::serve`] announces it.
@@ -354,7 +319,7 @@ impl<'a> Stage<'a> {
     }
 
     fn publisher(&self, key: String, carries: Carries) -> Result<Publisher<'static>, String> {
-        publisher(&self.session, key, carries)
+        publisher_in(&self.session, key, carries, self.setup.mode)
     }
 
     /// Announces the node, then reads its inputs until the plant's end-of-run event: parameter queries and
@@ -381,8 +346,9 @@ impl<'a> Stage<'a> {
             }
             let input = queued.pop_front().expect("one input at least");
             let (key, bytes) = match input {
-                Input::Query(query) => {
-                    self.params.answer(&query, &mut self.controller.controller);
+                Input::Query(query, served) => {
+                    self.params
+                        .answer(&query, &served, &mut self.controller.controller);
                     continue;
                 }
                 Input::Sample(key, bytes) => (key, bytes),
@@ -417,7 +383,7 @@ fn newest_inputs_only(queued: &mut std::collections::VecDeque<Input>, every_one:
     while let Some(input) = queued.pop_back() {
         let keep = match &input {
             Input::Sample(key, _) => every_one.contains(&key) || seen.insert(key.clone()),
-            Input::Query(_) => true,
+            Input::Query(..) => true,
         };
         if keep {
             kept.push(input);
@@ -468,6 +434,8 @@ struct ParameterChange {
 struct Parameters {
     node: &'static str,
     robot: String,
+    /// `spinal/<robot>/parameters`, the one key a set is taken on (by the authority alone).
+    authority_key: String,
     changed: String,
     changed_pub: Option<Publisher<'static>>,
     _queryables: Vec<Queryable<()>>,
@@ -496,19 +464,20 @@ impl Parameters {
             let tx = tx.clone();
             queryables.push(
                 session
-                    .declare_queryable(key)
+                    .declare_queryable(key.clone())
                     .callback(move |q| {
-                        let _ = tx.send(Input::Query(q));
+                        let _ = tx.send(Input::Query(q, key.clone()));
                     })
                     .wait()
                     .map_err(err)?,
             );
         }
         let changed_pub = if authority {
-            Some(publisher(
+            Some(publisher_in(
                 session,
                 robot_keys.parameters_changed(),
                 Carries::Occasional,
+                setup.mode,
             )?)
         } else {
             None
@@ -516,14 +485,17 @@ impl Parameters {
         Ok(Parameters {
             node,
             robot: robot_keys.robot.clone(),
+            authority_key: robot_keys.parameters(),
             changed: robot_keys.parameters_changed(),
             changed_pub,
             _queryables: queryables,
         })
     }
 
-    /// Answers one query; a failed reply (the querier gone) is only logged: the loop must go on.
-    fn answer(&self, query: &Query, controller: &mut Controller) {
+    /// Answers one query that the queryable of `served` got, on `served`: a set only through `parameters`,
+    /// this node's own copy read-only, whatever the selector matched. A failed reply (the querier gone) is only
+    /// logged: the loop must go on.
+    fn answer(&self, query: &Query, served: &str, controller: &mut Controller) {
         let request = match query.payload() {
             Some(p) if !p.is_empty() => String::from_utf8_lossy(&p.to_bytes()).into_owned(),
             _ => query.parameters().as_str().to_string(),
@@ -531,11 +503,7 @@ impl Parameters {
         let request = request.trim();
         let result = if request.is_empty() {
             Ok(serde_json::to_vec(controller.params()).expect("parameters serialize"))
-        } else if query
-            .key_expr()
-            .as_str()
-            .ends_with(&format!("/{}", self.node))
-        {
+        } else if served != self.authority_key {
             Err(serde_json::json!({
                 "key": "",
                 "reason": "this node's copy is read-only: set parameters through the parameters key",
@@ -546,7 +514,7 @@ impl Parameters {
         };
         let sent = match result {
             Ok(body) => query
-                .reply(query.key_expr().clone(), body)
+                .reply(served, body)
                 .encoding(Encoding::APPLICATION_JSON)
                 .wait(),
             Err(body) => {
@@ -673,12 +641,24 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let out = PlantOutputs {
-        sensors: publisher(&session, robot_keys.sensors(), Carries::Loop)?,
-        state: publisher(&session, robot_keys.plant_state(), Carries::Record)?,
-        events: publisher(&session, robot_keys.events(), Carries::Occasional)?,
+        sensors: publisher_in(&session, robot_keys.sensors(), Carries::Loop, setup.mode)?,
+        state: publisher_in(
+            &session,
+            robot_keys.plant_state(),
+            Carries::Record,
+            setup.mode,
+        )?,
+        events: publisher_in(
+            &session,
+            robot_keys.events(),
+            Carries::Occasional,
+            setup.mode,
+        )?,
         robot: robot_keys.robot.clone(),
     };
-    let (_subs, _tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
+    let (_subs, tx, rx) = subscribe(&session, &[robot_keys.commands()])?;
+    // No queries come here: only the subscriptions keep the queue open, so a closed session reads as one.
+    drop(tx);
     // Declared before step 0, so every later change of the controller-side nodes' liveliness is an event here.
     let (alive_tx, alive_rx) = channel();
     let alive_prefix = robot_keys.alive("");
@@ -714,8 +694,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
     let started = Instant::now();
     let (done, stopped, realtime) = match setup.mode {
         Mode::Lockstep => {
-            let (done, stopped) =
-                plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps)?;
+            let (done, stopped) = plant_lockstep(setup, &mut plant, &out, &rx, &mut decoder, steps);
             (done, stopped, None)
         }
         Mode::Realtime => {
@@ -732,7 +711,7 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
                 &mut watch,
                 &mut decoder,
                 steps,
-            )?;
+            );
             (done, stopped, Some(report))
         }
     };
@@ -770,16 +749,24 @@ pub fn run_plant(setup: &NodeSetup) -> Result<(), String> {
         stopped: stopped.clone(),
         realtime,
     };
-    put(
+    let ended = put(
         &out.events,
         &Envelope::new(schema::EVENT, &out.robot, done, end),
-    )?;
+    )
+    .map_err(|e| format!("{NODE}: cannot publish the end of the run: {e}"));
     // The peers leave once they have all they need; closing before would drop what is still queued for them.
-    wait_peers(&session, setup, NODE, Token::Alive, &ready, true)?;
-    session.close().wait().map_err(err)?;
+    let left = ended.and_then(|()| wait_peers(&session, setup, NODE, Token::Alive, &ready, true));
+    let closed = session.close().wait().map_err(err);
     match stopped {
-        Some(s) => Err(format!("{NODE}: the run stopped early: {s}")),
-        None => Ok(()),
+        // Why the run stopped is the error to report; a peer that does not leave (the one that failed, perhaps)
+        // is only logged.
+        Some(s) => {
+            if let Err(e) = left.and(closed) {
+                log(NODE, &e);
+            }
+            Err(format!("{NODE}: the run stopped early: {s}"))
+        }
+        None => left.and(closed),
     }
 }
 
@@ -809,7 +796,9 @@ struct PlantOutputs {
     robot: String,
 }
 
-/// Lock-step periods; returns how many were done and why the run stopped early, if it did.
+/// Lock-step periods; returns how many were done and why the run stopped early, if it did. Every failure after
+/// step 0 is such a stop, so that the plant still ends the run for the other nodes (the recorder finishes its
+/// trace on it) instead of leaving them to time out.
 fn plant_lockstep(
     setup: &NodeSetup,
     plant: &mut ScheduledPlant,
@@ -817,23 +806,28 @@ fn plant_lockstep(
     rx: &Receiver<Input>,
     decoder: &mut Decoder,
     steps: u64,
-) -> Result<(u64, Option<String>), String> {
+) -> (u64, Option<String>) {
     const NODE: &str = keys::PLANT;
     let h = setup.scenario.control_period;
     let robot = &out.robot;
     for k in 0..steps {
         let plant = match plant.at(k, h) {
             Ok(p) => p,
-            Err(e) => return Ok((k, Some(e))),
+            Err(e) => return (k, Some(e)),
         };
         let sensors = plant.sensors();
-        put(
+        if let Err(e) = put(
             &out.sensors,
             &Envelope::new(schema::SENSORS, robot, k, &sensors),
-        )?;
+        ) {
+            return (k, Some(format!("cannot publish the sensors: {e}")));
+        }
         let commands = loop {
             // A peer that is gone and one whose messages were all dropped look alike from here: the counts say.
-            let input = recv(rx, setup, NODE, "commands").map_err(|e| with_drops(e, decoder))?;
+            let input = match recv(rx, setup, NODE, "commands") {
+                Ok(input) => input,
+                Err(e) => return (k, Some(with_drops(e, decoder))),
+            };
             let Input::Sample(key, bytes) = input else {
                 continue;
             };
@@ -851,28 +845,30 @@ fn plant_lockstep(
                     seq: Some(seq),
                     reason,
                 }) if seq == k => {
-                    return Ok((
+                    return (
                         k,
                         Some(format!(
                             "the commands of period {k} on {key} were dropped as {kind}: {reason}"
                         )),
-                    ));
+                    );
                 }
                 Err(_) => {}
             }
         };
         if let Err(e) = plant.hold_commands(&commands) {
-            return Ok((k, Some(e.to_string())));
+            return (k, Some(e.to_string()));
         }
         if let Err(e) = plant.advance(h) {
-            return Ok((k, Some(e.to_string())));
+            return (k, Some(e.to_string()));
         }
-        put(
+        if let Err(e) = put(
             &out.state,
             &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
-        )?;
+        ) {
+            return (k, Some(format!("cannot publish the state: {e}")));
+        }
     }
-    Ok((steps, None))
+    (steps, None)
 }
 
 /// The controller-side nodes' liveliness as the plant's watchdog sees it.
@@ -973,7 +969,8 @@ impl Latencies {
 
 /// Real-time periods: period k starts at `start + k h` on the wall clock; the plant publishes `Sensors_k`, takes
 /// commands as they arrive until the period's deadline, then holds the newest over the period ([`hold_newest`]) or
-/// the safe posture. Returns the periods done, why the run stopped early, and the deadline statistics.
+/// the safe posture. Returns the periods done, why the run stopped early (every failure after step 0, as in
+/// lock-step), and the deadline statistics.
 fn plant_realtime(
     setup: &NodeSetup,
     plant: &mut ScheduledPlant,
@@ -982,7 +979,7 @@ fn plant_realtime(
     watch: &mut Liveliness,
     decoder: &mut Decoder,
     steps: u64,
-) -> Result<(u64, Option<String>, RealtimeReport), String> {
+) -> (u64, Option<String>, RealtimeReport) {
     const NODE: &str = keys::PLANT;
     let h = setup.scenario.control_period;
     let period = Duration::from_secs_f64(h);
@@ -1009,10 +1006,12 @@ fn plant_realtime(
             };
             let sensors = plant.sensors();
             latencies.sent(k, Instant::now());
-            put(
+            if let Err(e) = put(
                 &out.sensors,
                 &Envelope::new(schema::SENSORS, robot, k, &sensors),
-            )?;
+            ) {
+                break 'run (k, Some(format!("cannot publish the sensors: {e}")));
+            }
             // Until the deadline, and past it (a plant that overran) whatever has arrived: a plant catching up
             // after a stall still holds the newest commands there are, not those of before the stall.
             loop {
@@ -1030,14 +1029,23 @@ fn plant_realtime(
                         if let Some(e) = decoder.decode::<Commands>(&key, schema::COMMANDS, &bytes)
                             && decoder.accept(&key, "servo law", e.data.check())
                         {
-                            latencies.received(e.seq, Instant::now());
-                            watchdog.received(e.seq, e.data);
+                            if watchdog.received(k, e.seq, e.data) {
+                                latencies.received(e.seq, Instant::now());
+                            } else {
+                                // No sensors of that period went out from this run: another run's commands
+                                // (a plant restarted from period 0, or another deployment under this robot id).
+                                decoder.count_dropped(
+                                    &key,
+                                    "future period",
+                                    &format!(" (period {} at {k})", e.seq),
+                                );
+                            }
                         }
                     }
-                    Ok(Input::Query(_)) => {}
+                    Ok(Input::Query(..)) => {}
                     Err(RecvTimeoutError::Timeout) => break,
                     Err(RecvTimeoutError::Disconnected) => {
-                        return Err(format!("{NODE}: the session closed"));
+                        break 'run (k, Some(format!("{NODE}: the session closed")));
                     }
                 }
             }
@@ -1053,7 +1061,9 @@ fn plant_realtime(
             }
             if let Some(event) = decision.event {
                 log(NODE, &format!("watchdog: {event:?}"));
-                put(&out.events, &Envelope::new(schema::EVENT, robot, k, event))?;
+                if let Err(e) = put(&out.events, &Envelope::new(schema::EVENT, robot, k, event)) {
+                    break 'run (k, Some(format!("cannot publish a watchdog event: {e}")));
+                }
             }
             let commands = match &decision.hold {
                 Some((seq, c)) => hold_newest(*seq, c, k, &sensors),
@@ -1068,15 +1078,17 @@ fn plant_realtime(
             if let Err(e) = plant.advance(h) {
                 break 'run (k, Some(e.to_string()));
             }
-            put(
+            if let Err(e) = put(
                 &out.state,
                 &Envelope::new(schema::PLANT_STATE, robot, k, plant.snapshot()),
-            )?;
+            ) {
+                break 'run (k, Some(format!("cannot publish the state: {e}")));
+            }
         }
         (steps, None)
     };
     latencies.report(&mut report);
-    Ok((done, stopped, report))
+    (done, stopped, report)
 }
 
 /// The vestibular node: `Sensors_k` in, `Attitude_k` out (`Controller::vestibular_stage`).
@@ -1099,14 +1111,6 @@ pub fn run_vestibular(setup: &NodeSetup) -> Result<(), String> {
     })
 }
 
-#[derive(Default)]
-struct CpgInputs {
-    sensors: Option<Sensors>,
-    attitude: Option<Attitude>,
-    /// The reflex's feedback of period k − 1.
-    feedback: Option<ReflexFeedback>,
-}
-
 /// The cpg node: `Sensors_k`, `Attitude_k` and the reflex's feedback of period k − 1 in, the cpg output of period
 /// k out (`Controller::cpg_stage`).
 pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
@@ -1120,36 +1124,23 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
     let stage = Stage::open(setup, keys::CPG, &inputs)?;
     let cpg_pub = stage.publisher(robot_keys.cpg(), Carries::Loop)?;
     let mut periods: Gather<CpgInputs> = Gather::new(setup.mode);
-    // Period 0 has no period before it: the reflex layer's initial state, as in process.
-    let initial = stage.controller.controller.reflex_feedback();
-    // In real time, the newest feedback there is (a restarted cpg, or one whose feedback is late, goes on).
-    let mut latest = initial;
-    let realtime = setup.mode == Mode::Realtime;
+    let mut feedback = CpgFeedback::new(stage.controller.controller.reflex_feedback(), setup.mode);
     stage.serve(|d, controller, key, bytes| {
         match inputs.iter().position(|t| t == key) {
             Some(0) => periods.fill(d, key, schema::SENSORS, bytes, |p| &mut p.sensors),
             Some(1) => periods.fill(d, key, schema::ATTITUDE, bytes, |p| &mut p.attitude),
             Some(2) => {
                 if let Some(e) = d.decode::<ReflexFeedback>(key, schema::FEEDBACK, bytes) {
-                    latest = e.data;
-                    if let Some(slot) = periods.slot(e.seq + 1) {
-                        slot.feedback = Some(e.data);
-                    }
+                    feedback.received(&mut periods, d, key, e.seq, e.data);
                 }
             }
             _ => {}
         }
-        while let Some((k, p)) = periods.take(|k, p| {
-            p.sensors.is_some()
-                && p.attitude.is_some()
-                && (k == 0 || realtime || p.feedback.is_some())
-        }) {
+        while let Some((k, p)) = periods.take(|k, p| feedback.complete(k, p)) {
             let (Some(sensors), Some(attitude)) = (p.sensors, p.attitude) else {
                 unreachable!("taken complete")
             };
-            let feedback = p
-                .feedback
-                .unwrap_or(if realtime { latest } else { initial });
+            let feedback = feedback.for_period(&p);
             let out = controller
                 .at(k)?
                 .cpg_stage(&sensors, &attitude, &feedback, h);
@@ -1160,13 +1151,6 @@ pub fn run_cpg(setup: &NodeSetup) -> Result<(), String> {
         }
         Ok(())
     })
-}
-
-#[derive(Default)]
-struct ReflexInputs {
-    sensors: Option<Sensors>,
-    attitude: Option<Attitude>,
-    cpg: Option<CpgOutput>,
 }
 
 /// The reflex node: `Sensors_k`, `Attitude_k` and the cpg output of period k in; the feedback for the cpg of
@@ -1191,9 +1175,7 @@ pub fn run_reflex(setup: &NodeSetup) -> Result<(), String> {
             Some(2) => periods.fill(d, key, schema::CPG, bytes, |p| &mut p.cpg),
             _ => {}
         }
-        while let Some((k, p)) =
-            periods.take(|_, p| p.sensors.is_some() && p.attitude.is_some() && p.cpg.is_some())
-        {
+        while let Some((k, p)) = periods.take(|_, p| p.complete()) {
             let (Some(sensors), Some(attitude), Some(cpg)) = (p.sensors, p.attitude, p.cpg) else {
                 unreachable!("taken complete")
             };
@@ -1252,15 +1234,6 @@ pub fn run_controller(setup: &NodeSetup) -> Result<(), String> {
     })
 }
 
-#[derive(Default)]
-struct Partial {
-    sensors: Option<Sensors>,
-    attitude: Option<Attitude>,
-    cpg: Option<CpgOutput>,
-    commands: Option<Commands>,
-    state: Option<PlantSnapshot>,
-}
-
 /// The recorder node: the same MCAP channels as `spinal run` (`spinal_runner::RunRecorder`). It keeps a plant of
 /// its own built from the scenario and restores the plant's published state into it, so the ground truth, the
 /// frames and the scene come from the very code `spinal run` uses.
@@ -1272,6 +1245,7 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
     let parameters = lp.controller.params().to_toml();
     let mut recorder =
         RunRecorder::create(out, &setup.scenario, &plant, &parameters).map_err(err)?;
+    finish_on_sigterm();
     let robot_keys = &setup.keys;
     let session = open(setup, NODE)?;
     let topics = [
@@ -1282,89 +1256,187 @@ pub fn run_recorder(setup: &NodeSetup, out: &Path) -> Result<(), String> {
         robot_keys.plant_state(),
         robot_keys.events(),
     ];
-    let (_subs, _tx, rx) = subscribe(&session, &topics)?;
+    let (_subs, tx, rx) = subscribe(&session, &topics)?;
+    // No queries come here: only the subscriptions keep the queue open, so a closed session reads as one.
+    drop(tx);
     let presence = announce(&session, setup, NODE)?;
     if setup.mode == Mode::Realtime {
         yield_to_the_loop(NODE, setup.recorder_nice);
     }
     let mut decoder = Decoder::new(NODE, &setup.keys.robot);
-    let mut periods: Gather<Partial> = Gather::new(setup.mode);
-    let mut end = None;
-    while end.is_none_or(|n| periods.next < n) {
-        let Input::Sample(key, bytes) = recv(&rx, setup, NODE, "messages")? else {
-            continue;
-        };
-        if key == topics[5] {
-            if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
-                && let RunEvent::End { periods, .. } = e.data
-            {
-                if setup.mode == Mode::Realtime {
-                    // Periods with a lost input never complete: what is complete has been written.
-                    break;
+    let mut periods: Gather<RecordInputs> = Gather::new(setup.mode);
+    // Every way out of the loop, errors too, goes through the trace's finish: a failed run is the one whose
+    // trace must be whole, summary included.
+    // Real time: period k's truth is the state after k − 1, filed whether or not k − 1 was recorded.
+    let mut snapshots = Snapshots::default();
+    // The period whose state the recorder's plant holds (`None`: the initial state).
+    let mut restored: Option<u64> = None;
+    let initial = plant.snapshot();
+    let mut written = 0u64;
+    let recorded = (|| -> Result<(), String> {
+        let mut end = None;
+        // Real time: after the end, the messages still on their way (commands past their deadline) for a while.
+        let mut drain_until: Option<Instant> = None;
+        while end.is_none_or(|n| periods.next() < n) {
+            let input = match drain_until {
+                None => recv_unless_terminated(&rx, setup, NODE)?,
+                Some(until) => {
+                    match rx.recv_timeout(until.saturating_duration_since(Instant::now())) {
+                        Ok(input) => input,
+                        Err(_) => break,
+                    }
                 }
-                end = Some(periods);
+            };
+            let Input::Sample(key, bytes) = input else {
+                continue;
+            };
+            if key == topics[5] {
+                if let Some(e) = decoder.decode::<RunEvent>(&key, schema::EVENT, &bytes)
+                    && let RunEvent::End { periods, .. } = e.data
+                {
+                    if setup.mode == Mode::Realtime {
+                        // Periods with a lost input never complete; the drain is bounded like the plant's
+                        // patience with late commands.
+                        drain_until = Some(Instant::now() + setup.watchdog.stale_after);
+                    }
+                    end = Some(periods);
+                }
+                continue;
             }
-            continue;
+            match topics.iter().position(|t| *t == key) {
+                Some(0) => periods.fill(&mut decoder, &key, schema::SENSORS, &bytes, |p| {
+                    &mut p.sensors
+                }),
+                Some(1) => periods.fill(&mut decoder, &key, schema::ATTITUDE, &bytes, |p| {
+                    &mut p.attitude
+                }),
+                Some(2) => periods.fill(&mut decoder, &key, schema::CPG, &bytes, |p| &mut p.cpg),
+                Some(3) => periods.fill(&mut decoder, &key, schema::COMMANDS, &bytes, |p| {
+                    &mut p.commands
+                }),
+                Some(4) => {
+                    if let Some(e) =
+                        decoder.decode::<PlantSnapshot>(&key, schema::PLANT_STATE, &bytes)
+                    {
+                        match periods.slot(&key, e.seq) {
+                            Ok(slot) => {
+                                slot.state = Some(e.data.clone());
+                                snapshots.file(e.seq, e.data);
+                            }
+                            // Too late for its own period, but still the truth of the next one.
+                            Err(Refused::Late) => snapshots.file(e.seq, e.data),
+                            Err(refused @ Refused::Ahead) => decoder.count_dropped(
+                                &key,
+                                refused.kind(),
+                                &format!(" (period {})", e.seq),
+                            ),
+                        }
+                    }
+                }
+                _ => {}
+            }
+            // Record every complete period, in order.
+            while let Some((k, p)) = periods.take(|k, p| p.complete() && snapshots.ready(k)) {
+                let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
+                    (p.sensors, p.attitude, p.cpg, p.commands, p.state)
+                else {
+                    unreachable!("taken complete")
+                };
+                // The plant at t_k: in lock-step it holds the state of k − 1 already (the period recorded last);
+                // in real time after a gap it is restored to it, or to the initial state for a new run's period 0.
+                if restored.is_some() && k.checked_sub(1) != restored {
+                    let before = snapshots.before(k).unwrap_or(&initial);
+                    plant.restore(before.clone()).map_err(err)?;
+                    if k == 0 {
+                        schedule = Schedule::new(&setup.scenario.events, h);
+                    }
+                }
+                // The ground truth at t_k is the plant's before the period, with the loads fixed at t_k (the restore
+                // after it brings the same); the frames are taken after it.
+                schedule.apply_to_plant(k, h, &mut plant)?;
+                let truth = plant.ground_truth();
+                plant.restore(state).map_err(err)?;
+                restored = Some(k);
+                let period = Period {
+                    sensors,
+                    attitude,
+                    cpg: cpg.cpg,
+                    commands,
+                    truth,
+                };
+                recorder.record(period, &plant).map_err(err)?;
+                written += 1;
+            }
         }
-        match topics.iter().position(|t| *t == key) {
-            Some(0) => periods.fill(&mut decoder, &key, schema::SENSORS, &bytes, |p| {
-                &mut p.sensors
-            }),
-            Some(1) => periods.fill(&mut decoder, &key, schema::ATTITUDE, &bytes, |p| {
-                &mut p.attitude
-            }),
-            Some(2) => periods.fill(&mut decoder, &key, schema::CPG, &bytes, |p| &mut p.cpg),
-            Some(3) => periods.fill(&mut decoder, &key, schema::COMMANDS, &bytes, |p| {
-                &mut p.commands
-            }),
-            Some(4) => periods.fill(&mut decoder, &key, schema::PLANT_STATE, &bytes, |p| {
-                &mut p.state
-            }),
-            _ => {}
-        }
-        // Record every complete period, in order.
-        while let Some((k, p)) = periods.take(|_, p| {
-            p.sensors.is_some()
-                && p.attitude.is_some()
-                && p.cpg.is_some()
-                && p.commands.is_some()
-                && p.state.is_some()
-        }) {
-            let (Some(sensors), Some(attitude), Some(cpg), Some(commands), Some(state)) =
-                (p.sensors, p.attitude, p.cpg, p.commands, p.state)
-            else {
-                unreachable!("taken complete")
-            };
-            // The ground truth at t_k is the plant's before the period, with the loads fixed at t_k (the restore
-            // after it brings the same); the frames are taken after it.
-            schedule.apply_to_plant(k, h, &mut plant)?;
-            let truth = plant.ground_truth();
-            plant.restore(state).map_err(err)?;
-            let period = Period {
-                sensors,
-                attitude,
-                cpg: cpg.cpg,
-                commands,
-                truth,
-            };
-            recorder.record(period, &plant).map_err(err)?;
-        }
-    }
-    recorder.finish().map_err(err)?;
+        Ok(())
+    })();
+    let finished = recorder
+        .finish()
+        .map_err(|e| format!("{NODE}: {}: cannot finish the trace: {e}", out.display()));
     log(
         NODE,
-        &format!("{} periods written to {}", periods.next, out.display()),
+        &format!("{written} periods written to {}", out.display()),
     );
     report_dropped(NODE, &decoder);
     drop(presence);
-    session.close().wait().map_err(err)?;
-    Ok(())
+    let closed = session.close().wait().map_err(err);
+    recorded.map_err(|e| with_drops(e, &decoder))?;
+    finished?;
+    closed
+}
+
+/// Set by SIGTERM in the recorder: `spinal launch`, stopping a failed deployment, asks it to finish its trace
+/// before it is killed.
+static TERMINATED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+#[cfg(unix)]
+extern "C" fn on_sigterm(_: libc::c_int) {
+    // Only an atomic store: all a signal handler may safely do here.
+    TERMINATED.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// From now on SIGTERM finishes the recorder's trace instead of killing the process mid-write.
+fn finish_on_sigterm() {
+    #[cfg(unix)]
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGTERM, on_sigterm as *const () as libc::sighandler_t);
+    }
+}
+
+/// The recorder's next message, as [`recv`], or an error once SIGTERM asked it to stop: waited for in slices so
+/// that the request is seen while the loop idles.
+fn recv_unless_terminated(
+    rx: &Receiver<Input>,
+    setup: &NodeSetup,
+    node: &str,
+) -> Result<Input, String> {
+    let slice = Duration::from_millis(100);
+    let start = Instant::now();
+    loop {
+        if TERMINATED.load(std::sync::atomic::Ordering::Relaxed) {
+            return Err(format!("{node}: stopped by SIGTERM"));
+        }
+        match rx.recv_timeout(slice) {
+            Ok(input) => return Ok(input),
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(format!("{node}: the session closed"));
+            }
+            Err(RecvTimeoutError::Timeout) if start.elapsed() >= setup.timeout => {
+                return Err(format!(
+                    "{node}: no messages for {:?}: a peer is gone",
+                    setup.timeout
+                ));
+            }
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+    }
 }
 
 /// Lowers the calling thread's priority to niceness `nice`: in real time the recorder's own work waits for the
 /// control loop's nodes. Only this thread: zenoh's receiving threads, started with the session, keep theirs, so the
-/// recorder still drains its links at once (a reader that lags would fill the plant's blocking transmit queue and
-/// stall the loop); its queue holds what it has not recorded yet.
+/// recorder still drains its links at once (a reader that lags would fill the plant's transmit queue, and the
+/// trace would lose the periods zenoh then drops); its queue holds what it has not recorded yet.
 #[cfg(unix)]
 fn yield_to_the_loop(node: &str, nice: i32) {
     if nice == 0 {
@@ -1418,6 +1490,128 @@ mod tests {
         );
     }
 
+    /// A session that reaches only itself: its queries meet its own queryables.
+    fn local_setup(robot: &str) -> NodeSetup {
+        NodeSetup {
+            keys: Keys::new(robot).unwrap(),
+            scenario: Scenario::default_scenario(),
+            zenoh: zenoh::Config::from_json5(
+                r#"{mode: "peer", listen: {endpoints: []}, connect: {endpoints: []},
+                    scouting: {multicast: {enabled: false}, gossip: {enabled: false}}}"#,
+            )
+            .unwrap(),
+            timeout: Duration::from_secs(5),
+            wait_for: Vec::new(),
+            combined: false,
+            mode: Mode::Lockstep,
+            recorder_nice: 0,
+            watchdog: WatchdogConfig {
+                stale_after: Duration::from_millis(100),
+                kp: 30.0,
+                kd: 0.25,
+            },
+        }
+    }
+
+    /// A set on a wildcard selector reaches every parameter queryable, but only the authority's `parameters`
+    /// sets: the read-only copies (vestibular's, and the reflex's own `parameters/reflex`) refuse it, the
+    /// authority sets it once, and every reply names the key that answered.
+    #[test]
+    fn a_wildcard_set_sets_only_through_the_parameters_key() {
+        let setup = local_setup("wild");
+        let session = zenoh::open(setup.zenoh.clone()).wait().unwrap();
+        let (tx, rx) = channel();
+        let nodes = [keys::VESTIBULAR, keys::REFLEX];
+        let params: Vec<Parameters> = nodes
+            .iter()
+            .map(|n| Parameters::declare(&session, &setup, n, &tx).unwrap())
+            .collect();
+        let mut controllers: Vec<Controller> = nodes
+            .iter()
+            .map(|_| {
+                ScheduledController::new(&setup.scenario)
+                    .unwrap()
+                    .controller
+            })
+            .collect();
+        let key = "reflex.spring_damper.fore.knee_c_gain";
+        let before = controllers[0].params().get(key).unwrap();
+        assert_ne!(before, serde_json::json!(20.0));
+        let replies = session
+            .get("spinal/wild/parameters/**")
+            .payload(format!("{key}=20"))
+            .timeout(Duration::from_secs(5))
+            .wait()
+            .unwrap();
+        // vestibular's parameters/vestibular; the reflex's parameters and parameters/reflex.
+        for _ in 0..3 {
+            let Input::Query(query, served) = rx.recv_timeout(Duration::from_secs(5)).unwrap()
+            else {
+                panic!("a sample on no subscription");
+            };
+            let i = nodes.iter().position(|n| served.ends_with(n)).unwrap_or(1);
+            params[i].answer(&query, &served, &mut controllers[i]);
+        }
+        drop(params);
+        let (mut ok, mut refused) = (Vec::new(), 0);
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
+                Ok(sample) => ok.push(sample.key_expr().as_str().to_string()),
+                Err(e) => {
+                    let text = String::from_utf8_lossy(&e.payload().to_bytes()).into_owned();
+                    assert!(text.contains("read-only"), "{text}");
+                    refused += 1;
+                }
+            }
+        }
+        assert_eq!(ok, ["spinal/wild/parameters"]);
+        assert_eq!(refused, 2);
+        assert_eq!(controllers[0].params().get(key).unwrap(), before);
+        assert_eq!(
+            controllers[1].params().get(key).unwrap(),
+            serde_json::json!(20.0)
+        );
+    }
+
+    /// With the queue's own sender dropped (the plant's and the recorder's, which serve no queries), a closed
+    /// session is `Disconnected` on the queue, not a timeout blamed on a peer.
+    #[test]
+    fn a_queue_without_queries_reports_its_closed_session() {
+        let setup = local_setup("closed");
+        let session = zenoh::open(setup.zenoh.clone()).wait().unwrap();
+        let (_subs, tx, rx) = subscribe(&session, &[setup.keys.commands()]).unwrap();
+        drop(tx);
+        session.close().wait().unwrap();
+        assert_eq!(
+            rx.recv_timeout(Duration::from_secs(5)).err(),
+            Some(RecvTimeoutError::Disconnected)
+        );
+    }
+
+    /// Real time drops the per-period messages on a congested link rather than stall the plant's clock; lock-step
+    /// and the events never drop.
+    #[test]
+    fn only_real_time_per_period_messages_are_dropped_on_congestion() {
+        for carries in [Carries::Loop, Carries::Record, Carries::Occasional] {
+            assert_eq!(
+                congestion(carries, Mode::Lockstep),
+                CongestionControl::Block
+            );
+        }
+        assert_eq!(
+            congestion(Carries::Loop, Mode::Realtime),
+            CongestionControl::Drop
+        );
+        assert_eq!(
+            congestion(Carries::Record, Mode::Realtime),
+            CongestionControl::Drop
+        );
+        assert_eq!(
+            congestion(Carries::Occasional, Mode::Realtime),
+            CongestionControl::Block
+        );
+    }
+
     /// A backlog of two periods' sensors and attitudes with an event and a parameter change between them: the
     /// newest sample of each input key is kept, every event and change too, in arrival order.
     #[test]
@@ -1441,7 +1635,7 @@ mod tests {
             .iter()
             .map(|i| match i {
                 Input::Sample(_, b) => String::from_utf8_lossy(b).into_owned(),
-                Input::Query(_) => "query".into(),
+                Input::Query(..) => "query".into(),
             })
             .collect();
         assert_eq!(left, ["e1", "c1", "s2", "e2", "a2", "c2"]);
