@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use common::{EXE, SensorProbe, ports, probe_session, short_scenario, temp_dir};
+use common::{EXE, Reaped, SensorProbe, ports, probe_session, scratch, short_scenario};
 use spinal_zenoh::cli::{Common, LaunchArgs, Mode, Role, deployment, node_args};
 use spinal_zenoh::envelope::{Envelope, RunEvent};
 use zenoh::Wait;
@@ -39,15 +39,17 @@ fn lockstep_deployment(robot: &str, scenario: PathBuf, out: PathBuf, port: u16) 
     }
 }
 
-fn start(args: &LaunchArgs, role: Role, dir: &Path) -> Child {
+fn start(args: &LaunchArgs, role: Role, dir: &Path) -> Reaped {
     let log = std::fs::File::create(dir.join(format!("{}.log", role.name()))).unwrap();
-    Command::new(EXE)
-        .args(node_args(args, role))
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .unwrap()
+    Reaped::new(
+        Command::new(EXE)
+            .args(node_args(args, role))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap(),
+    )
 }
 
 fn signal(child: &Child, signal: &str) {
@@ -65,7 +67,7 @@ fn signal(child: &Child, signal: &str) {
 /// the events instead of leaving the others to time out.
 #[test]
 fn a_stopped_recorder_finishes_its_trace_and_the_plant_ends_a_failed_run() {
-    let dir = temp_dir("robust");
+    let dir = scratch("robust");
     let port = ports(0);
     let robot = "robust";
     let out = dir.join("robust.mcap");
@@ -75,7 +77,7 @@ fn a_stopped_recorder_finishes_its_trace_and_the_plant_ends_a_failed_run() {
         out.clone(),
         port,
     );
-    let mut nodes: Vec<(Role, Child)> = deployment(true)
+    let mut nodes: Vec<(Role, Reaped)> = deployment(true)
         .iter()
         .map(|&r| (r, start(&args, r, &dir)))
         .collect();
@@ -133,13 +135,12 @@ fn a_stopped_recorder_finishes_its_trace_and_the_plant_ends_a_failed_run() {
     let log = std::fs::read_to_string(dir.join("plant.log")).unwrap();
     assert!(!status.success(), "{log}");
     assert!(log.contains("the run stopped early"), "{log}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A recorder started on an existing trace refuses it by name and leaves it as it was.
 #[test]
 fn a_restarted_recorder_keeps_the_trace_it_finds() {
-    let dir = temp_dir("keep");
+    let dir = scratch("keep");
     let out = dir.join("kept.mcap");
     std::fs::write(&out, b"an earlier trace").unwrap();
     let args = lockstep_deployment("keep", dir.join("none.toml"), out.clone(), ports(1));
@@ -152,5 +153,4 @@ fn a_restarted_recorder_keeps_the_trace_it_finds() {
     assert!(!output.status.success(), "{stderr}");
     assert!(stderr.contains("--force"), "{stderr}");
     assert_eq!(std::fs::read(&out).unwrap(), b"an earlier trace");
-    let _ = std::fs::remove_dir_all(&dir);
 }
