@@ -8,7 +8,8 @@ use std::path::Path;
 use std::process::Command;
 
 use common::{
-    EPHEMERAL_START, Reaped, SensorProbe, launch, ports, probe_session, scratch, short_scenario,
+    EPHEMERAL_START, SensorProbe, launch, launch_for_probe, ports, probe_session, scratch,
+    short_scenario,
 };
 use spinal_runner::{RunRecorder, Scenario, run};
 use spinal_trace::compare::{Tolerance, compare};
@@ -104,7 +105,6 @@ fn lockstep_equals_in_process(name: &str, slot: u16, config: &str, extra: &[&str
 
 #[test]
 fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
-    use std::process::Stdio;
     use zenoh::Wait;
 
     let dir = scratch("garbage");
@@ -114,14 +114,7 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
     in_process(&scenario, &reference);
     let port = ports(2);
     let robot = "garbage";
-    let launch = Reaped::new(
-        launch(robot, port, &scenario, &lockstep)
-            .args(["--wait-for", "probe"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let launch = launch_for_probe(launch(robot, port, &scenario, &lockstep));
 
     let session = probe_session(port, 5);
     let probe = SensorProbe::join(&session, robot);
@@ -225,7 +218,6 @@ fn garbage_on_every_subscribed_key_is_dropped_and_the_trace_stays_exact() {
 /// goes on being dropped (the test above), and so does another robot's.
 #[test]
 fn malformed_commands_of_the_awaited_period_end_the_run_at_once() {
-    use std::process::Stdio;
     use std::time::Duration;
     use zenoh::Wait;
 
@@ -233,14 +225,7 @@ fn malformed_commands_of_the_awaited_period_end_the_run_at_once() {
     let scenario = short_scenario(&dir, "short", 0.5);
     let port = ports(9);
     let robot = "badcommands";
-    let launch = Reaped::new(
-        launch(robot, port, &scenario, &dir.join("lockstep.mcap"))
-            .args(["--wait-for", "probe"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let launch = launch_for_probe(launch(robot, port, &scenario, &dir.join("lockstep.mcap")));
     let session = probe_session(port, 5);
     // The plant subscribes before it declares its token: once the token is seen, the plant gets what is put.
     let plant = session
@@ -336,21 +321,13 @@ fn get_json(
 
 #[test]
 fn parameters_are_read_and_set_at_run_time_by_dotted_key() {
-    use std::process::Stdio;
     use zenoh::Wait;
 
     let dir = scratch("parameters");
     let scenario = short_scenario(&dir, "short", 0.2);
     let port = ports(3);
     let robot = "params";
-    let launch = Reaped::new(
-        launch(robot, port, &scenario, &dir.join("launch.mcap"))
-            .args(["--wait-for", "probe"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    );
+    let launch = launch_for_probe(launch(robot, port, &scenario, &dir.join("launch.mcap")));
     let session = probe_session(port, 5);
     // The plant waits for the probe: the controller nodes are up and serving before step 0.
     wait_ready(&session, robot, &["vestibular", "cpg", "reflex"]);
@@ -555,7 +532,6 @@ fn secure_client_without_mtls(
 /// reads the parameters.
 #[test]
 fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
-    use std::process::Stdio;
     use zenoh::Wait;
 
     let dir = scratch("secure");
@@ -641,19 +617,15 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
         );
 
         let robot = "secure";
-        let launch = Reaped::new(
-            launch(robot, ports(7), &scenario, &lockstep)
-                .args(["--wait-for", "probe"])
-                .args(["--config", SECURE_CLIENT, "--router", &router_at])
+        let launch = {
+            let mut c = launch(robot, ports(7), &scenario, &lockstep);
+            c.args(["--config", SECURE_CLIENT, "--router", &router_at])
                 .arg("--credentials")
                 .arg(&credentials)
                 .arg("--tls")
-                .arg(&tls)
-                .stdout(Stdio::null())
-                .stderr(Stdio::piped())
-                .spawn()
-                .unwrap(),
-        );
+                .arg(&tls);
+            launch_for_probe(c)
+        };
         let session = secure_client(&router_at, "probe", &pw, (&tls, Some("probe"))).unwrap();
         // Before step 0 (the run waits for the probe's token), with the controller nodes serving their
         // parameters: the probe may not set one, neither by a query (stopped at the router: no reply at all) ...

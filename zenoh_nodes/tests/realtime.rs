@@ -6,7 +6,6 @@
 mod common;
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
@@ -14,10 +13,10 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
-use common::{EXE, Reaped, launch, ports, probe_session, scratch, short_scenario};
+use common::{Reaped, launch, node_by_node, ports, probe_session, scratch, short_scenario, start};
 use spinal_msgs::{Leg, LegJoint, Sensors};
 use spinal_runner::Scenario;
-use spinal_zenoh::cli::{Common, LaunchArgs, Mode, Role, deployment, node_args};
+use spinal_zenoh::cli::{Mode, Role, deployment};
 use spinal_zenoh::envelope::{Envelope, RunEvent};
 
 /// One real-time deployment at a time: two of them on a small machine lag each other's commands by several
@@ -26,53 +25,6 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn exclusive() -> std::sync::MutexGuard<'static, ()> {
     ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// The real-time deployment the watchdog tests start node by node, on the peer mesh from `port`: the plant waits
-/// for the test's `probe`, its watchdog takes over after `stale_after` s, into the launcher's default safe posture.
-fn realtime_deployment(
-    robot: &str,
-    scenario: PathBuf,
-    out: PathBuf,
-    port: u16,
-    combined: bool,
-    stale_after: f64,
-) -> LaunchArgs {
-    LaunchArgs {
-        common: Common {
-            robot: robot.into(),
-            config: None,
-            scenario: Some(scenario),
-            mode: Mode::Realtime,
-            timeout: 60.0,
-            wait_for: vec!["probe".into()],
-            combined,
-            stale_after,
-            safe_kp: 30.0,
-            safe_kd: 0.25,
-            recorder_nice: 10,
-            credentials: None,
-            tls: None,
-        },
-        out,
-        port,
-        router: None,
-        router_config: None,
-    }
-}
-
-/// One node as `spinal launch` would start it, its log in `dir/<node>.log`.
-fn start(args: &LaunchArgs, role: Role, dir: &Path, run: usize) -> Reaped {
-    let log = std::fs::File::create(dir.join(format!("{}-{run}.log", role.name()))).unwrap();
-    Reaped::new(
-        Command::new(EXE)
-            .args(node_args(args, role))
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .unwrap(),
-    )
 }
 
 /// Drops what `events` has queued so far: what comes next happened after this call (a stall earlier in the run
@@ -252,13 +204,12 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
     let port = ports(1);
     let robot = "rt";
     let out = dir.join("realtime.mcap");
-    let args = realtime_deployment(
+    let args = node_by_node(
         robot,
         short_scenario(&dir, "realtime", 12.0),
         out.clone(),
         port,
-        false,
-        0.1,
+        Mode::Realtime,
     );
     let stand = Scenario::load(args.common.scenario.as_ref().unwrap())
         .unwrap()
@@ -442,14 +393,15 @@ fn stale_commands_give_safe_posture_and_fresh_ones_resume() {
     let port = ports(2);
     let robot = "stale";
     let stale_after = 0.05;
-    let args = realtime_deployment(
+    let mut args = node_by_node(
         robot,
         short_scenario(&dir, "stale", 6.0),
         dir.join("stale.mcap"),
         port,
-        true,
-        stale_after,
+        Mode::Realtime,
     );
+    args.common.combined = true;
+    args.common.stale_after = stale_after;
     let mut nodes: Vec<(Role, Reaped)> = deployment(true)
         .iter()
         .map(|&r| (r, start(&args, r, &dir, 0)))

@@ -5,51 +5,24 @@
 #[allow(dead_code)]
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use common::{EXE, Reaped, SensorProbe, ports, probe_session, scratch, short_scenario};
-use spinal_zenoh::cli::{Common, LaunchArgs, Mode, Role, deployment, node_args};
+use common::{
+    EXE, SensorProbe, node_by_node, ports, probe_session, scratch, short_scenario, start,
+};
+use spinal_zenoh::cli::{LaunchArgs, Mode, Role, deployment, node_args};
 use spinal_zenoh::envelope::{Envelope, RunEvent};
 use zenoh::Wait;
 
+/// The combined deployment in lock-step, its plant patient with a gone peer for 3 s only (the test waits that
+/// long for the end).
 fn lockstep_deployment(robot: &str, scenario: PathBuf, out: PathBuf, port: u16) -> LaunchArgs {
-    LaunchArgs {
-        common: Common {
-            robot: robot.into(),
-            config: None,
-            scenario: Some(scenario),
-            mode: Mode::Lockstep,
-            // The plant's patience with a peer that is gone: the test waits this long for the end.
-            timeout: 3.0,
-            wait_for: vec!["probe".into()],
-            combined: true,
-            stale_after: 0.1,
-            safe_kp: 30.0,
-            safe_kd: 0.25,
-            recorder_nice: 10,
-            credentials: None,
-            tls: None,
-        },
-        out,
-        port,
-        router: None,
-        router_config: None,
-    }
-}
-
-fn start(args: &LaunchArgs, role: Role, dir: &Path) -> Reaped {
-    let log = std::fs::File::create(dir.join(format!("{}.log", role.name()))).unwrap();
-    Reaped::new(
-        Command::new(EXE)
-            .args(node_args(args, role))
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .unwrap(),
-    )
+    let mut args = node_by_node(robot, scenario, out, port, Mode::Lockstep);
+    args.common.combined = true;
+    args.common.timeout = 3.0;
+    args
 }
 
 fn signal(child: &Child, signal: &str) {
@@ -77,9 +50,9 @@ fn a_stopped_recorder_finishes_its_trace_and_the_plant_ends_a_failed_run() {
         out.clone(),
         port,
     );
-    let mut nodes: Vec<(Role, Reaped)> = deployment(true)
+    let mut nodes: Vec<_> = deployment(true)
         .iter()
-        .map(|&r| (r, start(&args, r, &dir)))
+        .map(|&r| (r, start(&args, r, &dir, 0)))
         .collect();
     let session = probe_session(port, 3);
     let (tx, events) = std::sync::mpsc::channel();
@@ -99,7 +72,7 @@ fn a_stopped_recorder_finishes_its_trace_and_the_plant_ends_a_failed_run() {
     let recorder = at(Role::Recorder);
     signal(&nodes[recorder].1, "-TERM");
     let status = nodes[recorder].1.wait().unwrap();
-    let log = std::fs::read_to_string(dir.join("recorder.log")).unwrap();
+    let log = std::fs::read_to_string(dir.join("recorder-0.log")).unwrap();
     assert!(!status.success(), "{log}");
     assert!(log.contains("stopped by SIGTERM"), "{log}");
     let (trace, truncated) = spinal_trace::read_trace(&out).unwrap();
@@ -132,7 +105,7 @@ fn a_stopped_recorder_finishes_its_trace_and_the_plant_ends_a_failed_run() {
     assert!(reason.contains("no commands"), "{reason}");
     let plant = at(Role::Plant);
     let status = nodes[plant].1.wait().unwrap();
-    let log = std::fs::read_to_string(dir.join("plant.log")).unwrap();
+    let log = std::fs::read_to_string(dir.join("plant-0.log")).unwrap();
     assert!(!status.success(), "{log}");
     assert!(log.contains("the run stopped early"), "{log}");
 }

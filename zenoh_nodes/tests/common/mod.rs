@@ -3,8 +3,10 @@
 //! session on its peer mesh.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
+
+use spinal_zenoh::cli::{Common, LaunchArgs, Mode, Role, node_args};
 
 pub const EXE: &str = env!("CARGO_BIN_EXE_spinal-zenoh-node");
 
@@ -114,6 +116,55 @@ pub fn ports(slot: u16) -> u16 {
 /// Linux's default `net.ipv4.ip_local_port_range` begins here.
 pub const EPHEMERAL_START: u16 = 32768;
 
+/// A deployment the test starts node by node with [`start`], as `spinal launch` would, on the peer mesh from
+/// `port`: the plant waits for the test's `probe`; the split controller, a 60 s timeout and the watchdog after
+/// 0.1 s into the launcher's default safe posture, unless the caller changes them.
+#[allow(dead_code)]
+pub fn node_by_node(
+    robot: &str,
+    scenario: PathBuf,
+    out: PathBuf,
+    port: u16,
+    mode: Mode,
+) -> LaunchArgs {
+    LaunchArgs {
+        common: Common {
+            robot: robot.into(),
+            config: None,
+            scenario: Some(scenario),
+            mode,
+            timeout: 60.0,
+            wait_for: vec!["probe".into()],
+            combined: false,
+            stale_after: 0.1,
+            safe_kp: 30.0,
+            safe_kd: 0.25,
+            recorder_nice: 10,
+            credentials: None,
+            tls: None,
+        },
+        out,
+        port,
+        router: None,
+        router_config: None,
+    }
+}
+
+/// One node of `args` as `spinal launch` would start it (its `run`-th start), its log in `dir/<node>-<run>.log`.
+#[allow(dead_code)]
+pub fn start(args: &LaunchArgs, role: Role, dir: &Path, run: usize) -> Reaped {
+    let log = std::fs::File::create(dir.join(format!("{}-{run}.log", role.name()))).unwrap();
+    Reaped::new(
+        Command::new(EXE)
+            .args(node_args(args, role))
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap(),
+    )
+}
+
 /// The default scenario cut to `duration` seconds, written to `dir/<name>.toml`; everything else as embedded.
 pub fn short_scenario(dir: &Path, name: &str, duration: f64) -> PathBuf {
     let text = spinal_runner::DEFAULT_SCENARIO.replacen(
@@ -142,6 +193,19 @@ pub fn launch(robot: &str, port: u16, scenario: &Path, out: &Path) -> Command {
         .arg("--out")
         .arg(out);
     c
+}
+
+/// `launch` started for a test that joins it as the `probe` the plant waits for, its log piped to the test.
+#[allow(dead_code)]
+pub fn launch_for_probe(mut launch: Command) -> Reaped {
+    Reaped::new(
+        launch
+            .args(["--wait-for", "probe"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    )
 }
 
 /// A peer session of the test's own on the deployment at `port`: it connects to every one of its `nodes` (peers do
