@@ -565,19 +565,8 @@ fn secured_router_authenticates_nodes_and_only_reflex_may_put_commands() {
     };
 
     let tls = dir.join("tls");
-    make_certificates(
-        &tls,
-        &[
-            "router",
-            "plant",
-            "vestibular",
-            "cpg",
-            "reflex",
-            "recorder",
-            "probe",
-            "operator",
-        ],
-    );
+    // A certificate for the router and for every user.
+    make_certificates(&tls, &[&["router"][..], &users].concat());
     let rogue = dir.join("rogue");
     make_certificates(&rogue, &["probe"]);
     std::fs::copy(tls.join("ca.pem"), rogue.join("trusted-ca.pem")).unwrap();
