@@ -281,12 +281,17 @@ fn spans_outside<T>(msgs: &[(u64, T)], kept: &std::ops::Range<usize>) -> Vec<(f6
 pub const GAP_FACTOR: f64 = 3.0;
 
 /// The holes of a topic (sorted by time): the open spans between consecutive stamps spaced more than
-/// [`GAP_FACTOR`] times the median spacing. A topic of fewer than three messages has no rate to judge by.
+/// [`GAP_FACTOR`] times the median spacing (of distinct stamps: several messages may share one). A topic of fewer
+/// than three distinct stamps has no rate to judge by.
 fn holes<T>(msgs: &[(u64, T)]) -> Vec<(u64, u64)> {
-    if msgs.len() < 3 {
+    let mut spacing: Vec<u64> = msgs
+        .windows(2)
+        .map(|w| w[1].0 - w[0].0)
+        .filter(|&d| d > 0)
+        .collect();
+    if spacing.len() < 2 {
         return Vec::new();
     }
-    let mut spacing: Vec<u64> = msgs.windows(2).map(|w| w[1].0 - w[0].0).collect();
     spacing.sort_unstable();
     let limit = GAP_FACTOR * spacing[spacing.len() / 2] as f64;
     msgs.windows(2)
@@ -685,6 +690,11 @@ mod tests {
         // The other way round, the first trace's hole holds the second's messages.
         let r = compare(&holed, &full, EXACT, None);
         assert!(!r.complete && r.topics[0].second_not_compared == vec![(0.004, 0.006)]);
+        // Messages sharing a stamp are one sample time, not a rate of zero: no hole anywhere.
+        let mut twice = ms(0..=10);
+        twice.extend(ms(0..=10));
+        twice.sort_by_key(|(t, _)| *t);
+        assert!(holes(&trace("/s", &twice).topics["/s"]).is_empty());
         // A slower but regular rate is no hole: every 2 ms against every 1 ms compares whole.
         let half = trace("/s", &ms(0..=10).into_iter().step_by(2).collect::<Vec<_>>());
         assert!(compare(&half, &trace("/s", &ms(0..=10)), EXACT, None).pass);
