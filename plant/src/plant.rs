@@ -324,7 +324,8 @@ impl Plant {
     }
 
     /// Holds the controller's commands: leg joint torques, mapped to the robot's joints and limited to each motor's
-    /// effort. Passive joints ignore theirs.
+    /// effort. Passive joints ignore theirs. Refused whole if any torque is not finite: the commands held before
+    /// stay as they were.
     pub fn hold_commands(&mut self, commands: &Commands) -> Result<(), KeyError> {
         for leg in Leg::ALL {
             for slot in LegJoint::ALL {
@@ -335,8 +336,12 @@ impl Plant {
                         reason: format!("torque is {torque}"),
                     });
                 }
+            }
+        }
+        for leg in Leg::ALL {
+            for slot in LegJoint::ALL {
                 if let Some(j) = self.robot.leg_joint(leg, slot) {
-                    self.now.command[j] = torque;
+                    self.now.command[j] = commands.leg(leg).torque(slot);
                 }
             }
         }

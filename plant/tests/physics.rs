@@ -922,3 +922,31 @@ fn plant_settings_out_of_range_are_refused_naming_their_key() {
     );
     PlantConfig::default().check().unwrap();
 }
+
+/// A command with one torque that is not finite is refused whole, naming the joint: the commands held before stay
+/// as they were (none of the refused command's finite torques is held, clamped or not).
+#[test]
+fn a_refused_command_leaves_the_held_ones_unchanged() {
+    use spinal_msgs::{Commands, Leg, LegJoint};
+    let mut plant = Plant::new(
+        propped_tekken2(),
+        Terrain::default(),
+        PlantConfig::default(),
+    )
+    .unwrap();
+    let mut held = Commands::default();
+    held.legs[Leg::LF.index()].set_torque(LegJoint::HipPitch, -0.5);
+    plant.hold_commands(&held).unwrap();
+    let before = plant.snapshot();
+    let mut bad = Commands::default();
+    bad.legs[Leg::LF.index()].set_torque(LegJoint::HipPitch, 1e6);
+    bad.legs[Leg::LF.index()].set_torque(LegJoint::Ankle, 5.0);
+    bad.legs[Leg::RH.index()].set_torque(LegJoint::Knee, f64::NAN);
+    let e = plant.hold_commands(&bad).unwrap_err();
+    assert_eq!(e.key, "commands.rh.knee", "{e}");
+    assert_eq!(
+        plant.snapshot(),
+        before,
+        "the refused command changed what the plant holds"
+    );
+}
