@@ -43,9 +43,9 @@ pub struct Joint {
     pub actuated: bool,
 }
 
-/// Rate, rad/s (m/s), below which a joint's Coulomb friction fades linearly to zero: a hundredth of the walking
-/// robots' joint rates (≈ 1 rad/s), so the friction is nearly the dry one, and its slope friction / rate (16 N m s/rad
-/// for 0.16 N m) stays an easy damper for the implicit step.
+/// Rate, rad/s (m/s), the scale of the tanh by which a joint's Coulomb friction fades to zero at rest: a
+/// hundredth of the walking robots' joint rates (≈ 1 rad/s), so the friction is nearly the dry one, and its slope
+/// friction / rate (16 N m s/rad for 0.16 N m) stays an easy damper for the implicit step.
 pub const FRICTION_SMOOTHING_RATE: f64 = 0.01;
 
 impl Joint {
