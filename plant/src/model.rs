@@ -245,11 +245,11 @@ fn parse_number(
             .trim()
             .parse::<f64>()
             .ok()
-            .filter(|v| !v.is_nan())
+            .filter(|v| v.is_finite())
             .ok_or_else(|| {
                 bad(
                     source,
-                    format!("{whose}: attribute {attr}='{t}' is not a number"),
+                    format!("{whose}: attribute {attr}='{t}' is not a finite number"),
                 )
             }),
     }

@@ -220,10 +220,34 @@ impl Robot {
             what,
         };
         let mut model = Model::from_urdf(urdf, urdf_source, base.unwrap_or(extras.base))?;
+        // A second entry for a joint or contact would silently replace the first (a `[[joint]]` written for its
+        // armature alone would make a passive spring a motor).
+        let mut seen = std::collections::BTreeSet::new();
+        for name in extras
+            .joints
+            .iter()
+            .map(|j| format!("joint.{}", j.name))
+            .chain(
+                extras
+                    .contacts
+                    .iter()
+                    .map(|c| format!("contact.{}", c.name)),
+            )
+        {
+            if !seen.insert(name.clone()) {
+                return Err(bad(format!("{name}: given twice")));
+            }
+        }
         for extra in &extras.joints {
             let j = model
                 .joint_index(&extra.name)
                 .ok_or_else(|| bad(format!("joint.{}: no such joint in the URDF", extra.name)))?;
+            if !extra.rest.is_finite() {
+                return Err(bad(format!(
+                    "joint.{}.rest: must be finite, got {}",
+                    extra.name, extra.rest
+                )));
+            }
             if !(extra.stiffness >= 0.0 && extra.stiffness.is_finite()) {
                 return Err(bad(format!(
                     "joint.{}.stiffness: must be finite and ≥ 0, got {}",
@@ -255,6 +279,12 @@ impl Robot {
                 return Err(bad(format!(
                     "contact.{}.radius: must be > 0, got {}",
                     c.name, c.radius
+                )));
+            }
+            if !c.position.iter().all(|x| x.is_finite()) {
+                return Err(bad(format!(
+                    "contact.{}.position: must be finite, got {:?}",
+                    c.name, c.position
                 )));
             }
             let leg = Leg::ALL
@@ -316,16 +346,16 @@ impl Robot {
                 }
             }
         }
-        if !(extras.standing_height > 0.0) {
+        if !(extras.standing_height > 0.0 && extras.standing_height.is_finite()) {
             return Err(bad(format!(
-                "standing_height: must be > 0, got {}",
+                "standing_height: must be finite and > 0, got {}",
                 extras.standing_height
             )));
         }
         if let Some(w) = extras.wsm_width
-            && !(w > 0.0)
+            && !(w > 0.0 && w.is_finite())
         {
-            return Err(bad(format!("wsm_width: must be > 0, got {w}")));
+            return Err(bad(format!("wsm_width: must be finite and > 0, got {w}")));
         }
         if let Some(what) = massless_motion(&model, &standing_pose) {
             return Err(DescriptionError::Invalid {

@@ -95,7 +95,7 @@ mod tests {
         let e = build_terrain(&s.terrain, "b.toml").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "b.toml: terrain.feature[0].length: must be > 0, got 0"
+            "b.toml: terrain.feature[0].length: must be finite and > 0, got 0"
         );
         // The terrain's own tables are named from the scenario's top too.
         let mut s = s;

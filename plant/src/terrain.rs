@@ -145,6 +145,10 @@ struct Buckets {
     items: Vec<Vec<u32>>,
 }
 
+/// At most this many grid cells, and pebbles, in one pebble field: a few hundred MB at most.
+const MAX_GRID_CELLS: f64 = 1e7;
+const MAX_PEBBLES: f64 = 1e6;
+
 impl Buckets {
     fn new(x: [f64; 2], y: [f64; 2], cell: f64, extent: f64) -> Buckets {
         let nx = (((x[1] - x[0]) / cell).ceil() as usize).max(1);
@@ -304,21 +308,23 @@ impl Feature {
                     ));
                 }
                 if let Some(e) = end
-                    && !(*e > *start)
+                    && !(*e > *start && e.is_finite())
                 {
                     return Err(KeyError::new(
                         key("end"),
-                        format!("must be after start ({start}), got {e}"),
+                        format!(
+                            "must be finite and after start ({start}), got {e} (no end: leave it out)"
+                        ),
                     ));
                 }
             }
             Feature::Bump { at, height, length } => {
                 finite("at", *at)?;
                 finite("height", *height)?;
-                if !(*length > 0.0) {
+                if !(*length > 0.0 && length.is_finite()) {
                     return Err(KeyError::new(
                         key("length"),
-                        format!("must be > 0, got {length}"),
+                        format!("must be finite and > 0, got {length}"),
                     ));
                 }
             }
@@ -354,6 +360,27 @@ impl Feature {
                         format!("must be in [0, 10000] per m², got {density}"),
                     ));
                 }
+                // The pebbles are found through a grid of max_size cells, and each is kept: both must fit in memory
+                // (a tiny max_size over a large region asked for hundreds of GB and aborted the process).
+                let area = (x[1] - x[0]) * (y[1] - y[0]);
+                if area / (max_size * max_size) > MAX_GRID_CELLS {
+                    return Err(KeyError::new(
+                        key("max_size"),
+                        format!(
+                            "over {area} m² the pebble grid of {max_size} m cells has more than {MAX_GRID_CELLS:e} \
+                             cells: max_size must be at least {:.4} m here",
+                            (area / MAX_GRID_CELLS).sqrt()
+                        ),
+                    ));
+                }
+                if density * area > MAX_PEBBLES {
+                    return Err(KeyError::new(
+                        key("density"),
+                        format!(
+                            "{density} per m² over {area} m² is more than {MAX_PEBBLES:e} pebbles"
+                        ),
+                    ));
+                }
             }
             Feature::Hc {
                 x,
@@ -363,11 +390,24 @@ impl Feature {
                 ..
             } => {
                 region(*x, *y)?;
-                if !(*cell >= 0.02) {
+                if !(*cell >= 0.02 && cell.is_finite()) {
                     return Err(KeyError::new(
                         key("cell"),
-                        format!("must be ≥ 0.02 m, got {cell}"),
+                        format!("must be finite and ≥ 0.02 m, got {cell}"),
                     ));
+                }
+                // The tiles fill the region exactly: a region that is no whole number of cells would be covered
+                // past its stated end, where `feature_at` no longer names the HC terrain.
+                for (axis, [lo, hi]) in [("x", *x), ("y", *y)] {
+                    let n = (hi - lo) / cell;
+                    if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
+                        return Err(KeyError::new(
+                            key(axis),
+                            format!(
+                                "{lo}..{hi} is {n} cells of {cell} m: it must be a whole number"
+                            ),
+                        ));
+                    }
                 }
                 if !(*max_height >= 0.0 && *max_height < 1.0) {
                     return Err(KeyError::new(
@@ -1325,6 +1365,58 @@ mod tests {
         let mut spec = TerrainSpec::default();
         spec.material.stiffness = f64::NAN;
         assert_eq!(Terrain::new(spec).unwrap_err().key, "material.stiffness");
+        // Infinite sizes, which would have made NaN tiles or an endless bump without a word.
+        let bump = Feature::Bump {
+            at: 0.0,
+            height: 0.01,
+            length: f64::INFINITY,
+        };
+        assert_eq!(refused(vec![bump]).key, "terrain.feature[0].length");
+        let slope = Feature::Slope {
+            start: 1.0,
+            end: Some(f64::INFINITY),
+            pitch_deg: 5.0,
+        };
+        assert_eq!(refused(vec![slope]).key, "terrain.feature[0].end");
+        let hc = |x: [f64; 2], cell: f64| Feature::Hc {
+            x,
+            y: [0.0, 1.0],
+            cell,
+            max_height: 0.01,
+            seed: 1,
+        };
+        assert_eq!(
+            refused(vec![hc([0.0, 1.0], f64::INFINITY)]).key,
+            "terrain.feature[0].cell"
+        );
+        let e = refused(vec![hc([0.0, 1.05], 0.1)]);
+        assert!(
+            e.key == "terrain.feature[0].x" && e.reason.contains("whole number"),
+            "{e}"
+        );
+        // Pebbles whose grid or count would not fit in memory are refused before anything is allocated.
+        let pebbles = |max_size: f64, density: f64| Feature::Pebbles {
+            x: [0.0, 20.0],
+            y: [0.0, 20.0],
+            density,
+            min_size: max_size / 2.0,
+            max_size,
+            seed: 1,
+        };
+        let e = refused(vec![pebbles(1e-4, 1.0)]);
+        assert!(
+            e.key == "terrain.feature[0].max_size" && e.reason.contains("at least 0.0063 m"),
+            "{e}"
+        );
+        assert_eq!(
+            refused(vec![pebbles(0.03, 1e4)]).key,
+            "terrain.feature[0].density"
+        );
+        Terrain::new(TerrainSpec {
+            features: vec![pebbles(0.03, 5.0)],
+            ..Default::default()
+        })
+        .unwrap();
     }
 
     fn refused(features: Vec<Feature>) -> KeyError {

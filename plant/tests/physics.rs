@@ -670,6 +670,51 @@ fn a_joint_that_moves_no_mass_is_refused_by_name() {
         .expect("a rotor inertia moves");
 }
 
+/// Numbers a description cannot mean (an infinite damping, a NaN rest angle or contact position, an infinite
+/// standing height) and a joint given twice are refused naming the key, before any step turns them into NaN.
+#[test]
+fn a_description_with_a_number_it_cannot_mean_is_refused_by_key() {
+    let urdf = |damping: &str| {
+        format!(
+            r#"<robot name="wheel"><link name="hub"><inertial><mass value="1.0"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="rim"><inertial><mass value="0.1"/>
+  <inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="spin" type="continuous"><parent link="hub"/><child link="rim"/><axis xyz="0 0 1"/>
+  <limit effort="10" velocity="100"/><dynamics damping="{damping}"/></joint></robot>"#
+        )
+    };
+    let extras = |height: &str, more: &str| {
+        format!(
+            "name = \"wheel\"\nurdf = \"wheel.urdf\"\nbase = \"floating\"\nstanding_height = {height}\n[imu]\n\
+             link = \"hub\"\n{more}"
+        )
+    };
+    let refused = |urdf: &str, extras: &str| {
+        Robot::from_description(urdf, "w.urdf", extras, "w.toml", None)
+            .expect_err("refused")
+            .to_string()
+    };
+    assert!(
+        Robot::from_description(&urdf("0.1"), "w.urdf", &extras("1.0", ""), "w.toml", None).is_ok()
+    );
+    let e = refused(&urdf("inf"), &extras("1.0", ""));
+    assert!(e.contains("damping='inf' is not a finite number"), "{e}");
+    let e = refused(&urdf("0.1"), &extras("inf", ""));
+    assert!(e.contains("standing_height: must be finite"), "{e}");
+    let e = refused(
+        &urdf("0.1"),
+        &extras("1.0", "[[joint]]\nname = \"spin\"\nrest = nan\n"),
+    );
+    assert!(e.contains("joint.spin.rest: must be finite"), "{e}");
+    let twice = "[[joint]]\nname = \"spin\"\nstiffness = 2.0\n[[joint]]\nname = \"spin\"\narmature = 1e-4\n";
+    let e = refused(&urdf("0.1"), &extras("1.0", twice));
+    assert!(e.contains("joint.spin: given twice"), "{e}");
+    let contact = "[[contact]]\nname = \"tyre\"\nlink = \"rim\"\nposition = [0.0, nan, 0.0]\nradius = 0.01\nrole = \"body\"\n";
+    let e = refused(&urdf("0.1"), &extras("1.0", contact));
+    assert!(e.contains("contact.tyre.position: must be finite"), "{e}");
+}
+
 fn wheel_rate_after(friction: f64, torque: f64, seconds: f64) -> f64 {
     let mut plant = wheel(friction);
     plant.hold_joint_forces(&[torque]).unwrap();
