@@ -443,19 +443,22 @@ impl Plant {
         let h = duration / n as f64;
         let start = self.now.time;
         for k in 0..n {
-            if let Err(d) = self.substep(h) {
+            // Time from the count, not a running sum, so long runs stay on the grid.
+            let end = start + duration * (k + 1) as f64 / n as f64;
+            if let Err(d) = self.substep(h, end) {
                 self.diverged = Some(d.clone());
                 return Err(d.into());
             }
-            // Time from the count, not a running sum, so long runs stay on the grid.
-            self.now.time = start + duration * (k + 1) as f64 / n as f64;
         }
         Ok(())
     }
 
     /// One internal step: the plant pipeline, a stage per call. RK4 runs the same stages (contacts with the anchors
     /// held, actuation, acceleration) at each of its four trial states, then the step ends as the others do.
-    fn substep(&mut self, h: f64) -> Result<(), Divergence> {
+    ///
+    /// The state integrated is the one at `end`, and so is its time from then on: a divergence found in it is
+    /// stamped with the time of the state it names (one found before, in the dynamics, with the start's).
+    fn substep(&mut self, h: f64, end: f64) -> Result<(), Divergence> {
         match self.config.integrator {
             Integrator::ImplicitDamping => {
                 self.actuate();
@@ -470,6 +473,7 @@ impl Plant {
             }
             Integrator::Rk4 => self.integrate_rk4(h)?,
         }
+        self.now.time = end;
         self.sense_contacts();
         self.check_divergence()
     }

@@ -258,7 +258,7 @@ fn a_diverging_run_names_time_body_and_quantity() {
         internal_step: 5e-3,
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(block(), Terrain::new(spec).unwrap(), config).unwrap();
+    let mut plant = Plant::new(block(), Terrain::new(spec).unwrap(), config.clone()).unwrap();
     let mut s = plant.state().clone();
     s.position.z += 0.002;
     plant.set_state(s).unwrap();
@@ -269,6 +269,17 @@ fn a_diverging_run_names_time_body_and_quantity() {
         panic!("{err}")
     };
     assert!(d.time > 0.0 && d.time <= 1.0);
+    // Stamped with the time of the state it names, the state the plant keeps to be inspected.
+    assert_eq!(d.time, plant.time(), "{d}");
+    // A state that diverges in the first step is the one at the end of that step, not the (sound) one at 0.
+    let mut plant = Plant::new(block(), Terrain::default(), config).unwrap();
+    let mut s = plant.state().clone();
+    s.position.z -= 0.05;
+    plant.set_state(s).unwrap();
+    let Err(PlantError::Diverged(d)) = plant.advance(5e-3) else {
+        panic!("a block 5 cm into the ground is past the contact model's 2 cm")
+    };
+    assert_eq!((d.quantity.as_str(), d.time), ("penetration", 5e-3), "{d}");
     assert!(!d.body.is_empty() && !d.quantity.is_empty(), "{d}");
     let text = d.to_string();
     assert!(text.contains("diverged at t ="), "{text}");
