@@ -17,7 +17,7 @@ pub enum Integrator {
     /// step; energy error O(h), bounded for conservative motion. Kept to show what the implicit dampers fix: a
     /// damper whose h·c/m exceeds 2 makes it diverge.
     SemiImplicitEuler,
-    /// Classical fourth order: four evaluations per step, for accuracy checks (anchors held over the step).
+    /// Classical fourth order: four evaluations per step, for accuracy checks (the contact slips moved on to each trial state).
     Rk4,
 }
 

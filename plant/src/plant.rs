@@ -27,6 +27,7 @@ use crate::model::Base;
 use crate::robot::Robot;
 use crate::spatial::{Force, Motion, RigidInertia};
 use crate::terrain::{Entry, Terrain, surface_normal};
+use contacts::Slip;
 use spinal_msgs::{Commands, Leg, LegJoint};
 
 /// Everything that evolves: what a save/restore must carry to resume bit-identically.
@@ -34,11 +35,14 @@ use spinal_msgs::{Commands, Leg, LegJoint};
 pub struct PlantSnapshot {
     pub time: f64,
     pub state: State,
-    /// Stick point of each contact sphere, world, as it was when the current contact forces were computed (so a
-    /// restore recomputes those same forces and moves the anchors on exactly as the unbroken run did).
-    pub anchors: Vec<Option<Vector3<f64>>>,
+    /// Elastic slip of each touching contact sphere's tangential spring, world, as the current contact forces were
+    /// computed from it (so a restore recomputes those same forces and moves the slips on exactly as the unbroken
+    /// run did). Empty in a snapshot saved before it existed (which kept stick points, `anchors`, instead): restored
+    /// as unstretched springs.
+    #[serde(default)]
+    pub slips: Vec<Option<Vector3<f64>>>,
     /// The box face each contact sphere's centre entered by (or faces while outside), kept and handed over like the
-    /// anchors (`Terrain::touch_from`). Empty in a snapshot saved before it existed: restored as no faces, so a
+    /// slips (`Terrain::touch_from`). Empty in a snapshot saved before it existed: restored as no faces, so a
     /// centre already inside a box leaves through the nearest face, as it did then.
     #[serde(default)]
     pub entries: Vec<Option<Entry>>,
@@ -118,8 +122,9 @@ pub struct Plant {
     contacts: Vec<ContactForce>,
     external: Vec<Force>,
     tau: Vec<f64>,
-    /// The anchors after the latest contact evaluation: the input of the next one.
-    anchors: Vec<Option<Vector3<f64>>>,
+    /// The elastic slips kept by the latest contact evaluation (within the cone): what the next internal step
+    /// moves on. `now.slips` holds that evaluation's inputs.
+    slips: Vec<Option<Vector3<f64>>>,
     /// The entry faces after the latest contact evaluation, likewise.
     entries: Vec<Option<Entry>>,
     /// The trunk's own inertia, before any load was fixed to it.
@@ -192,7 +197,7 @@ impl Plant {
             contacts: vec![ContactForce::default(); n_contacts],
             external: vec![Force::zeros(); n_bodies],
             tau: vec![0.0; n_joints],
-            anchors: vec![None; n_contacts],
+            slips: vec![None; n_contacts],
             entries: vec![None; n_contacts],
             bare_trunk: model.bodies[model.root_body()].inertia,
             pushed: vec![Force::zeros(); n_bodies],
@@ -201,7 +206,7 @@ impl Plant {
             now: PlantSnapshot {
                 time: 0.0,
                 state,
-                anchors: vec![None; n_contacts],
+                slips: vec![None; n_contacts],
                 entries: vec![None; n_contacts],
                 command: vec![0.0; n_joints],
                 readings: 0,
@@ -212,7 +217,7 @@ impl Plant {
             terrain,
             config,
         };
-        plant.sense_contacts();
+        plant.sense_contacts(Slip::AsSaved);
         Ok(plant)
     }
 
@@ -261,7 +266,7 @@ impl Plant {
             .check(&self.robot.model)
             .map_err(|e| in_snapshot(e.under("state")))?;
         if snapshot.command.len() != n
-            || snapshot.anchors.len() != self.contacts.len()
+            || !(snapshot.slips.is_empty() || snapshot.slips.len() == self.contacts.len())
             || !(snapshot.entries.is_empty() || snapshot.entries.len() == self.contacts.len())
         {
             return Err(KeyError {
@@ -282,12 +287,12 @@ impl Plant {
             )));
         }
         if let Some(k) = snapshot
-            .anchors
+            .slips
             .iter()
             .position(|a| a.is_some_and(|a| a.iter().any(|v| !v.is_finite())))
         {
             return Err(in_snapshot(KeyError::new(
-                format!("anchors[{k}]"),
+                format!("slips[{k}]"),
                 "not finite",
             )));
         }
@@ -297,7 +302,7 @@ impl Plant {
         }
         let reload = snapshot.trunk_loads != self.now.trunk_loads;
         snapshot.entries.resize(self.contacts.len(), None);
-        self.anchors.clone_from(&snapshot.anchors);
+        snapshot.slips.resize(self.contacts.len(), None);
         self.entries.clone_from(&snapshot.entries);
         self.now = snapshot;
         // A hand-made snapshot's commands get the limits held commands always have (a no-op for a saved one).
@@ -306,7 +311,7 @@ impl Plant {
             self.fit_trunk_loads();
         }
         self.diverged = None;
-        self.sense_contacts();
+        self.sense_contacts(Slip::AsSaved);
         Ok(())
     }
 
@@ -317,9 +322,9 @@ impl Plant {
             .map_err(|e| e.under("state"))?;
         self.now.state = state;
         self.diverged = None;
-        self.anchors.iter_mut().for_each(|a| *a = None);
+        self.now.slips.iter_mut().for_each(|a| *a = None);
         self.entries.iter_mut().for_each(|e| *e = None);
-        self.sense_contacts();
+        self.sense_contacts(Slip::AsSaved);
         Ok(())
     }
 
@@ -453,8 +458,8 @@ impl Plant {
         Ok(())
     }
 
-    /// One internal step: the plant pipeline, a stage per call. RK4 runs the same stages (contacts with the anchors
-    /// held, actuation, acceleration) at each of its four trial states, then the step ends as the others do.
+    /// One internal step: the plant pipeline, a stage per call. RK4 runs the same stages (contacts with the slips
+    /// moved on to each trial's time, actuation, acceleration) at each of its four trial states, then the step ends as the others do.
     ///
     /// The state integrated is the one at `end`, and so is its time from then on: a divergence found in it is
     /// stamped with the time of the state it names (one found before, in the dynamics, with the start's).
@@ -474,7 +479,7 @@ impl Plant {
             Integrator::Rk4 => self.integrate_rk4(h)?,
         }
         self.now.time = end;
-        self.sense_contacts();
+        self.sense_contacts(Slip::Stepped(h));
         self.check_divergence()
     }
 

@@ -709,7 +709,7 @@ impl Terrain {
     /// is pushed back out through that face, not through whichever face is nearest, so a toe that sank deep into
     /// a box's front below its top is pushed back out of the front (the nearest face of a box standing on the
     /// ground would be its bottom, and the toe was pushed down through the ground), and a toe deep in a thin
-    /// box's top stays on top. The plant keeps it per contact sphere like the stick anchor and forgets it when
+    /// box's top stays on top. The plant keeps it per contact sphere like the elastic slip and forgets it when
     /// the contact ends; `None` falls back to the nearest face.
     pub fn touch_from(
         &self,

@@ -1006,3 +1006,131 @@ fn a_refused_command_leaves_the_held_ones_unchanged() {
         "the refused command changed what the plant holds"
     );
 }
+
+const BALL_RADIUS: f64 = 0.05;
+
+/// A 1 kg solid ball of radius 5 cm (I = 2/5 m r²), one contact sphere at its centre, resting on the ground.
+fn ball() -> Plant {
+    let i = 0.4 * BALL_RADIUS * BALL_RADIUS;
+    let urdf = format!(
+        r#"<robot name="ball"><link name="body"><inertial><mass value="1.0"/>
+  <inertia ixx="{i}" iyy="{i}" izz="{i}" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>"#
+    );
+    let extras = format!(
+        "name = \"ball\"\nurdf = \"ball.urdf\"\nbase = \"floating\"\nstanding_height = {BALL_RADIUS}\n\
+         [imu]\nlink = \"body\"\n[[contact]]\nname = \"shell\"\nlink = \"body\"\nposition = [0, 0, 0]\n\
+         radius = {BALL_RADIUS}\nrole = \"body\"\n"
+    );
+    let robot = Robot::from_description(&urdf, "ball.urdf", &extras, "ball.toml", None).unwrap();
+    let mut plant = Plant::new(robot, Terrain::default(), PlantConfig::default()).unwrap();
+    // Settled into the ground's spring before anything rolls.
+    plant.advance(0.5).unwrap();
+    plant
+}
+
+/// The ball's forward speed and its spin about the axis it rolls on (world y).
+fn speed_and_spin(plant: &Plant) -> (f64, f64) {
+    let s = plant.state();
+    let v = s.orientation * spinal_plant::spatial::linear(&s.twist);
+    let w = s.orientation * spinal_plant::spatial::angular(&s.twist);
+    (v.x, w.y)
+}
+
+fn set_speed_and_spin(plant: &mut Plant, speed: f64, spin: f64) {
+    let mut s = plant.state().clone();
+    let v = s.orientation.inverse() * Vector3::new(speed, 0.0, 0.0);
+    let w = s.orientation.inverse() * Vector3::new(0.0, spin, 0.0);
+    s.twist = spinal_plant::spatial::spatial(w, v);
+    plant.set_state(s).unwrap();
+}
+
+#[test]
+fn a_ball_rolling_without_slip_rolls_on_pressing_its_weight_and_gaining_no_energy() {
+    let mut plant = ball();
+    let speed = 0.5;
+    set_speed_and_spin(&mut plant, speed, speed / BALL_RADIUS);
+    let e0 = energy(&plant);
+    let weight = -plant.config().gravity[2];
+    let mut highest = e0;
+    for _ in 0..170 {
+        plant.advance(0.01).unwrap();
+        let t = plant.time();
+        highest = highest.max(energy(&plant));
+        let (v, w) = speed_and_spin(&plant);
+        assert!(
+            (v - speed).abs() < 1e-3 * speed,
+            "t = {t:.2} s: speed {v} m/s, was {speed}"
+        );
+        assert!(
+            (w * BALL_RADIUS - v).abs() < 1e-3 * speed,
+            "t = {t:.2} s: skids at {} m/s",
+            w * BALL_RADIUS - v
+        );
+        // Rolling is no change of the contact point's velocity for the implicit dampers to resist.
+        let pressed = plant.contacts()[0].normal_force;
+        assert!(
+            (pressed - weight).abs() < 1e-3 * weight,
+            "t = {t:.2} s: presses {pressed} N, weighs {weight} N"
+        );
+    }
+    assert!(
+        highest - e0 < 1e-6,
+        "energy rose by {:.2e} J while rolling",
+        highest - e0
+    );
+}
+
+#[test]
+fn a_spinning_ball_in_free_flight_keeps_its_velocity_under_every_integrator() {
+    for integrator in [
+        Integrator::ImplicitDamping,
+        Integrator::SemiImplicitEuler,
+        Integrator::Rk4,
+    ] {
+        let config = PlantConfig {
+            contacts: false,
+            gravity: [0.0; 3],
+            integrator,
+            ..PlantConfig::default()
+        };
+        let mut plant = Plant::new(ball().robot().clone(), Terrain::default(), config).unwrap();
+        set_speed_and_spin(&mut plant, 0.5, 10.0);
+        plant.advance(1.0).unwrap();
+        let (v, w) = speed_and_spin(&plant);
+        assert!(
+            (v - 0.5).abs() < 1e-8 && (w - 10.0).abs() < 1e-8,
+            "{integrator:?}: after 1 s at 10 rad/s: {v} m/s, {w} rad/s"
+        );
+    }
+}
+
+#[test]
+fn a_ball_spun_on_the_spot_skids_then_rolls_at_two_sevenths_of_its_rim_speed() {
+    let mut plant = ball();
+    let spin = 20.0;
+    set_speed_and_spin(&mut plant, 0.0, spin);
+    let e0 = energy(&plant);
+    let mut lowest = e0;
+    for _ in 0..100 {
+        plant.advance(0.01).unwrap();
+        let e = energy(&plant);
+        assert!(
+            e <= lowest + 1e-4,
+            "t = {:.2} s: energy rose from {lowest} to {e} J",
+            plant.time()
+        );
+        lowest = lowest.min(e);
+    }
+    // Friction at the contact keeps the angular momentum about the contact point: I ω0 = (I + m r²) ω.
+    let expected = 2.0 / 7.0 * spin * BALL_RADIUS;
+    let (v, w) = speed_and_spin(&plant);
+    assert!(
+        (v - expected).abs() < 0.02 * expected,
+        "rolls at {v} m/s, expected {expected}"
+    );
+    assert!(
+        (w * BALL_RADIUS - v).abs() < 0.01 * expected,
+        "still skids at {} m/s",
+        w * BALL_RADIUS - v
+    );
+}

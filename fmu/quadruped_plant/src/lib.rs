@@ -798,9 +798,9 @@ mod start_time_tests {
         m.initialize(0.0, &mut |_, _| {}).unwrap();
         m.do_step(0.0, 1e-3, &mut |_, _| {}).unwrap();
         let mut bad: serde_json::Value = serde_json::from_slice(&m.save().unwrap()).unwrap();
-        // Another scenario's setup (so the plant is built aside) with a snapshot for another robot (no anchors).
+        // Another scenario's setup (so the plant is built aside) with a snapshot for another robot (one joint).
         bad["setup"]["scenario"] = "flat".into();
-        bad["plant"]["anchors"] = serde_json::json!([]);
+        bad["plant"]["command"] = serde_json::json!([0.0]);
         let before = m.save().unwrap();
         let e = m.restore(&serde_json::to_vec(&bad).unwrap()).unwrap_err();
         assert!(e.contains("different robot"), "{e}");

@@ -1,23 +1,34 @@
 //! Kinematics and contact springs of the new state: poses and twists, then each contact sphere against the terrain
-//! through the force law of [`crate::contact`] (writes `kin`, `contacts`, `external`; the stick anchors and entry
+//! through the force law of [`crate::contact`] (writes `kin`, `contacts`, `external`; the elastic slips and entry
 //! faces move on).
 
 use super::Plant;
-use crate::contact::contact_force;
+use crate::contact::{contact_force, stretched};
 use crate::spatial::{Force, spatial};
 
+/// Where a contact evaluation takes each sphere's elastic slip from.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Slip {
+    /// The snapshot's, as given: a new, set or restored state recomputes the forces a saved run had.
+    AsSaved,
+    /// The slip kept by the latest evaluation, moved on by the material velocity over the internal step just
+    /// integrated; it becomes the snapshot's, and the slip kept moves on.
+    Stepped(f64),
+    /// Likewise over a part of the step, for one of RK4's trial states; nothing moves on.
+    Trial(f64),
+}
+
 impl Plant {
-    /// Kinematics and contact springs of the current state; the contact anchors move on.
-    pub(super) fn sense_contacts(&mut self) {
+    /// Kinematics and contact springs of the current state; the elastic slips and entry faces move on.
+    pub(super) fn sense_contacts(&mut self, slip: Slip) {
         self.kin.update(&self.robot.model, &self.now.state);
-        self.now.anchors.clone_from(&self.anchors);
         self.now.entries.clone_from(&self.entries);
-        self.contact_forces(true);
+        self.contact_forces(slip);
     }
 
     /// Each contact sphere's force at the current kinematics, into `contacts` and, as body wrenches, `external`.
-    /// With `commit` the anchors and entry faces move on; RK4's trial states hold them (`commit` false).
-    pub(super) fn contact_forces(&mut self, commit: bool) {
+    /// Except for a trial state, the slips kept and the entry faces move on.
+    pub(super) fn contact_forces(&mut self, slip: Slip) {
         self.external.iter_mut().for_each(|f| *f = Force::zeros());
         if !self.config.contacts {
             return;
@@ -29,16 +40,25 @@ impl Plant {
             let (touch, entry) = self.terrain.touch_from(&center, c.radius, self.entries[k]);
             let point = touch.map_or(center, |t| center - t.normal * c.radius);
             let velocity = self.kin.point_velocity(c.body, &point);
-            let (force, anchor) = contact_force(
+            let stretch = match slip {
+                Slip::AsSaved => self.now.slips[k],
+                Slip::Stepped(h) | Slip::Trial(h) => {
+                    touch.map(|_| stretched(self.slips[k], &velocity, h))
+                }
+            };
+            let (force, kept) = contact_force(
                 material,
                 touch,
                 &center,
                 c.radius,
                 &velocity,
-                self.anchors[k],
+                stretch.unwrap_or_default(),
             );
-            if commit {
-                self.anchors[k] = anchor;
+            if let Slip::Stepped(_) = slip {
+                self.now.slips[k] = stretch;
+            }
+            if !matches!(slip, Slip::Trial(_)) {
+                self.slips[k] = kept;
                 self.entries[k] = entry;
             }
             if force.active {

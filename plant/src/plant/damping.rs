@@ -1,7 +1,10 @@
 //! Implicit damping: the stage that assembles the joint and contact dampers of the current state and hands them to
 //! [`crate::dynamics::ImplicitDamping`], whose solve is the math (reads `kin`, `contacts`; rewrites `acc`).
 
+use nalgebra::Vector3;
+
 use super::Plant;
+use crate::spatial::{Motion, angular, linear, spatial};
 
 impl Plant {
     /// The explicit acceleration becomes the one that takes every damper at the end of the step.
@@ -32,6 +35,17 @@ impl Plant {
                 );
             }
         }
+        // The dampers resist the change of velocity the step makes, and the base's is its origin's own
+        // acceleration (`integrate_semi_implicit` steps it in the world): the twist's derivative plus the turning
+        // of its frame. Solved on the twist's derivative alone, the turning would be damped as if it were a change,
+        // and a ball rolling at 10 rad/s sank 1 % deeper than its weight presses it.
+        let turning = if model.is_floating() {
+            spatial(Vector3::zeros(), angular(&s.twist).cross(&linear(&s.twist)))
+        } else {
+            Motion::zeros()
+        };
+        self.acc.base += turning;
         self.implicit.apply(model, &self.kin, h, &mut self.acc);
+        self.acc.base -= turning;
     }
 }

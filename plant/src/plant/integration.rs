@@ -4,43 +4,55 @@
 use nalgebra::{UnitQuaternion, Vector3, Vector4};
 
 use super::Plant;
+use super::contacts::Slip;
 use crate::dynamics::{Acceleration, State};
 use crate::error::Divergence;
-use crate::spatial::{Motion, angular, linear};
+use crate::spatial::{Motion, angular, linear, spatial};
 
 impl Plant {
     /// Velocities first, then positions with the new velocities; the base orientation by the exact exponential of
     /// the body-frame rate.
+    ///
+    /// The base's linear velocity is stepped in the world, where a body moving free keeps it. Stepped in body
+    /// coordinates, its derivative −ω × v turns it by an explicit Euler step, which lengthens it by a factor
+    /// √(1 + (ω h)²) each step: a ball spinning at 10 rad/s on its way sped up 1 % per second at h = 0.2 ms.
     pub(super) fn integrate_semi_implicit(&mut self, h: f64) {
         let s = &mut self.now.state;
-        s.twist += self.acc.base * h;
         for j in 0..s.q.len() {
             s.qd[j] += self.acc.qdd[j] * h;
             s.q[j] += s.qd[j] * h;
         }
-        if self.robot.model.is_floating() {
-            s.position += s.orientation * (linear(&s.twist) * h);
-            s.orientation *= UnitQuaternion::from_scaled_axis(angular(&s.twist) * h);
+        if !self.robot.model.is_floating() {
+            s.twist += self.acc.base * h;
+            return;
         }
+        let (rate, velocity) = (angular(&s.twist), linear(&s.twist));
+        // The origin's own acceleration, world: the twist's derivative plus the turning of the frame it is in.
+        let origin_acceleration = s.orientation * (linear(&self.acc.base) + rate.cross(&velocity));
+        let velocity = s.orientation * velocity + origin_acceleration * h;
+        let rate = rate + angular(&self.acc.base) * h;
+        s.position += velocity * h;
+        s.orientation *= UnitQuaternion::from_scaled_axis(rate * h);
+        s.twist = spatial(rate, s.orientation.inverse() * velocity);
     }
 
-    /// Classical fourth order; each trial state's rates come from the contact (anchors held), actuation and
-    /// acceleration stages.
+    /// Classical fourth order; each trial state's rates come from the contact (the slips moved on to the trial's
+    /// time), actuation and acceleration stages.
     pub(super) fn integrate_rk4(&mut self, h: f64) -> Result<(), Divergence> {
         let start = self.now.state.clone();
         let floating = self.robot.model.is_floating();
-        let rates = |plant: &mut Plant, state: &State| -> Result<Derivative, Divergence> {
+        let rates = |plant: &mut Plant, state: &State, at: f64| -> Result<Derivative, Divergence> {
             plant.now.state = state.clone();
             plant.kin.update(&plant.robot.model, &plant.now.state);
-            plant.contact_forces(false);
+            plant.contact_forces(Slip::Trial(at));
             plant.actuate();
             plant.accelerate()?;
             Ok(Derivative::of(state, &plant.acc, floating))
         };
-        let k1 = rates(self, &start)?;
-        let k2 = rates(self, &k1.apply(&start, h / 2.0))?;
-        let k3 = rates(self, &k2.apply(&start, h / 2.0))?;
-        let k4 = rates(self, &k3.apply(&start, h))?;
+        let k1 = rates(self, &start, 0.0)?;
+        let k2 = rates(self, &k1.apply(&start, h / 2.0), h / 2.0)?;
+        let k3 = rates(self, &k2.apply(&start, h / 2.0), h / 2.0)?;
+        let k4 = rates(self, &k3.apply(&start, h), h)?;
         let sum = Derivative::weighted(&[
             (&k1, 1.0 / 6.0),
             (&k2, 1.0 / 3.0),
