@@ -5,7 +5,7 @@
 //! (fine while the surface curves gently on the scale of a toe). Steps, boxes and pebbles have true edges and
 //! faces, so a toe running into one meets a near-horizontal normal: that is what the toe switch senses.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -111,7 +111,7 @@ pub struct TerrainSpec {
 }
 
 /// Where a sphere meets the terrain.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Touch {
     /// Penetration depth along `normal`, m (positive = overlapping).
     pub depth: f64,
@@ -123,6 +123,13 @@ pub struct Touch {
 struct Solid {
     min: Vector3<f64>,
     max: Vector3<f64>,
+}
+
+impl Solid {
+    /// Whether `point` is inside or on the solid, within `margin`.
+    fn holds(&self, point: &Vector3<f64>, margin: f64) -> bool {
+        (0..3).all(|i| self.min[i] - margin <= point[i] && point[i] <= self.max[i] + margin)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -717,12 +724,7 @@ impl Terrain {
         radius: f64,
         entry: Option<Entry>,
     ) -> (Option<Touch>, Option<Entry>) {
-        let mut best: Option<Touch> = None;
-        let mut offer = |t: Touch| {
-            if t.depth > 0.0 && best.is_none_or(|b| t.depth > b.depth) {
-                best = Some(t);
-            }
-        };
+        let mut overlaps = Overlaps::default();
         let (h, grad) = self.surface(center.x, center.y);
         let normal = surface_normal(grad);
         let mut ground = Touch {
@@ -756,7 +758,7 @@ impl Terrain {
                 } else {
                     // Above the riser: its top edge is a convex corner, one point.
                     let corner = Vector3::new(*at, center.y, other_h);
-                    offer(sphere_vs_point(center, radius, &corner, &away));
+                    overlaps.offer(sphere_vs_point(center, radius, &corner, &away));
                 }
             } else if other_h < h && center.z < h {
                 // Inside the upper side below its top (a toe come back under the edge of a step down, or run into
@@ -772,23 +774,39 @@ impl Terrain {
                 }
             }
         }
-        // Solids: the deepest one. Its face and the ground meet at the foot of a box standing on the ground: a
-        // sphere touching both is pushed out of both at once, like the riser's corner above (two solids, such as a
-        // low HC tile's top against its higher neighbour's riser, still give the deeper one only). Taking only the deeper let the two take turns: a toe held against a box's face at ground level
-        // was pushed up by the ground in one step and back by the face in the next, with the face absent every
-        // other step, and it worked its way 10 mm into the face until its centre was inside.
-        let mut solid: Option<(Touch, Entry)> = None;
+        // The ground, every solid and every pebble the sphere overlaps push it out together: where two meet in a
+        // concave corner (a box's face and the ground, a low HC tile's top and its higher neighbour's riser, a
+        // half-buried pebble and the ground) the deepest alone would let the others sink in. The surfaces took turns:
+        // a toe held against a box's face at ground level was pushed up by the ground in one step and back by the
+        // face in the next, and it worked its way 10 mm into the face until its centre was inside.
+        overlaps.offer(ground);
+        // The face to remember is the deepest solid's (none once the sphere is clear of every solid: its centre
+        // meets the next one from outside, which sets the face anew).
+        let mut deepest_solid: Option<(Touch, Entry)> = None;
+        let mut on_the_surface = false;
         for (id, s) in self.nearby_solids(center, radius) {
             let entered = entry.filter(|e| e.solid == id).map(|e| e.face);
             let (t, face) = sphere_vs_box(center, radius, s, entered);
-            if t.depth > 0.0 && solid.is_none_or(|(b, _)| t.depth > b.depth) {
-                solid = Some((t, Entry { solid: id, face }));
+            if t.depth.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                continue;
+            }
+            if deepest_solid.is_none_or(|(d, _)| t.depth > d.depth) {
+                deepest_solid = Some((t, Entry { solid: id, face }));
+            }
+            // A face against a neighbour (two HC tiles, two boxes side by side) is inside the terrain, not on it:
+            // it pushes nothing, or a toe sunk into the taller one near their border would be pushed sideways.
+            let on_face = center - t.normal * (radius - t.depth);
+            let covered = self
+                .nearby_solids(center, radius)
+                .any(|(other, o)| other != id && o.holds(&on_face, 1e-9));
+            if !covered {
+                overlaps.offer(t);
+                on_the_surface = true;
             }
         }
-        match solid {
-            Some((t, _)) if ground.depth > 0.0 => offer(out_of_both(&ground, &t)),
-            Some((t, _)) => offer(t),
-            None => offer(ground),
+        // Sunk where every face it overlaps is against a neighbour: out of the deepest solid.
+        if let (Some((t, _)), false) = (deepest_solid, on_the_surface) {
+            overlaps.offer(t);
         }
         for b in &self.pebble_buckets {
             for id in b.near(center.x, center.y, radius) {
@@ -796,16 +814,14 @@ impl Terrain {
                 let d = center - p.center;
                 let dist = d.norm();
                 if dist > 1e-12 {
-                    offer(Touch {
+                    overlaps.offer(Touch {
                         depth: radius + p.radius - dist,
                         normal: d / dist,
                     });
                 }
             }
         }
-        // The face to remember is the touched solid's (none once the sphere is clear of every solid: its centre
-        // meets the next one from outside, which sets the face anew).
-        (best, solid.map(|(_, entry)| entry))
+        (overlaps.way_out(), deepest_solid.map(|(_, entry)| entry))
     }
 
     /// The feature a contact rests on: the first whose extent holds `point`, the deepest point of a touching
@@ -987,21 +1003,98 @@ fn sphere_vs_box(
     )
 }
 
-/// The least translation that takes a sphere out of two overlaps at once, each taken as the half-space behind its
-/// surface: v with v·n₁ ≥ δ₁ and v·n₂ ≥ δ₂. The deeper alone when it also frees the other (surfaces near
-/// parallel, or the other barely touched); otherwise both bind, and at right angles v is the sum of the two.
-fn out_of_both(a: &Touch, b: &Touch) -> Touch {
-    let (deep, other) = if a.depth >= b.depth { (a, b) } else { (b, a) };
-    let c = deep.normal.dot(&other.normal);
-    if deep.depth * c >= other.depth || 1.0 - c * c < 1e-9 {
-        return *deep;
+/// The overlaps of one sphere with the terrain's surfaces, each taken as the half-space behind its surface at the
+/// deepest point: the deepest few, since a toe touches at most three or four surfaces at once.
+#[derive(Default)]
+struct Overlaps {
+    touches: [Touch; Overlaps::KEPT],
+    len: usize,
+}
+
+impl Overlaps {
+    const KEPT: usize = 6;
+
+    fn offer(&mut self, t: Touch) {
+        // A NaN depth (a surface evaluated out of its range) touches nothing.
+        if t.depth.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return;
+        }
+        if self.len < Overlaps::KEPT {
+            self.touches[self.len] = t;
+            self.len += 1;
+        } else if let Some(shallowest) = (0..self.len)
+            .min_by(|&i, &j| self.touches[i].depth.total_cmp(&self.touches[j].depth))
+            .filter(|&i| self.touches[i].depth < t.depth)
+        {
+            self.touches[shallowest] = t;
+        }
     }
-    let det = 1.0 - c * c;
-    let v = deep.normal * ((deep.depth - c * other.depth) / det)
-        + other.normal * ((other.depth - c * deep.depth) / det);
-    Touch {
-        depth: v.norm(),
-        normal: v.normalize(),
+
+    /// The least translation v that takes the sphere out of every overlap at once: v·nᵢ ≥ δᵢ for each. One overlap
+    /// alone where its push frees the others (surfaces near parallel, or barely touched); in a corner two or three
+    /// bind, and at right angles v is their sum. Found as the one set of binding overlaps (at most three in space)
+    /// whose push has non-negative shares and frees the rest: the optimum of this small convex problem. A sphere
+    /// squeezed between opposite surfaces has no way out of both; it is pushed out of the deepest.
+    fn way_out(&self) -> Option<Touch> {
+        let touches = &self.touches[..self.len];
+        let deepest = touches
+            .iter()
+            .max_by(|a, b| a.depth.total_cmp(&b.depth))
+            .copied()?;
+        if touches.len() == 1 {
+            return Some(deepest);
+        }
+        let frees_all =
+            |v: &Vector3<f64>| touches.iter().all(|t| v.dot(&t.normal) >= t.depth - 1e-12);
+        let as_touch = |v: Vector3<f64>| Touch {
+            depth: v.norm(),
+            normal: v.normalize(),
+        };
+        for t in touches {
+            let v = t.normal * t.depth;
+            if frees_all(&v) {
+                return Some(as_touch(v));
+            }
+        }
+        let n = touches.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (&touches[i], &touches[j]);
+                let c = a.normal.dot(&b.normal);
+                let det = 1.0 - c * c;
+                if det < 1e-9 {
+                    continue;
+                }
+                let (share_a, share_b) =
+                    ((a.depth - c * b.depth) / det, (b.depth - c * a.depth) / det);
+                let v = a.normal * share_a + b.normal * share_b;
+                if share_a >= 0.0 && share_b >= 0.0 && frees_all(&v) {
+                    return Some(as_touch(v));
+                }
+            }
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                for k in j + 1..n {
+                    let normals = Matrix3::from_rows(&[
+                        touches[i].normal.transpose(),
+                        touches[j].normal.transpose(),
+                        touches[k].normal.transpose(),
+                    ]);
+                    let Some(inverse) = normals.try_inverse() else {
+                        continue;
+                    };
+                    // Three binding surfaces fix v itself (N v = δ); its shares λ are those with v = Nᵀ λ.
+                    let depths = Vector3::new(touches[i].depth, touches[j].depth, touches[k].depth);
+                    let v = inverse * depths;
+                    let shares = inverse.transpose() * v;
+                    if shares.iter().all(|&s| s >= 0.0) && frees_all(&v) {
+                        return Some(as_touch(v));
+                    }
+                }
+            }
+        }
+        Some(deepest)
     }
 }
 
@@ -1207,6 +1300,88 @@ mod tests {
         };
         let (touch, _) = t.touch_from(&centre, 0.01, Some(by_its_top));
         assert_eq!(touch.unwrap().normal, Vector3::z());
+    }
+
+    /// The least push out of each touch, checked against what a corner of right angles must give: the sum.
+    fn assert_way_out(touch: Option<Touch>, way_out: Vector3<f64>) {
+        let touch = touch.unwrap();
+        assert!(
+            (touch.normal - way_out.normalize()).norm() < 1e-9
+                && (touch.depth - way_out.norm()).abs() < 1e-12,
+            "{touch:?}, expected {way_out}"
+        );
+    }
+
+    #[test]
+    fn a_toe_on_a_low_box_against_a_higher_one_is_held_by_top_and_riser_together() {
+        // An HC border: a 20 mm block, then a 60 mm one from x = 0.6.
+        let t = terrain(vec![
+            Feature::Box {
+                center: [0.5, 0.0, 0.01],
+                size: [0.2, 0.2, 0.02],
+            },
+            Feature::Box {
+                center: [0.7, 0.0, 0.03],
+                size: [0.2, 0.2, 0.06],
+            },
+        ]);
+        // Whichever is deeper, the riser 2 mm and the top 1 mm or the other way round, both push.
+        for (into_riser, into_top) in [(0.002, 0.001), (0.001, 0.002)] {
+            let centre = Vector3::new(0.6 - 0.01 + into_riser, 0.0, 0.02 + 0.01 - into_top);
+            assert_way_out(
+                t.touch(&centre, 0.01),
+                Vector3::new(-into_riser, 0.0, into_top),
+            );
+        }
+        // On the higher one's top by the border, its top alone: the lower one's face there is inside the terrain.
+        assert_way_out(
+            t.touch(&Vector3::new(0.601, 0.0, 0.069), 0.01),
+            Vector3::new(0.0, 0.0, 0.001),
+        );
+    }
+
+    #[test]
+    fn a_toe_beside_a_half_buried_pebble_is_held_by_pebble_and_ground_together() {
+        let mut t = terrain(vec![Feature::Pebbles {
+            x: [0.9, 1.1],
+            y: [-0.1, 0.1],
+            density: 0.0,
+            min_size: 0.08,
+            max_size: 0.08,
+            seed: 0,
+        }]);
+        // A pebble of radius 40 mm, half in the ground, so its side meets the ground at right angles.
+        let pebble = Vector3::new(1.0, 0.0, 0.0);
+        t.pebbles.push(Pebble {
+            center: pebble,
+            radius: 0.04,
+        });
+        t.pebble_buckets[0].insert(pebble.x, pebble.y, 0);
+        // A 10 mm toe 1 mm into the ground and 2 mm into the pebble: both bind.
+        let (up, across) = (0.009, (0.048f64.powi(2) - 0.009f64.powi(2)).sqrt());
+        let centre = pebble + Vector3::new(-across, 0.0, up);
+        let off_the_pebble = (centre - pebble).normalize();
+        let touch = t.touch(&centre, 0.01).unwrap();
+        let v = touch.normal * touch.depth;
+        assert!((v.z - 0.001).abs() < 1e-12, "{touch:?}");
+        assert!((v.dot(&off_the_pebble) - 0.002).abs() < 1e-12, "{touch:?}");
+    }
+
+    #[test]
+    fn a_toe_in_the_inside_corner_of_two_boxes_on_the_ground_is_held_by_all_three() {
+        // Two walls meeting at right angles at (1, 1), standing on the ground.
+        let t = terrain(vec![
+            Feature::Box {
+                center: [1.05, 0.5, 0.05],
+                size: [0.1, 1.2, 0.1],
+            },
+            Feature::Box {
+                center: [0.5, 1.05, 0.05],
+                size: [1.0, 0.1, 0.1],
+            },
+        ]);
+        let centre = Vector3::new(1.0 - 0.01 + 0.003, 1.0 - 0.01 + 0.002, 0.01 - 0.001);
+        assert_way_out(t.touch(&centre, 0.01), Vector3::new(-0.003, -0.002, 0.001));
     }
 
     #[test]
