@@ -1,10 +1,11 @@
 //! The plant: a robot on terrain, stepped under held joint commands.
 //!
 //! One internal step is the whole pipeline, readable in [`Plant::substep`], each stage in the file named for it:
-//! actuation (`actuation.rs`: held commands, passive springs and dampers, joint limits) → articulated-body dynamics
-//! (`acceleration.rs`) → implicit damping (`damping.rs`) → integration (`integration.rs`) → kinematics and contact
-//! springs of the new state (`contacts.rs`) → divergence check (`divergence.rs`). Kinematics and contacts always
-//! describe the current state, so sensors and ground truth (`truth.rs`) read them directly.
+//! `forward`, which is actuation (`actuation.rs`: held commands, passive springs and dampers, joint limits) and
+//! articulated-body dynamics (`acceleration.rs`), each result checked finite (`divergence.rs`) → implicit damping
+//! (`damping.rs`) → integration (`integration.rs`) → kinematics and contact springs of the new state
+//! (`contacts.rs`) → divergence check (`divergence.rs`). Kinematics and contacts always describe the current state,
+//! so sensors and ground truth (`truth.rs`) read them directly.
 
 mod acceleration;
 mod actuation;
@@ -458,29 +459,37 @@ impl Plant {
         Ok(())
     }
 
-    /// One internal step: the plant pipeline, a stage per call. RK4 runs the same stages (contacts with the slips
-    /// moved on to each trial's time, actuation, acceleration) at each of its four trial states, then the step ends as the others do.
+    /// One internal step: the plant pipeline, a stage per call. The kinematics and contacts of the current state
+    /// are known already (the previous step's last stages, or `new`, `restore`, `set_state`); RK4 runs them and
+    /// `forward` itself at each of its four trial states, then the step ends as the others do.
     ///
     /// The state integrated is the one at `end`, and so is its time from then on: a divergence found in it is
-    /// stamped with the time of the state it names (one found before, in the dynamics, with the start's).
+    /// stamped with the time of the state it names. One found before, in the forces or the dynamics, keeps the
+    /// step's start, whose state is kept.
     fn substep(&mut self, h: f64, end: f64) -> Result<(), Divergence> {
         match self.config.integrator {
-            Integrator::ImplicitDamping => {
-                self.actuate();
-                self.accelerate()?;
-                self.damp_implicitly(h);
-                self.integrate_semi_implicit(h);
-            }
-            Integrator::SemiImplicitEuler => {
-                self.actuate();
-                self.accelerate()?;
-                self.integrate_semi_implicit(h);
-            }
             Integrator::Rk4 => self.integrate_rk4(h)?,
+            euler => {
+                self.forward()?;
+                if euler == Integrator::ImplicitDamping {
+                    self.damp_implicitly(h);
+                }
+                self.integrate_semi_implicit(h);
+            }
         }
         self.now.time = end;
         self.sense_contacts(Slip::Stepped(h));
         self.check_divergence()
+    }
+
+    /// Forces and acceleration of the current state, from its kinematics and contacts: actuation, then the
+    /// articulated-body dynamics. The first force or acceleration that is not finite stops the step here, named,
+    /// before it reaches the state.
+    fn forward(&mut self) -> Result<(), Divergence> {
+        self.actuate();
+        self.check_forces()?;
+        self.accelerate()?;
+        self.check_acceleration()
     }
 
     /// What the sensors read now (DESIGN.md §3), with noise if configured.

@@ -269,6 +269,9 @@ fn a_diverging_run_names_time_body_and_quantity() {
         panic!("{err}")
     };
     assert!(d.time > 0.0 && d.time <= 1.0);
+    // Springs too stiff for the step throw the block about before anything is infinite.
+    assert_eq!((d.body.as_str(), d.quantity.as_str()), ("body", "trunk twist"), "{d}");
+    assert!(d.value > 1e3 && d.reason.contains("too stiff for the step"), "{d}");
     // Stamped with the time of the state it names, the state the plant keeps to be inspected.
     assert_eq!(d.time, plant.time(), "{d}");
     // A state that diverges in the first step is the one at the end of that step, not the (sound) one at 0.
@@ -280,12 +283,9 @@ fn a_diverging_run_names_time_body_and_quantity() {
         panic!("a block 5 cm into the ground is past the contact model's 2 cm")
     };
     assert_eq!((d.quantity.as_str(), d.time), ("penetration", 5e-3), "{d}");
-    assert!(!d.body.is_empty() && !d.quantity.is_empty(), "{d}");
-    let text = d.to_string();
-    assert!(text.contains("diverged at t ="), "{text}");
-    assert!(
-        plant.ground_truth().position.iter().all(|v| v.is_finite()) || text.contains("not finite")
-    );
+    assert!(d.body.starts_with("corner"), "a contact sphere: {d}");
+    assert!(d.to_string().starts_with("simulation diverged at t = 0.005000 s: corner"), "{d}");
+    assert!(plant.ground_truth().position.iter().all(|v| v.is_finite()));
 }
 
 #[test]
@@ -1133,4 +1133,44 @@ fn a_ball_spun_on_the_spot_skids_then_rolls_at_two_sevenths_of_its_rim_speed() {
         "still skids at {} m/s",
         w * BALL_RADIUS - v
     );
+}
+
+/// A force that is not finite is named where it arose, the joint and its force, before it reaches the state: the
+/// plant keeps the step's start. (Through the dynamics one NaN reaches every body, so the state alone would blame
+/// the trunk.) A continuous joint, meanwhile, may turn past any bound.
+#[test]
+fn a_force_that_is_not_finite_is_named_at_its_joint_and_a_continuous_joint_turns_without_bound() {
+    let mut spinning = wheel(0.0);
+    let mut s = spinning.state().clone();
+    s.qd[0] = 100.0;
+    spinning.set_state(s).unwrap();
+    spinning.advance(11.0).unwrap();
+    assert!(spinning.state().q[0] > 1000.0);
+
+    let urdf = r#"<robot name="wheel"><link name="hub"><inertial><mass value="100.0"/>
+  <inertia ixx="1000" iyy="1000" izz="1000" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="wheel"><inertial><mass value="0.1"/>
+  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="spin" type="continuous"><parent link="hub"/><child link="wheel"/><axis xyz="0 0 1"/>
+  <limit effort="10" velocity="100"/><dynamics damping="1e308"/></joint></robot>"#;
+    let extras = "name = \"wheel\"\nurdf = \"wheel.urdf\"\nbase = \"floating\"\nstanding_height = 1.0\n[imu]\nlink = \"hub\"\n";
+    let robot = Robot::from_description(urdf, "wheel.urdf", extras, "wheel.toml", None).unwrap();
+    let config = PlantConfig {
+        gravity: [0.0; 3],
+        contacts: false,
+        ..PlantConfig::default()
+    };
+    let mut plant = Plant::new(robot, Terrain::default(), config).unwrap();
+    let mut s = plant.state().clone();
+    s.qd[0] = 10.0;
+    plant.set_state(s.clone()).unwrap();
+    let Err(PlantError::Diverged(d)) = plant.advance(0.01) else {
+        panic!("a damper of 1e308 N m s at 10 rad/s gives no finite torque")
+    };
+    assert_eq!(
+        (d.body.as_str(), d.quantity.as_str(), d.time),
+        ("spin", "joint force", 0.0),
+        "{d}"
+    );
+    assert_eq!(plant.state(), &s, "the step's start is kept");
 }

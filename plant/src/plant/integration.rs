@@ -36,8 +36,8 @@ impl Plant {
         s.twist = spatial(rate, s.orientation.inverse() * velocity);
     }
 
-    /// Classical fourth order; each trial state's rates come from the contact (the slips moved on to the trial's
-    /// time), actuation and acceleration stages.
+    /// Classical fourth order; each trial state's rates come from its kinematics and contacts (the slips moved on
+    /// to the trial's time) and the `forward` stage. A divergence in a trial keeps the step's start.
     pub(super) fn integrate_rk4(&mut self, h: f64) -> Result<(), Divergence> {
         let start = self.now.state.clone();
         let floating = self.robot.model.is_floating();
@@ -45,14 +45,24 @@ impl Plant {
             plant.now.state = state.clone();
             plant.kin.update(&plant.robot.model, &plant.now.state);
             plant.contact_forces(Slip::Trial(at));
-            plant.actuate();
-            plant.accelerate()?;
+            plant.forward()?;
             Ok(Derivative::of(state, &plant.acc, floating))
         };
-        let k1 = rates(self, &start, 0.0)?;
-        let k2 = rates(self, &k1.apply(&start, h / 2.0), h / 2.0)?;
-        let k3 = rates(self, &k2.apply(&start, h / 2.0), h / 2.0)?;
-        let k4 = rates(self, &k3.apply(&start, h), h)?;
+        let stages = (|| {
+            let k1 = rates(self, &start, 0.0)?;
+            let k2 = rates(self, &k1.apply(&start, h / 2.0), h / 2.0)?;
+            let k3 = rates(self, &k2.apply(&start, h / 2.0), h / 2.0)?;
+            let k4 = rates(self, &k3.apply(&start, h), h)?;
+            Ok::<_, Divergence>([k1, k2, k3, k4])
+        })();
+        let [k1, k2, k3, k4] = match stages {
+            Ok(k) => k,
+            Err(d) => {
+                self.now.state = start;
+                self.sense_contacts(Slip::AsSaved);
+                return Err(d);
+            }
+        };
         let sum = Derivative::weighted(&[
             (&k1, 1.0 / 6.0),
             (&k2, 1.0 / 3.0),
