@@ -270,8 +270,15 @@ fn a_diverging_run_names_time_body_and_quantity() {
     };
     assert!(d.time > 0.0 && d.time <= 1.0);
     // Springs too stiff for the step throw the block about before anything is infinite.
-    assert_eq!((d.body.as_str(), d.quantity.as_str()), ("body", "trunk twist"), "{d}");
-    assert!(d.value > 1e3 && d.reason.contains("too stiff for the step"), "{d}");
+    assert_eq!(
+        (d.body.as_str(), d.quantity.as_str()),
+        ("body", "trunk twist"),
+        "{d}"
+    );
+    assert!(
+        d.value > 1e3 && d.reason.contains("too stiff for the step"),
+        "{d}"
+    );
     // Stamped with the time of the state it names, the state the plant keeps to be inspected.
     assert_eq!(d.time, plant.time(), "{d}");
     // A state that diverges in the first step is the one at the end of that step, not the (sound) one at 0.
@@ -284,7 +291,11 @@ fn a_diverging_run_names_time_body_and_quantity() {
     };
     assert_eq!((d.quantity.as_str(), d.time), ("penetration", 5e-3), "{d}");
     assert!(d.body.starts_with("corner"), "a contact sphere: {d}");
-    assert!(d.to_string().starts_with("simulation diverged at t = 0.005000 s: corner"), "{d}");
+    assert!(
+        d.to_string()
+            .starts_with("simulation diverged at t = 0.005000 s: corner"),
+        "{d}"
+    );
     assert!(plant.ground_truth().position.iter().all(|v| v.is_finite()));
 }
 
