@@ -648,13 +648,17 @@ fn the_light_feet_land_where_explicit_dampers_diverge() {
 /// A 0.01 kg m² wheel on a revolute joint with `friction` N m of Coulomb friction, on a hub far heavier than it,
 /// floating without gravity or ground: the joint's own torque balance only.
 fn wheel(friction: f64) -> Plant {
+    wheel_damped(friction, 0.0)
+}
+
+fn wheel_damped(friction: f64, damping: f64) -> Plant {
     let urdf = format!(
         r#"<robot name="wheel"><link name="hub"><inertial><mass value="100.0"/>
   <inertia ixx="1000" iyy="1000" izz="1000" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <link name="wheel"><inertial><mass value="0.1"/>
   <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="spin" type="continuous"><parent link="hub"/><child link="wheel"/><axis xyz="0 0 1"/>
-  <limit effort="10" velocity="100"/><dynamics damping="0" friction="{friction}"/></joint></robot>"#
+  <limit effort="10" velocity="100"/><dynamics damping="{damping:e}" friction="{friction}"/></joint></robot>"#
     );
     let extras = "name = \"wheel\"\nurdf = \"wheel.urdf\"\nbase = \"floating\"\nstanding_height = 1.0\n[imu]\nlink = \"hub\"\n";
     let robot = Robot::from_description(&urdf, "wheel.urdf", extras, "wheel.toml", None).unwrap();
@@ -1158,20 +1162,7 @@ fn a_force_that_is_not_finite_is_named_at_its_joint_and_a_continuous_joint_turns
     spinning.advance(11.0).unwrap();
     assert!(spinning.state().q[0] > 1000.0);
 
-    let urdf = r#"<robot name="wheel"><link name="hub"><inertial><mass value="100.0"/>
-  <inertia ixx="1000" iyy="1000" izz="1000" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="wheel"><inertial><mass value="0.1"/>
-  <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="spin" type="continuous"><parent link="hub"/><child link="wheel"/><axis xyz="0 0 1"/>
-  <limit effort="10" velocity="100"/><dynamics damping="1e308"/></joint></robot>"#;
-    let extras = "name = \"wheel\"\nurdf = \"wheel.urdf\"\nbase = \"floating\"\nstanding_height = 1.0\n[imu]\nlink = \"hub\"\n";
-    let robot = Robot::from_description(urdf, "wheel.urdf", extras, "wheel.toml", None).unwrap();
-    let config = PlantConfig {
-        gravity: [0.0; 3],
-        contacts: false,
-        ..PlantConfig::default()
-    };
-    let mut plant = Plant::new(robot, Terrain::default(), config).unwrap();
+    let mut plant = wheel_damped(0.0, 1e308);
     let mut s = plant.state().clone();
     s.qd[0] = 10.0;
     plant.set_state(s.clone()).unwrap();
