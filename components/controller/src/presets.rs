@@ -493,26 +493,27 @@ fn tekken_oscillator(tau: f64) -> OscillatorParams {
 /// numbers marked "tuned" differ from Tables 1–2: the paper's joint gains cannot carry this plant (the same finding
 /// as for Tekken2), so they started from tekken2-walk's searched gains scaled to Tekken's weight and legs (×0.63,
 /// m g l) and were then searched with `runner/examples/tune.rs` on E10 and E11 (components/NOTEBOOK.md, "Closed loop
-/// on the plant").
+/// on the plant"); searched again in session 18 on the corrected contact springs, on flat ground at both θ_stance
+/// and on E11, each under sensor noise (components/NOTEBOOK.md, "Tekken's walk searched again").
 fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2.
     let mut responses = responses_off(TEKKEN_THETA0);
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 4.0034; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 4.5971; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
         // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11);
         // searched at 3.0–5.0 (components/NOTEBOOK.md).
-        gain: 3.8957,
+        gain: 4.5361,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
     let fore = GirdleSpringDamper {
-        hip_a_factor: 0.8162, // tuned; paper 1.2
-        hip_a_gain: 9.0338,   // tuned; paper 7.0
+        hip_a_factor: 0.6146, // tuned; paper 1.2
+        hip_a_gain: 9.5674,   // tuned; paper 7.0
         hip_b_target: -0.17,  // paper (it was tuned to −0.1715)
         hip_b_gain: SpeedGain {
             constant: 0.4,
@@ -520,18 +521,18 @@ fn tekken_walk() -> ControllerParams {
         },
         hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
         hip_c_gain: SpeedGain {
-            constant: 2.1329, // tuned; paper 0.83
+            constant: 2.2188, // tuned; paper 0.83
             per_speed: 0.38,
         },
-        knee_ab_gain: 2.7228, // tuned; paper 1.0
+        knee_ab_gain: 3.0753, // tuned; paper 1.0
         knee_c_target: 0.4,   // tuned; paper 0.61
-        knee_c_gain: 15.7619, // tuned; paper 2.6
+        knee_c_gain: 10.9661, // tuned; paper 2.6
         yaw_target: 0.0,
-        yaw_gain: 1.2844, // tuned; paper 1.0
+        yaw_gain: 1.675, // tuned; paper 1.0
     };
     let hind = GirdleSpringDamper {
         knee_c_target: 0.4725, // tuned; paper 0.61
-        knee_c_gain: 31.2991,  // tuned; paper 2.6
+        knee_c_gain: 29.7471,  // tuned; paper 2.6
         ..fore
     };
     let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::ThetaStance);
@@ -539,8 +540,8 @@ fn tekken_walk() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
-    sd.d_gain = 0.2409; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.8599; // tuned; paper 1.0
+    sd.d_gain = 0.2778; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.7941; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -551,12 +552,12 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.4942, // tuned; paper 0.6
+                tau_prime: 0.4254, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
             // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight the roll
             // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/NOTEBOOK.md).
-            Weights::girdle(-2.0, -1.1599, 0.0, 0.0),
+            Weights::girdle(-2.0, -0.9286, 0.0, 0.0),
             staggered(),
             responses,
         )),
