@@ -128,6 +128,9 @@ pub struct Plant {
     slips: Vec<Option<Vector3<f64>>>,
     /// The entry faces after the latest contact evaluation, likewise.
     entries: Vec<Option<Entry>>,
+    /// The material velocity at each contact sphere's deepest point in the latest evaluation, world: what RK4
+    /// steps the slips with.
+    contact_velocity: Vec<Vector3<f64>>,
     /// The trunk's own inertia, before any load was fixed to it.
     bare_trunk: RigidInertia,
     /// The contact forces plus the push, rebuilt at each evaluation while a push is held.
@@ -200,6 +203,7 @@ impl Plant {
             tau: vec![0.0; n_joints],
             slips: vec![None; n_contacts],
             entries: vec![None; n_contacts],
+            contact_velocity: vec![Vector3::zeros(); n_contacts],
             bare_trunk: model.bodies[model.root_body()].inertia,
             pushed: vec![Force::zeros(); n_bodies],
             diverged: None,
@@ -218,7 +222,7 @@ impl Plant {
             terrain,
             config,
         };
-        plant.sense_contacts(Slip::AsSaved);
+        plant.sense_contacts(Slip::Given);
         Ok(plant)
     }
 
@@ -312,7 +316,7 @@ impl Plant {
             self.fit_trunk_loads();
         }
         self.diverged = None;
-        self.sense_contacts(Slip::AsSaved);
+        self.sense_contacts(Slip::Given);
         Ok(())
     }
 
@@ -325,7 +329,7 @@ impl Plant {
         self.diverged = None;
         self.now.slips.iter_mut().for_each(|a| *a = None);
         self.entries.iter_mut().for_each(|e| *e = None);
-        self.sense_contacts(Slip::AsSaved);
+        self.sense_contacts(Slip::Given);
         Ok(())
     }
 
@@ -467,18 +471,22 @@ impl Plant {
     /// stamped with the time of the state it names. One found before, in the forces or the dynamics, keeps the
     /// step's start, whose state is kept.
     fn substep(&mut self, h: f64, end: f64) -> Result<(), Divergence> {
-        match self.config.integrator {
-            Integrator::Rk4 => self.integrate_rk4(h)?,
+        let slip = match self.config.integrator {
+            Integrator::Rk4 => {
+                self.integrate_rk4(h)?;
+                Slip::Given
+            }
             euler => {
                 self.forward()?;
                 if euler == Integrator::ImplicitDamping {
                     self.damp_implicitly(h);
                 }
                 self.integrate_semi_implicit(h);
+                Slip::Stepped(h)
             }
-        }
+        };
         self.now.time = end;
-        self.sense_contacts(Slip::Stepped(h));
+        self.sense_contacts(slip);
         self.check_divergence()
     }
 

@@ -1032,70 +1032,84 @@ impl Overlaps {
 
     /// The least translation v that takes the sphere out of every overlap at once: v·nᵢ ≥ δᵢ for each. One overlap
     /// alone where its push frees the others (surfaces near parallel, or barely touched); in a corner two or three
-    /// bind, and at right angles v is their sum. Found as the one set of binding overlaps (at most three in space)
-    /// whose push has non-negative shares and frees the rest: the optimum of this small convex problem. A sphere
-    /// squeezed between opposite surfaces has no way out of both; it is pushed out of the deepest.
+    /// bind, and at right angles v is their sum. A sphere squeezed between opposite surfaces (a slot narrower than
+    /// the toe) has no way out of all: the overlap most opposed to the deepest is left out until one exists, so the
+    /// deepest wall and the floor still push together.
     fn way_out(&self) -> Option<Touch> {
-        let touches = &self.touches[..self.len];
-        let deepest = touches
+        let mut touches = self.touches;
+        let mut len = self.len;
+        let deepest = touches[..len]
             .iter()
             .max_by(|a, b| a.depth.total_cmp(&b.depth))
             .copied()?;
-        if touches.len() == 1 {
-            return Some(deepest);
+        loop {
+            if let Some(push) = least_push(&touches[..len]) {
+                return Some(push);
+            }
+            let opposed = (0..len)
+                .min_by(|&i, &j| {
+                    let dot = |k: usize| touches[k].normal.dot(&deepest.normal);
+                    dot(i).total_cmp(&dot(j))
+                })
+                .expect("an infeasible set has two overlaps or more");
+            touches[opposed] = touches[len - 1];
+            len -= 1;
         }
-        let frees_all =
-            |v: &Vector3<f64>| touches.iter().all(|t| v.dot(&t.normal) >= t.depth - 1e-12);
-        let as_touch = |v: Vector3<f64>| Touch {
-            depth: v.norm(),
-            normal: v.normalize(),
-        };
-        for t in touches {
-            let v = t.normal * t.depth;
-            if frees_all(&v) {
+    }
+}
+
+/// The least v with v·nᵢ ≥ δᵢ for every touch, if any, as a touch: the one set of binding touches (at most three in
+/// space) whose push has non-negative shares and frees the rest, which is the optimum of this small convex problem.
+/// One touch that frees the others is returned as it is, to the bit.
+fn least_push(touches: &[Touch]) -> Option<Touch> {
+    let frees_all = |v: &Vector3<f64>| touches.iter().all(|t| v.dot(&t.normal) >= t.depth - 1e-12);
+    for t in touches {
+        if frees_all(&(t.normal * t.depth)) {
+            return Some(*t);
+        }
+    }
+    let as_touch = |v: Vector3<f64>| Touch {
+        depth: v.norm(),
+        normal: v.normalize(),
+    };
+    let n = touches.len();
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (&touches[i], &touches[j]);
+            let c = a.normal.dot(&b.normal);
+            let det = 1.0 - c * c;
+            if det < 1e-9 {
+                continue;
+            }
+            let (share_a, share_b) = ((a.depth - c * b.depth) / det, (b.depth - c * a.depth) / det);
+            let v = a.normal * share_a + b.normal * share_b;
+            if share_a >= 0.0 && share_b >= 0.0 && frees_all(&v) {
                 return Some(as_touch(v));
             }
         }
-        let n = touches.len();
-        for i in 0..n {
-            for j in i + 1..n {
-                let (a, b) = (&touches[i], &touches[j]);
-                let c = a.normal.dot(&b.normal);
-                let det = 1.0 - c * c;
-                if det < 1e-9 {
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            for k in j + 1..n {
+                let normals = Matrix3::from_rows(&[
+                    touches[i].normal.transpose(),
+                    touches[j].normal.transpose(),
+                    touches[k].normal.transpose(),
+                ]);
+                let Some(inverse) = normals.try_inverse() else {
                     continue;
-                }
-                let (share_a, share_b) =
-                    ((a.depth - c * b.depth) / det, (b.depth - c * a.depth) / det);
-                let v = a.normal * share_a + b.normal * share_b;
-                if share_a >= 0.0 && share_b >= 0.0 && frees_all(&v) {
+                };
+                // Three binding surfaces fix v itself (N v = δ); its shares λ are those with v = Nᵀ λ.
+                let depths = Vector3::new(touches[i].depth, touches[j].depth, touches[k].depth);
+                let v = inverse * depths;
+                let shares = inverse.transpose() * v;
+                if shares.iter().all(|&s| s >= 0.0) && frees_all(&v) {
                     return Some(as_touch(v));
                 }
             }
         }
-        for i in 0..n {
-            for j in i + 1..n {
-                for k in j + 1..n {
-                    let normals = Matrix3::from_rows(&[
-                        touches[i].normal.transpose(),
-                        touches[j].normal.transpose(),
-                        touches[k].normal.transpose(),
-                    ]);
-                    let Some(inverse) = normals.try_inverse() else {
-                        continue;
-                    };
-                    // Three binding surfaces fix v itself (N v = δ); its shares λ are those with v = Nᵀ λ.
-                    let depths = Vector3::new(touches[i].depth, touches[j].depth, touches[k].depth);
-                    let v = inverse * depths;
-                    let shares = inverse.transpose() * v;
-                    if shares.iter().all(|&s| s >= 0.0) && frees_all(&v) {
-                        return Some(as_touch(v));
-                    }
-                }
-            }
-        }
-        Some(deepest)
     }
+    None
 }
 
 #[cfg(test)]
@@ -1382,6 +1396,20 @@ mod tests {
         ]);
         let centre = Vector3::new(1.0 - 0.01 + 0.003, 1.0 - 0.01 + 0.002, 0.01 - 0.001);
         assert_way_out(t.touch(&centre, 0.01), Vector3::new(-0.003, -0.002, 0.001));
+    }
+
+    /// A toe in a slot narrower than itself has no way out of both walls: the deeper wall and the floor push it
+    /// together, and the floor is not left out.
+    #[test]
+    fn a_toe_squeezed_in_a_slot_is_pushed_by_the_deeper_wall_and_the_floor() {
+        let wall = |x: f64| Feature::Box {
+            center: [x, 0.0, 0.05],
+            size: [0.1, 0.2, 0.1],
+        };
+        // Walls at x ≤ 0.99 and x ≥ 1.005: a 15 mm slot for a 20 mm toe, 3 mm into one wall and 2 mm into the other.
+        let t = terrain(vec![wall(0.94), wall(1.055)]);
+        let centre = Vector3::new(0.99 + 0.01 - 0.003, 0.0, 0.009);
+        assert_way_out(t.touch(&centre, 0.01), Vector3::new(0.003, 0.0, 0.001));
     }
 
     #[test]

@@ -1176,3 +1176,38 @@ fn a_force_that_is_not_finite_is_named_at_its_joint_and_a_continuous_joint_turns
     );
     assert_eq!(plant.state(), &s, "the step's start is kept");
 }
+
+/// RK4 keeps its order with a stuck contact: the tangential springs' slips are stepped with the state, each trial
+/// from the previous stage's velocity, as the positions are. A block resting on its four corners, kicked sideways
+/// too gently to slide, for 20 ms: halving the step cuts the error about sixteenfold.
+#[test]
+fn rk4_keeps_fourth_order_on_stuck_contacts() {
+    let mut settled = Plant::new(block(), Terrain::default(), PlantConfig::default()).unwrap();
+    settled.advance(0.5).unwrap();
+    let mut kicked = settled.state().clone();
+    kicked.twist[3] = 0.02;
+    let run = |h: f64| {
+        let config = PlantConfig {
+            integrator: Integrator::Rk4,
+            internal_step: h,
+            ..PlantConfig::default()
+        };
+        let mut plant = Plant::new(block(), Terrain::default(), config).unwrap();
+        plant.set_state(kicked.clone()).unwrap();
+        plant.advance(0.02).unwrap();
+        assert!(plant.contacts().iter().all(|c| c.active && !c.slipping));
+        plant.state().position
+    };
+    let reference = run(2e-4 / 64.0);
+    let errors: Vec<f64> = [2e-4, 1e-4, 5e-5]
+        .iter()
+        .map(|&h| (run(h) - reference).norm())
+        .collect();
+    for pair in errors.windows(2) {
+        assert!(
+            pair[0] / pair[1] > 10.0,
+            "halving the step cut the error by {:.1} only: {errors:?}",
+            pair[0] / pair[1]
+        );
+    }
+}

@@ -9,13 +9,14 @@ use crate::spatial::{Force, spatial};
 /// Where a contact evaluation takes each sphere's elastic slip from.
 #[derive(Clone, Copy, Debug)]
 pub(super) enum Slip {
-    /// The snapshot's, as given: a new, set or restored state recomputes the forces a saved run had.
-    AsSaved,
+    /// The snapshot's, as given: a new, set or restored state recomputes the forces a saved run had, and RK4's step
+    /// ends on the slips it integrated. The slips kept and the entry faces move on.
+    Given,
     /// The slip kept by the latest evaluation, moved on by the material velocity over the internal step just
-    /// integrated; it becomes the snapshot's, and the slip kept moves on.
+    /// integrated (semi-implicit Euler); it becomes the snapshot's, and the slip kept moves on.
     Stepped(f64),
-    /// Likewise over a part of the step, for one of RK4's trial states; nothing moves on.
-    Trial(f64),
+    /// The snapshot's, as given, for one of RK4's trial states: nothing moves on.
+    Trial,
 }
 
 impl Plant {
@@ -40,11 +41,10 @@ impl Plant {
             let (touch, entry) = self.terrain.touch_from(&center, c.radius, self.entries[k]);
             let point = touch.map_or(center, |t| center - t.normal * c.radius);
             let velocity = self.kin.point_velocity(c.body, &point);
+            self.contact_velocity[k] = velocity;
             let stretch = match slip {
-                Slip::AsSaved => self.now.slips[k],
-                Slip::Stepped(h) | Slip::Trial(h) => {
-                    touch.map(|_| stretched(self.slips[k], &velocity, h))
-                }
+                Slip::Given | Slip::Trial => self.now.slips[k].filter(|_| touch.is_some()),
+                Slip::Stepped(h) => touch.map(|_| stretched(self.slips[k], &velocity, h)),
             };
             let (force, kept) = contact_force(
                 material,
@@ -54,10 +54,8 @@ impl Plant {
                 &velocity,
                 stretch.unwrap_or_default(),
             );
-            if let Slip::Stepped(_) = slip {
+            if !matches!(slip, Slip::Trial) {
                 self.now.slips[k] = stretch;
-            }
-            if !matches!(slip, Slip::Trial(_)) {
                 self.slips[k] = kept;
                 self.entries[k] = entry;
             }

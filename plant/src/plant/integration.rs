@@ -36,30 +36,52 @@ impl Plant {
         s.twist = spatial(rate, s.orientation.inverse() * velocity);
     }
 
-    /// Classical fourth order; each trial state's rates come from its kinematics and contacts (the slips moved on
-    /// to the trial's time) and the `forward` stage. A divergence in a trial keeps the step's start.
+    /// Classical fourth order; each trial state's rates come from its kinematics and contacts and the `forward`
+    /// stage. The contacts' elastic slips are part of the state: each trial's from the slip kept at the start
+    /// moved on by the previous stage's contact velocity, as its position is, and the step's end from the weighted
+    /// four (left in `now.slips` for the step's last contact evaluation). A divergence in a trial keeps the start.
     pub(super) fn integrate_rk4(&mut self, h: f64) -> Result<(), Divergence> {
         let start = self.now.state.clone();
+        let start_slips = self.now.slips.clone();
+        let kept = self.slips.clone();
         let floating = self.robot.model.is_floating();
-        let rates = |plant: &mut Plant, state: &State, at: f64| -> Result<Derivative, Divergence> {
+        // The trial's slips, from the kept ones moved on by `velocity` over `at`; a sphere not touching at the start
+        // begins unstretched wherever it touches.
+        let trial_slips = |plant: &mut Plant, velocity: &[Vector3<f64>], at: f64| {
+            for (slip, (kept, v)) in plant.now.slips.iter_mut().zip(kept.iter().zip(velocity)) {
+                *slip = kept.map(|e| e + v * at);
+            }
+        };
+        let rates = |plant: &mut Plant,
+                     state: &State|
+         -> Result<(Derivative, Vec<Vector3<f64>>), Divergence> {
             plant.now.state = state.clone();
             plant.kin.update(&plant.robot.model, &plant.now.state);
-            plant.contact_forces(Slip::Trial(at));
+            plant.contact_forces(Slip::Trial);
             plant.forward()?;
-            Ok(Derivative::of(state, &plant.acc, floating))
+            let derivative = Derivative::of(state, &plant.acc, floating);
+            Ok((derivative, plant.contact_velocity.clone()))
         };
+        let still = vec![Vector3::zeros(); kept.len()];
         let stages = (|| {
-            let k1 = rates(self, &start, 0.0)?;
-            let k2 = rates(self, &k1.apply(&start, h / 2.0), h / 2.0)?;
-            let k3 = rates(self, &k2.apply(&start, h / 2.0), h / 2.0)?;
-            let k4 = rates(self, &k3.apply(&start, h), h)?;
-            Ok::<_, Divergence>([k1, k2, k3, k4])
+            trial_slips(self, &still, 0.0);
+            let (k1, v1) = rates(self, &start)?;
+            trial_slips(self, &v1, h / 2.0);
+            let (k2, v2) = rates(self, &k1.apply(&start, h / 2.0))?;
+            trial_slips(self, &v2, h / 2.0);
+            let (k3, v3) = rates(self, &k2.apply(&start, h / 2.0))?;
+            trial_slips(self, &v3, h);
+            let (k4, v4) = rates(self, &k3.apply(&start, h))?;
+            Ok::<_, Divergence>([(k1, v1), (k2, v2), (k3, v3), (k4, v4)])
         })();
-        let [k1, k2, k3, k4] = match stages {
+        let [(k1, v1), (k2, v2), (k3, v3), (k4, v4)] = match stages {
             Ok(k) => k,
             Err(d) => {
                 self.now.state = start;
-                self.sense_contacts(Slip::AsSaved);
+                self.now.slips = start_slips;
+                // The start's evaluation again, on its own inputs.
+                self.entries.clone_from(&self.now.entries);
+                self.sense_contacts(Slip::Given);
                 return Err(d);
             }
         };
@@ -70,6 +92,10 @@ impl Plant {
             (&k4, 1.0 / 6.0),
         ]);
         self.now.state = sum.apply(&start, h);
+        let weighted: Vec<Vector3<f64>> = (0..kept.len())
+            .map(|k| (v1[k] + (v2[k] + v3[k]) * 2.0 + v4[k]) / 6.0)
+            .collect();
+        trial_slips(self, &weighted, h);
         Ok(())
     }
 }
