@@ -787,7 +787,7 @@ impl Terrain {
         for (id, s) in self.nearby_solids(center, radius) {
             let entered = entry.filter(|e| e.solid == id).map(|e| e.face);
             let (t, face) = sphere_vs_box(center, radius, s, entered);
-            if t.depth.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            if t.depth.is_nan() || t.depth <= 0.0 {
                 continue;
             }
             if deepest_solid.is_none_or(|(d, _)| t.depth > d.depth) {
@@ -1016,7 +1016,7 @@ impl Overlaps {
 
     fn offer(&mut self, t: Touch) {
         // A NaN depth (a surface evaluated out of its range) touches nothing.
-        if t.depth.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        if t.depth.is_nan() || t.depth <= 0.0 {
             return;
         }
         if self.len < Overlaps::KEPT {
