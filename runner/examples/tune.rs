@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS]]]]... [--seconds S]
 //!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
-//!  [--speed-weight W] [--wsm-weight W] [--from T] [--noise-draws N] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//!  [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--from T] [--noise-draws N] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
 //!
@@ -15,6 +15,7 @@
 //! A fourth part, `FILE@GAIT@SPEED@SECONDS`, runs that scenario for its own time instead of `--seconds` (an
 //! experiment over its own window beside a long course); a survivor of any length scores above every fall.
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
+//! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips.
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
@@ -74,6 +75,7 @@ struct Target {
     gait_weight: f64,
     speed_weight: f64,
     wsm_weight: f64,
+    slip_weight: f64,
     /// This scenario's own run time, s, if not `--seconds`.
     seconds: Option<f64>,
 }
@@ -174,6 +176,7 @@ fn evaluate(
         None => {
             seconds + travel - 0.5 * drift.abs() - target.gait_weight * pattern_error
                 + target.wsm_weight * finished.min_wsm
+                - target.slip_weight * finished.stance_slip
         }
     };
     Outcome {
@@ -264,6 +267,7 @@ fn main() {
     let gait_weight: f64 = args.number("--gait-weight", 10.0);
     let speed_weight: f64 = args.number("--speed-weight", 10.0);
     let wsm_weight: f64 = args.number("--wsm-weight", 0.0);
+    let slip_weight: f64 = args.number("--slip-weight", 0.0);
     let from: f64 = args.number("--from", 0.0);
     let targets: Vec<Target> = scenarios
         .iter()
@@ -276,6 +280,7 @@ fn main() {
             gait_weight,
             speed_weight,
             wsm_weight,
+            slip_weight,
             seconds: *own,
         })
         .collect();

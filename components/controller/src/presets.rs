@@ -266,12 +266,12 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
     }
 }
 
-/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs`, the
-/// worst of four runs of 8 s on the robot with the hip gear 80 (plant/robots/generate.py): E1 with and without the
-/// stretch reflex (a trot target), E3 with the u0 raise, and E9 with every mechanism of seed 002 (components/
-/// NOTEBOOK.md, "Closed loop on the plant"), so that one gain set serves E1–E3 and E6–E9. E3 without the raise was
-/// not searched on. The hip gain, τ, τ', the tonic stretch gain and the stretch reflex torque were then searched
-/// within ±6 % on the rows E1, E3, E7, E9 at hip gears 78, 80 and 82, so the rows do not hang on the gear alone.
+/// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs` on the
+/// robot with the hip gear 80 (plant/robots/generate.py), searched again in session 19 on the corrected contact
+/// springs: the worst of seven runs of 8 s, each with its mechanisms (E1 with and without the stretch reflex, a trot
+/// target; E2 with the flexor reflex; E3 with the u0 raise; E6, E8 and E9 with seed 002's levels), less 10 × the
+/// stance slip, so that one gain set serves E1–E3 and E6–E9 (components/NOTEBOOK.md, "patrush-trot searched again
+/// (session 19)"). No run without its mechanism was scored but E1's, which must walk.
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
     // Feed = gain (θ − θ0) centres the hips on the standing pose, where the toes stand under them, as the running
@@ -280,21 +280,21 @@ fn patrush_trot() -> ControllerParams {
     // backward (components/NOTEBOOK.md, session 12 and 13).
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 2.3212, // tuned
+        gain: 2.9176, // tuned
         theta0: PATRUSH_STANDING_HIP,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 2.299,           // tuned
-        knee_swing_target: 0.784,  // tuned; paper 60°
-        knee_stance_target: 0.05,  // tuned; paper 3° (0.0524)
-        knee_swing_gain: 14.2757,  // tuned
-        knee_stance_gain: 23.7473, // tuned
-        knee_d_gain: 0.3289,       // tuned
+        hip_gain: 2.2398,           // tuned
+        knee_swing_target: 0.825,   // tuned; paper 60°
+        knee_stance_target: 0.0575, // tuned; paper 3° (0.0524)
+        knee_swing_gain: 17.1785,   // tuned
+        knee_stance_gain: 23.4504,  // tuned
+        knee_d_gain: 0.3289,        // tuned
     });
     reflex.stretch_reflex.enabled = true;
-    reflex.stretch_reflex.hip_torque = 1.333; // tuned
+    reflex.stretch_reflex.hip_torque = 0.9436; // tuned
     reflex.flexor_reflex.enabled = true;
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
@@ -321,8 +321,8 @@ fn patrush_trot() -> ControllerParams {
         vestibular: vestibular(true),
         cpg: Some(cpg(
             OscillatorParams {
-                tau: 0.042,        // tuned
-                tau_prime: 0.2796, // tuned
+                tau: 0.0461,       // tuned
+                tau_prime: 0.2711, // tuned
                 ..patrush_oscillator(0.044)
             },
             Weights::patrush(Gait::Trot),
