@@ -3,7 +3,7 @@
 //! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
-//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS]]]]... [--seconds S]
+//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP]]]]]... [--seconds S]
 //!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
 //!  [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--from T] [--noise-draws N] [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
@@ -15,7 +15,8 @@
 //! A fourth part, `FILE@GAIT@SPEED@SECONDS`, runs that scenario for its own time instead of `--seconds` (an
 //! experiment over its own window beside a long course); a survivor of any length scores above every fall.
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
-//! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips.
+//! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips. A
+//! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares).
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
@@ -39,6 +40,15 @@ struct Outcome {
     phases: Option<[f64; 3]>,
     speed: f64,
     values: Vec<f64>,
+}
+
+/// What one `--scenario FILE@GAIT@SPEED@SECONDS@SLIP` asks of its run beyond the common flags (`-` or absent: theirs).
+#[derive(Clone, Copy, Default)]
+struct Wanted<'a> {
+    gait: Option<&'a str>,
+    speed: Option<f64>,
+    seconds: Option<f64>,
+    slip_weight: Option<f64>,
 }
 
 /// The keys one `--vary`/`--set` entry stands for: `A|B|…` is several keys sharing the value (say, the four
@@ -208,35 +218,35 @@ fn main() {
     let args = probe_args::ProbeArgs::from_env();
     // `--scenario` may repeat: a sample's outcome is its worst over the scenarios (robustness, not luck).
     let scenario_args = args.all("--scenario");
-    let mut scenarios: Vec<(Scenario, Option<&str>, Option<f64>, Option<f64>)> = scenario_args
+    let mut scenarios: Vec<(Scenario, Wanted)> = scenario_args
         .iter()
         .map(|arg| {
             let mut parts = arg.split('@');
             let path = parts.next().expect("a path");
             let scenario = Scenario::load(std::path::Path::new(path)).expect("scenario");
-            let gait = parts.next().filter(|g| *g != "-");
-            let speed = parts
-                .next()
-                .filter(|v| *v != "-")
-                .map(|v| v.parse().expect("@SPEED in m/s"));
-            let own = parts
-                .next()
-                .filter(|v| *v != "-")
-                .map(|v| v.parse().expect("@SECONDS"));
-            (scenario, gait, speed, own)
+            let mut part = || parts.next().filter(|v| *v != "-");
+            let number = |v: &str, what: &str| -> f64 {
+                v.parse()
+                    .unwrap_or_else(|_| panic!("{arg}: @{what} {v:?} is not a number"))
+            };
+            let wanted = Wanted {
+                gait: part(),
+                speed: part().map(|v| number(v, "SPEED")),
+                seconds: part().map(|v| number(v, "SECONDS")),
+                slip_weight: part().map(|v| number(v, "SLIP")),
+            };
+            (scenario, wanted)
         })
         .collect();
     if scenarios.is_empty() {
-        scenarios.push((Scenario::default_scenario(), None, None, None));
+        scenarios.push((Scenario::default_scenario(), Wanted::default()));
     }
     // `--noise-draws N`: each scenario is also run under noise draws 1..=N (`Scenario::noise_draw`, the draws of
     // `spinal experiments --noise-draws`), so a sample's worst outcome is over the draws too.
     let draws: u64 = args.number("--noise-draws", 0);
     let drawn: Vec<_> = scenarios
         .iter()
-        .flat_map(|(sc, gait, speed, own)| {
-            (1..=draws).map(move |seed| (sc.noise_draw(seed), *gait, *speed, *own))
-        })
+        .flat_map(|(sc, wanted)| (1..=draws).map(move |seed| (sc.noise_draw(seed), *wanted)))
         .collect();
     scenarios.extend(drawn);
     let seconds: f64 = args.number("--seconds", 6.0);
@@ -271,17 +281,18 @@ fn main() {
     let from: f64 = args.number("--from", 0.0);
     let targets: Vec<Target> = scenarios
         .iter()
-        .map(|(_, g, speed, own)| Target {
-            gait: g
+        .map(|(_, wanted)| Target {
+            gait: wanted
+                .gait
                 .or(gait.as_deref())
                 .map(|name| &*Vec::leak(patterns(name))),
-            speed: *speed,
+            speed: wanted.speed,
             from,
             gait_weight,
             speed_weight,
             wsm_weight,
-            slip_weight,
-            seconds: *own,
+            slip_weight: wanted.slip_weight.unwrap_or(slip_weight),
+            seconds: wanted.seconds,
         })
         .collect();
     let generations: usize = args.number("--generations", 1);
@@ -347,7 +358,7 @@ fn main() {
                         let o = scenarios
                             .iter()
                             .zip(&targets)
-                            .map(|((sc, _, _, _), target)| {
+                            .map(|((sc, _), target)| {
                                 evaluate(sc, seconds, &sets, &vary, values.clone(), *target)
                             })
                             .min_by(|a, b| a.score.total_cmp(&b.score))
