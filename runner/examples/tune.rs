@@ -3,27 +3,29 @@
 //! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
-//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP]]]]]... [--seconds S]
-//!  [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT] [--gait-weight W]
-//!  [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--from T] [--noise-draws N] [--set KEY=VALUE]... --vary KEY=LO:HI...`
+//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP]]]]]...
+//!  [--seconds S] [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT]
+//!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--from T] [--noise-draws N]
+//!  [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
 //!
 //! `--scenario FILE@GAIT@SPEED` gives that scenario its own footfall target (`trot`, `pace`, `bound`, `pronk`,
-//! `walk_ls`, `walk_ds`, `walk` for either walk) and a target speed, m/s, scored in place of the distance (`--speed-weight` points per m/s
-//! off); either may be `-`. `--from T` measures the pattern, the speed and the margin from T s on (past the start).
-//! A fourth part, `FILE@GAIT@SPEED@SECONDS`, runs that scenario for its own time instead of `--seconds` (an
-//! experiment over its own window beside a long course); a survivor of any length scores above every fall.
+//! `walk_ls`, `walk_ds`, `walk` for either walk) and a target speed, m/s, scored in place of the distance
+//! (`--speed-weight` points per m/s off); either may be `-`. `--from T` measures the pattern, the speed and the
+//! margin from T s on (past the start). A fourth part, `FILE@GAIT@SPEED@SECONDS`, runs that scenario for its own time
+//! instead of `--seconds` (an experiment over its own window beside a long course); a survivor of any length scores
+//! above every fall.
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
 //! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips. A
 //! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares).
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
-//! under N draws of sensor noise (those of `spinal experiments --noise-draws`) to them. `--generations G [--elite K]` makes it
-//! a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
+//! under N draws of sensor noise (those of `spinal experiments --noise-draws`) to them. `--generations G
+//! [--elite K]` makes it a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
 //!
-//! This is how tekken2-trot's gains that differ from the papers were found; components/NOTEBOOK.md lists them.
+//! This is how the presets' gains that differ from the papers were found; components/NOTEBOOK.md lists them.
 
 use spinal_runner::Scenario;
 use spinal_runner::metrics::fallen;
