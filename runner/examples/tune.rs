@@ -5,7 +5,8 @@
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP]]]]]...
 //!  [--seconds S] [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT]
-//!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--from T] [--noise-draws N]
+//!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--coherence-weight W] [--from T]
+//!  [--noise-draws N]
 //!  [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
@@ -19,6 +20,8 @@
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
 //! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips. A
 //! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares).
+//! `--coherence-weight W` adds W × the phase coherence of its footfalls (0–1, from `--from`): a gait kept stride by
+//! stride, which the gait label asks for beside the mean phases (`spinal_runner::metrics::min_phase_coherence`).
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
@@ -88,6 +91,7 @@ struct Target {
     speed_weight: f64,
     wsm_weight: f64,
     slip_weight: f64,
+    coherence_weight: f64,
     /// This scenario's own run time, s, if not `--seconds`.
     seconds: Option<f64>,
 }
@@ -189,6 +193,7 @@ fn evaluate(
             seconds + travel - 0.5 * drift.abs() - target.gait_weight * pattern_error
                 + target.wsm_weight * finished.min_wsm
                 - target.slip_weight * finished.stance_slip
+                + target.coherence_weight * finished.phase_coherence.unwrap_or(0.0)
         }
     };
     Outcome {
@@ -280,6 +285,7 @@ fn main() {
     let speed_weight: f64 = args.number("--speed-weight", 10.0);
     let wsm_weight: f64 = args.number("--wsm-weight", 0.0);
     let slip_weight: f64 = args.number("--slip-weight", 0.0);
+    let coherence_weight: f64 = args.number("--coherence-weight", 0.0);
     let from: f64 = args.number("--from", 0.0);
     let targets: Vec<Target> = scenarios
         .iter()
@@ -294,6 +300,7 @@ fn main() {
             speed_weight,
             wsm_weight,
             slip_weight: wanted.slip_weight.unwrap_or(slip_weight),
+            coherence_weight,
             seconds: wanted.seconds,
         })
         .collect();
