@@ -5,8 +5,8 @@
 //!
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP]]]]]...
 //!  [--seconds S] [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT]
-//!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--coherence-weight W] [--from T]
-//!  [--noise-draws N]
+//!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--coherence-weight W]
+//!  [--regularity-weight W] [--from T] [--noise-draws N]
 //!  [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
@@ -22,6 +22,7 @@
 //! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares).
 //! `--coherence-weight W` adds W × the phase coherence of its footfalls (0–1, from `--from`): a gait kept stride by
 //! stride, which the gait label asks for beside the mean phases (`spinal_runner::metrics::min_phase_coherence`).
+//! `--regularity-weight W` takes W × the stride variation (the strides' relative spread, from `--from`) from it.
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
@@ -92,6 +93,7 @@ struct Target {
     wsm_weight: f64,
     slip_weight: f64,
     coherence_weight: f64,
+    regularity_weight: f64,
     /// This scenario's own run time, s, if not `--seconds`.
     seconds: Option<f64>,
 }
@@ -194,6 +196,7 @@ fn evaluate(
                 + target.wsm_weight * finished.min_wsm
                 - target.slip_weight * finished.stance_slip
                 + target.coherence_weight * finished.phase_coherence.unwrap_or(0.0)
+                - target.regularity_weight * finished.stride_variation.unwrap_or(1.0)
         }
     };
     Outcome {
@@ -286,6 +289,7 @@ fn main() {
     let wsm_weight: f64 = args.number("--wsm-weight", 0.0);
     let slip_weight: f64 = args.number("--slip-weight", 0.0);
     let coherence_weight: f64 = args.number("--coherence-weight", 0.0);
+    let regularity_weight: f64 = args.number("--regularity-weight", 0.0);
     let from: f64 = args.number("--from", 0.0);
     let targets: Vec<Target> = scenarios
         .iter()
@@ -301,6 +305,7 @@ fn main() {
             wsm_weight,
             slip_weight: wanted.slip_weight.unwrap_or(slip_weight),
             coherence_weight,
+            regularity_weight,
             seconds: wanted.seconds,
         })
         .collect();
