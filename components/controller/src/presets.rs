@@ -569,13 +569,13 @@ fn tekken_walk() -> ControllerParams {
 /// Tekken's bound (seed 003 §6): Table 3's network and Table 1(b)'s spring-damper. At the paper's numbers it rears
 /// over at 0.47 s (the stance knees fold at 1.8 / 3.0 N m/rad, the saturated hind hips pitch the trunk nose-up);
 /// the numbers marked "tuned" were searched with `runner/examples/tune.rs` on E12, its run with the pitch response
-/// only (the bound's pattern, 1.0 m/s and its phase coherence scored; session 19, on the corrected contact springs:
-/// components/NOTEBOOK.md, "tekken-bound searched again (session 19)").
+/// only (the bound's pattern, 1.0 m/s, its phase coherence and its strides' regularity scored), in session 19 on
+/// the corrected contact springs (components/NOTEBOOK.md, "tekken-bound searched again (session 19)").
 fn tekken_bound() -> ControllerParams {
     // Seed 003 Table 3 and Table 1(b).
-    let mut responses = responses_off(-0.4996); // tuned; paper −0.26
+    let mut responses = responses_off(-0.5009); // tuned; paper −0.26
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 0.822; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 0.8229; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
@@ -583,7 +583,7 @@ fn tekken_bound() -> ControllerParams {
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: true,
-        gain: 4.5218, // tuned; paper 3.0
+        gain: 4.5154, // tuned; paper 3.0
     };
     let fore = GirdleSpringDamper {
         hip_a_factor: 1.2,
@@ -593,22 +593,22 @@ fn tekken_bound() -> ControllerParams {
             constant: 0.5,
             per_speed: 1.0,
         },
-        hip_c_target: -0.7654,                // tuned; paper −0.66
-        hip_c_gain: SpeedGain::fixed(2.9049), // tuned; paper 1.0
-        knee_ab_gain: 8.0,                    // tuned; paper 10.0
-        knee_c_target: 0.6267,                // tuned; paper 0.7
-        knee_c_gain: 8.3305,                  // tuned; paper 1.8: at it the stance knees fold
+        hip_c_target: -0.7451,                // tuned; paper −0.66
+        hip_c_gain: SpeedGain::fixed(3.0532), // tuned; paper 1.0
+        knee_ab_gain: 8.0948,                 // tuned; paper 10.0
+        knee_c_target: 0.5906,                // tuned; paper 0.7
+        knee_c_gain: 8.2206,                  // tuned; paper 1.8: at it the stance knees fold
         yaw_target: 0.0,
         yaw_gain: 5.0,
     };
     let hind = GirdleSpringDamper {
-        hip_c_target: -1.03, // tuned; paper −0.94
+        hip_c_target: -1.0388, // tuned; paper −0.94
         hip_c_gain: SpeedGain {
-            constant: 11.0319, // tuned; paper 18.0
+            constant: 11.0637, // tuned; paper 18.0
             per_speed: 2.3,
         },
-        knee_c_target: 0.6869, // tuned; paper 0.65
-        knee_c_gain: 7.5,      // tuned; paper 3.0
+        knee_c_target: 0.6804, // tuned; paper 0.65
+        knee_c_gain: 7.7884,   // tuned; paper 3.0
         ..fore
     };
     let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::None);
@@ -617,7 +617,7 @@ fn tekken_bound() -> ControllerParams {
         .as_mut()
         .expect("tekken_reflexes has a spring-damper")
         .d_gain = 0.422; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.76; // tuned; paper 1.0
+    reflex.vestibulospinal_reflex.hip_gain = 0.7971; // tuned; paper 1.0
     let start = NeuronState {
         u_e: 0.3,
         u_f: 0.0,
@@ -640,8 +640,8 @@ fn tekken_bound() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.1468,           // tuned; paper 0.6
-                ..tekken_oscillator(0.0191)  // tuned; paper 0.02
+                tau_prime: 0.1437,           // tuned; paper 0.6
+                ..tekken_oscillator(0.0182)  // tuned; paper 0.02
             },
             Weights::tekken_bound(),
             [start, hind_start, start, hind_start],
