@@ -81,6 +81,19 @@ fn set_key(value: &mut serde_json::Value, key: &str, v: serde_json::Value) {
     }
 }
 
+/// What a survivor's score weighs besides its distance, per unit of each figure (the `--…-weight` flags).
+#[derive(Clone, Copy)]
+struct Weights {
+    /// Points per cycle of distance from the wanted footfall pattern (its largest leg error).
+    gait: f64,
+    /// Points per m/s off the wanted speed.
+    speed: f64,
+    wsm: f64,
+    slip: f64,
+    coherence: f64,
+    regularity: f64,
+}
+
 /// What a sample is scored on besides survival: a footfall pattern (LH, RF, RH after LF, cycles) and a speed,
 /// both measured from `from` on.
 #[derive(Clone, Copy)]
@@ -88,12 +101,7 @@ struct Target {
     gait: Option<&'static [[f64; 3]]>,
     speed: Option<f64>,
     from: f64,
-    gait_weight: f64,
-    speed_weight: f64,
-    wsm_weight: f64,
-    slip_weight: f64,
-    coherence_weight: f64,
-    regularity_weight: f64,
+    weights: Weights,
     /// This scenario's own run time, s, if not `--seconds`.
     seconds: Option<f64>,
 }
@@ -184,19 +192,19 @@ fn evaluate(
         (None, _) => 0.0,
     };
     let travel = match (target.speed, window_start) {
-        (Some(want), Some(_)) => -target.speed_weight * (speed - want).abs(),
-        (Some(_), None) => -target.speed_weight,
+        (Some(want), Some(_)) => -target.weights.speed * (speed - want).abs(),
+        (Some(_), None) => -target.weights.speed,
         (None, _) => distance,
     };
     // Survival first: a fall scores below every survivor however far the survivor is from its targets.
     let score = match fell {
         Some(t) => t - 1e3,
         None => {
-            seconds + travel - 0.5 * drift.abs() - target.gait_weight * pattern_error
-                + target.wsm_weight * finished.min_wsm
-                - target.slip_weight * finished.stance_slip
-                + target.coherence_weight * finished.phase_coherence.unwrap_or(0.0)
-                - target.regularity_weight * finished.stride_variation.unwrap_or(1.0)
+            let w = target.weights;
+            seconds + travel - 0.5 * drift.abs() - w.gait * pattern_error + w.wsm * finished.min_wsm
+                - w.slip * finished.stance_slip
+                + w.coherence * finished.phase_coherence.unwrap_or(0.0)
+                - w.regularity * finished.stride_variation.unwrap_or(1.0)
         }
     };
     Outcome {
@@ -283,13 +291,14 @@ fn main() {
     // `--gait trot|pace|bound|pronk|walk_ls|walk_ds`: score the footfall pattern too (a scenario's own `@GAIT`
     // overrides it).
     let gait = args.value("--gait");
-    // Score points lost per cycle of distance from the wanted pattern (its largest leg error).
-    let gait_weight: f64 = args.number("--gait-weight", 10.0);
-    let speed_weight: f64 = args.number("--speed-weight", 10.0);
-    let wsm_weight: f64 = args.number("--wsm-weight", 0.0);
-    let slip_weight: f64 = args.number("--slip-weight", 0.0);
-    let coherence_weight: f64 = args.number("--coherence-weight", 0.0);
-    let regularity_weight: f64 = args.number("--regularity-weight", 0.0);
+    let weights = Weights {
+        gait: args.number("--gait-weight", 10.0),
+        speed: args.number("--speed-weight", 10.0),
+        wsm: args.number("--wsm-weight", 0.0),
+        slip: args.number("--slip-weight", 0.0),
+        coherence: args.number("--coherence-weight", 0.0),
+        regularity: args.number("--regularity-weight", 0.0),
+    };
     let from: f64 = args.number("--from", 0.0);
     let targets: Vec<Target> = scenarios
         .iter()
@@ -300,12 +309,10 @@ fn main() {
                 .map(|name| &*Vec::leak(patterns(name))),
             speed: wanted.speed,
             from,
-            gait_weight,
-            speed_weight,
-            wsm_weight,
-            slip_weight: wanted.slip_weight.unwrap_or(slip_weight),
-            coherence_weight,
-            regularity_weight,
+            weights: Weights {
+                slip: wanted.slip_weight.unwrap_or(weights.slip),
+                ..weights
+            },
             seconds: wanted.seconds,
         })
         .collect();
