@@ -3,7 +3,7 @@
 //! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
-//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP]]]]]...
+//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP[@FROM]]]]]]...
 //!  [--seconds S] [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT]
 //!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--coherence-weight W]
 //!  [--regularity-weight W] [--from T] [--noise-draws N]
@@ -19,7 +19,8 @@
 //! above every fall.
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
 //! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips. A
-//! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares).
+//! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares), and a
+//! sixth, `…@SLIP@FROM`, its own `--from` (the window its experiment reads, past an obstacle).
 //! `--coherence-weight W` adds W × the phase coherence of its footfalls (0–1, from `--from`): a gait kept stride by
 //! stride, which the gait label asks for beside the mean phases (`spinal_runner::metrics::min_phase_coherence`).
 //! `--regularity-weight W` takes W × the stride variation (the strides' relative spread, from `--from`) from it.
@@ -48,13 +49,15 @@ struct Outcome {
     values: Vec<f64>,
 }
 
-/// What one `--scenario FILE@GAIT@SPEED@SECONDS@SLIP` asks of its run beyond the common flags (`-` or absent: theirs).
+/// What one `--scenario FILE@GAIT@SPEED@SECONDS@SLIP@FROM` asks of its run beyond the common flags (`-` or absent:
+/// theirs).
 #[derive(Clone, Copy, Default)]
 struct Wanted<'a> {
     gait: Option<&'a str>,
     speed: Option<f64>,
     seconds: Option<f64>,
     slip_weight: Option<f64>,
+    from: Option<f64>,
 }
 
 /// The keys one `--vary`/`--set` entry stands for: `A|B|…` is several keys sharing the value (say, the four
@@ -252,6 +255,7 @@ fn main() {
                 speed: part().map(|v| number(v, "SPEED")),
                 seconds: part().map(|v| number(v, "SECONDS")),
                 slip_weight: part().map(|v| number(v, "SLIP")),
+                from: part().map(|v| number(v, "FROM")),
             };
             (scenario, wanted)
         })
@@ -308,7 +312,7 @@ fn main() {
                 .or(gait.as_deref())
                 .map(|name| &*Vec::leak(patterns(name))),
             speed: wanted.speed,
-            from,
+            from: wanted.from.unwrap_or(from),
             weights: Weights {
                 slip: wanted.slip_weight.unwrap_or(weights.slip),
                 ..weights

@@ -239,24 +239,38 @@ fn preset_torque_limits_match_the_robot_description() {
 }
 
 /// The one hip-angle mapping of the controller (θ_paper = θ_encoder + hip_offset) puts the papers' standing angle
-/// θ0 on the robot's standing pose.
+/// θ0 on the robot's standing pose. Tekken's standing angle is tuned (`TEKKEN_STANDING_THETA`), and its walk and
+/// bound take their tonic stretch origins elsewhere in that frame, so for them the frame is checked, not θ0.
 #[test]
-fn preset_hip_offset_maps_theta0_onto_the_standing_pose() {
-    for (preset, robot) in [
-        ("tekken2-trot", "tekken2"),
-        ("tekken-walk", "tekken"),
-        ("patrush-trot", "patrush"),
+fn preset_hip_offset_maps_the_standing_angle_onto_the_standing_pose() {
+    let theta0 = |preset: &str| {
+        spinal_controller::preset(preset)
+            .unwrap()
+            .cpg
+            .unwrap()
+            .responses
+            .tonic_stretch
+            .theta0
+    };
+    let tekken = spinal_controller::presets::TEKKEN_STANDING_THETA;
+    for (preset, robot, standing_angle) in [
+        ("tekken2-trot", "tekken2", theta0("tekken2-trot")),
+        ("patrush-trot", "patrush", theta0("patrush-trot")),
+        ("tekken-walk", "tekken", tekken),
+        ("tekken-bound", "tekken", tekken),
     ] {
-        let params = spinal_controller::preset(preset).unwrap();
-        let geometry = params.reflex.unwrap().geometry;
-        let theta0 = params.cpg.unwrap().responses.tonic_stretch.theta0;
+        let geometry = spinal_controller::preset(preset)
+            .unwrap()
+            .reflex
+            .unwrap()
+            .geometry;
         let robot = Robot::builtin(robot).unwrap();
         for leg in Leg::ALL {
             let j = robot.leg_joint(leg, LegJoint::HipPitch).unwrap();
             let standing = robot.standing_pose[j];
             assert!(
-                (geometry.paper_hip(standing) - theta0).abs() < 1e-9,
-                "{preset} {leg:?}: standing hip {standing} maps to {} not θ0 = {theta0}",
+                (geometry.paper_hip(standing) - standing_angle).abs() < 1e-9,
+                "{preset} {leg:?}: standing hip {standing} maps to {} not {standing_angle}",
                 geometry.paper_hip(standing)
             );
         }

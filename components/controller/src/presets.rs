@@ -408,16 +408,17 @@ pub const TEKKEN2_STANDING_HIP: f64 = -0.342461421765;
 /// θ of the robot's standing pose. That is the one mapping, θ_paper = θ_encoder + (θ0 − standing hip); see
 /// components/README.md for the cross-check against seed 001 eq. 8 and Table 1's 155 mm.
 ///
-/// Tekken's θ0 is tuned (paper −0.87): in the paper's frame its θ_stance −0.7 / −0.8 (seed 003 §4) lies 0.17 /
-/// 0.07 rad *ahead* of standing, so every stance ended with the feet ahead of the hips; on this body the centre of
-/// mass then fell behind the hind feet and the robot tipped over backward within 0.6–1 s, whatever the gains. With
-/// θ0 = −0.66 the same θ_stance commands end the stance 0.04 / 0.14 rad behind standing, as Tekken2's searched gait
-/// does (components/NOTEBOOK.md, "Closed loop on the plant").
-const TEKKEN_THETA0: f64 = -0.66; // tuned; paper −0.87 (seed 003 Table 2)
+/// Tekken's standing pose is tuned in that frame (paper θ0 −0.87): in the paper's frame its θ_stance −0.7 / −0.8
+/// (seed 003 §4) lies 0.17 / 0.07 rad *ahead* of standing, so every stance ended with the feet ahead of the hips; on
+/// this body the centre of mass then fell behind the hind feet and the robot tipped over backward within 0.6–1 s,
+/// whatever the gains. With the standing pose at −0.66 the same θ_stance commands end the stance 0.04 / 0.14 rad
+/// behind standing, as Tekken2's searched gait does (components/NOTEBOOK.md, "Closed loop on the plant"). The walk's
+/// and the bound's tonic stretch origins are their own, in this frame (their presets).
+pub const TEKKEN_STANDING_THETA: f64 = -0.66; // tuned; paper θ0 −0.87 (seed 003 Table 2)
 const TEKKEN_LEG: LegGeometry = LegGeometry {
     thigh: 0.099,
     shank: 0.124,
-    hip_offset: TEKKEN_THETA0 - TEKKEN_STANDING_HIP,
+    hip_offset: TEKKEN_STANDING_THETA - TEKKEN_STANDING_HIP,
 };
 const TEKKEN2_LEG: LegGeometry = LegGeometry {
     thigh: 0.111,
@@ -496,24 +497,26 @@ fn tekken_oscillator(tau: f64) -> OscillatorParams {
 /// on the plant"); searched again in session 18 on the corrected contact springs, on flat ground at both θ_stance
 /// and on E11, each under sensor noise (components/NOTEBOOK.md, "Tekken's walk searched again").
 fn tekken_walk() -> ControllerParams {
-    // Seed 003 Table 2.
-    let mut responses = responses_off(TEKKEN_THETA0);
+    // Seed 003 Table 2. θ0 lies behind the standing pose (−0.66 in this frame), nearer the paper's: the tonic stretch
+    // then keeps the extensor on until the stance reaches θ_stance, where at the standing pose it ended the stance
+    // short of it, and the walk ran at half the paper's speed (components/NOTEBOOK.md, "θ0 behind standing").
+    let mut responses = responses_off(-0.7823); // tuned; paper −0.87
     responses.tonic_stretch.enabled = true;
-    responses.tonic_stretch.gain = 4.5971; // tuned; paper 3.0
+    responses.tonic_stretch.gain = 4.0858; // tuned; paper 3.0
     responses.vestibulospinal_correction.enabled = true;
     responses.tonic_labyrinthine_roll = GainResponse {
         enabled: true,
         // tuned; paper 3.3: the roll entrainment keeps the point-foot walk upright (at 3.3 it falls in E11);
         // searched at 3.0–5.0 (components/NOTEBOOK.md).
-        gain: 4.5361,
+        gain: 4.8148,
     };
     responses.tonic_labyrinthine_pitch = GainResponse {
         enabled: false,
         gain: 0.0,
     };
     let fore = GirdleSpringDamper {
-        hip_a_factor: 0.6146, // tuned; paper 1.2
-        hip_a_gain: 9.5674,   // tuned; paper 7.0
+        hip_a_factor: 0.5591, // tuned; paper 1.2
+        hip_a_gain: 8.7695,   // tuned; paper 7.0
         hip_b_target: -0.17,  // paper (it was tuned to −0.1715)
         hip_b_gain: SpeedGain {
             constant: 0.4,
@@ -521,18 +524,18 @@ fn tekken_walk() -> ControllerParams {
         },
         hip_c_target: -0.7, // θ_stance: `upper.speed` replaces it
         hip_c_gain: SpeedGain {
-            constant: 2.2188, // tuned; paper 0.83
+            constant: 2.4092, // tuned; paper 0.83
             per_speed: 0.38,
         },
-        knee_ab_gain: 3.0753, // tuned; paper 1.0
+        knee_ab_gain: 4.0854, // tuned; paper 1.0
         knee_c_target: 0.4,   // tuned; paper 0.61
-        knee_c_gain: 10.9661, // tuned; paper 2.6
+        knee_c_gain: 8.8807,  // tuned; paper 2.6
         yaw_target: 0.0,
-        yaw_gain: 1.675, // tuned; paper 1.0
+        yaw_gain: 1.9906, // tuned; paper 1.0
     };
     let hind = GirdleSpringDamper {
         knee_c_target: 0.4725, // tuned; paper 0.61
-        knee_c_gain: 29.7471,  // tuned; paper 2.6
+        knee_c_gain: 21.8344,  // tuned; paper 2.6
         ..fore
     };
     let mut reflex = tekken_reflexes(fore, hind, SpeedCommand::ThetaStance);
@@ -540,8 +543,8 @@ fn tekken_walk() -> ControllerParams {
         .spring_damper
         .as_mut()
         .expect("tekken_reflexes has a spring-damper");
-    sd.d_gain = 0.2778; // tuned; paper 0.03
-    reflex.vestibulospinal_reflex.hip_gain = 0.7941; // tuned; paper 1.0
+    sd.d_gain = 0.2667; // tuned; paper 0.03
+    reflex.vestibulospinal_reflex.hip_gain = 0.9162; // tuned; paper 1.0
     ControllerParams {
         preset: "tekken-walk".into(),
         upper: UpperLevelParams {
@@ -552,12 +555,12 @@ fn tekken_walk() -> ControllerParams {
         vestibular: vestibular(false),
         cpg: Some(cpg(
             OscillatorParams {
-                tau_prime: 0.4254, // tuned; paper 0.6
+                tau_prime: 0.3362, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
             // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight the roll
             // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/NOTEBOOK.md).
-            Weights::girdle(-2.0, -0.9286, 0.0, 0.0),
+            Weights::girdle(-2.0, -0.7513, 0.0, 0.0),
             staggered(),
             responses,
         )),
