@@ -495,11 +495,12 @@ fn tekken_oscillator(tau: f64) -> OscillatorParams {
 /// as for Tekken2), so they started from tekken2-walk's searched gains scaled to Tekken's weight and legs (×0.63,
 /// m g l) and were then searched with `runner/examples/tune.rs` on E10 and E11 (components/NOTEBOOK.md, "Closed loop
 /// on the plant"); searched again in session 18 on the corrected contact springs, on flat ground at both θ_stance
-/// and on E11, each under sensor noise (components/NOTEBOOK.md, "Tekken's walk searched again").
+/// and on E11, each under sensor noise (components/NOTEBOOK.md, "Tekken's walk searched again"), and in session 20
+/// with θ0 free, on the windows E10 and E11 read (components/NOTEBOOK.md, "θ0 behind standing (session 20)").
 fn tekken_walk() -> ControllerParams {
     // Seed 003 Table 2. θ0 lies behind the standing pose (−0.66 in this frame), nearer the paper's: the tonic stretch
     // then keeps the extensor on until the stance reaches θ_stance, where at the standing pose it ended the stance
-    // short of it, and the walk ran at half the paper's speed (components/NOTEBOOK.md, "θ0 behind standing").
+    // short of it, and the walk ran at half the paper's speed (components/NOTEBOOK.md, "θ0 behind standing (session 20)").
     let mut responses = responses_off(-0.7823); // tuned; paper −0.87
     responses.tonic_stretch.enabled = true;
     responses.tonic_stretch.gain = 4.0858; // tuned; paper 3.0
@@ -558,8 +559,9 @@ fn tekken_walk() -> ControllerParams {
                 tau_prime: 0.3362, // tuned; paper 0.6
                 ..tekken_oscillator(0.04)
             },
-            // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight the roll
-            // entrainment pulls the lateral legs together (a pace-ward walk, no trot; components/NOTEBOOK.md).
+            // Table 2's network with the fore → hind inhibition tuned from −0.57: at the paper's weight, on session
+            // 12's gains, the roll entrainment pulled the lateral legs together (a pace-ward walk, no trot;
+            // components/NOTEBOOK.md); session 20's search ranged to −0.57 and ended here.
             Weights::girdle(-2.0, -0.7513, 0.0, 0.0),
             staggered(),
             responses,
