@@ -8,8 +8,10 @@ A second client, a peer connected to every node, reads the controller parameters
 `spinal/<robot>/parameters` queryable and sets one by its dotted key, valid and invalid, before step 0.
 """
 
+import contextlib
 import json
 import os
+import random
 import socket
 import subprocess
 import threading
@@ -24,24 +26,65 @@ from conftest import spinal_bin, REPO
 NODES = 5  # plant, vestibular, cpg, reflex, recorder: `spinal launch` listens on PORT … PORT+4
 
 
+def ephemeral_start():
+    """The kernel's first ephemeral port. Connecting sockets take their source ports from there up, so a node port
+    up there can be taken before the node listens on it: by any outgoing connection, or by the test's own peer,
+    which retries its connection to that very port and can connect to itself (TCP simultaneous open). The node then
+    cannot listen and the deployment never comes up. The Rust tests keep their ports below it too
+    (zenoh_nodes/tests/common)."""
+    try:
+        with open("/proc/sys/net/ipv4/ip_local_port_range") as fh:
+            return int(fh.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
 def free_port_range(n=NODES):
-    """A base port whose next n - 1 are free too."""
-    for _ in range(50):
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            base = s.getsockname()[1]
-        if base > 65000:
-            continue
-        ok = True
+    """A base port below the ephemeral range whose next n - 1 are free too."""
+    draw = random.Random(os.getpid())
+    top = ephemeral_start() - n
+    for _ in range(200):
+        base = draw.randrange(20000, top)
+        free = True
         for p in range(base, base + n):
             with socket.socket() as t:
                 try:
                     t.bind(("127.0.0.1", p))
                 except OSError:
-                    ok = False
-        if ok:
+                    free = False
+        if free:
             return base
-    pytest.fail(f"no {n} free consecutive ports on loopback")
+    pytest.fail(f"no {n} free consecutive ports on loopback between 20000 and {top}")
+
+
+@contextlib.contextmanager
+def launched(args):
+    """`spinal launch ARGS` for the body of the `with`. On a failure inside it the launch's own output is printed
+    (pytest shows it with the failure), since it says why a node did not come up; the launch is stopped in any
+    case."""
+    launch = subprocess.Popen([str(spinal_bin()), "launch", *args],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        yield launch
+    except BaseException:
+        if launch.poll() is None:
+            launch.kill()
+        out, _ = launch.communicate()
+        print(f"--- spinal launch {' '.join(args)} (exit {launch.returncode}):\n{out}")
+        raise
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+            launch.wait()
+
+
+@contextlib.contextmanager
+def closing(session):
+    """A Zenoh session closed however the body ends: an open one keeps the interpreter from exiting."""
+    try:
+        yield session
+    finally:
+        session.close()
 
 
 def scenario_file(tmp_path, duration):
@@ -58,13 +101,10 @@ def test_python_client_subscribes_to_sensors_and_decodes_them(tmp_path):
     port = free_port_range()
     robot = "pytest1"
     duration, period = 0.2, 1e-3
-    launch = subprocess.Popen(
-        [str(exe), "launch", "--robot", robot, "--port", str(port), "--timeout", "60",
-         "--config", str(REPO / "zenoh_config" / "peer.json5"),
-         "--scenario", str(scenario_file(tmp_path, duration)), "--out", str(tmp_path / "launch.mcap"),
-         "--wait-for", "probe"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
+    with launched(["--robot", robot, "--port", str(port), "--timeout", "60",
+                   "--config", str(REPO / "zenoh_config" / "peer.json5"),
+                   "--scenario", str(scenario_file(tmp_path, duration)), "--out", str(tmp_path / "launch.mcap"),
+                   "--wait-for", "probe"]) as launch:
         conf = zenoh.Config()
         conf.insert_json5("mode", json.dumps("client"))
         conf.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{port}"]))
@@ -78,27 +118,23 @@ def test_python_client_subscribes_to_sensors_and_decodes_them(tmp_path):
                 if time.monotonic() > deadline:
                     raise
                 time.sleep(0.1)
-        received = []
-        done = threading.Event()
-        steps = round(duration / period)
+        with closing(session):
+            received = []
+            done = threading.Event()
+            steps = round(duration / period)
 
-        def on_sample(sample):
-            received.append((str(sample.key_expr), str(sample.encoding), sample.payload.to_bytes()))
-            if len(received) >= steps:
-                done.set()
+            def on_sample(sample):
+                received.append((str(sample.key_expr), str(sample.encoding), sample.payload.to_bytes()))
+                if len(received) >= steps:
+                    done.set()
 
-        sub = session.declare_subscriber(f"spinal/{robot}/sensors", on_sample)
-        token = session.liveliness().declare_token(f"spinal/{robot}/alive/probe")
-        assert done.wait(60), f"only {len(received)} of {steps} sensor messages"
-        out, _ = launch.communicate(timeout=60)
-        assert launch.returncode == 0, out
-        token.undeclare()
-        sub.undeclare()
-        session.close()
-    finally:
-        if launch.poll() is None:
-            launch.kill()
-            launch.wait()
+            sub = session.declare_subscriber(f"spinal/{robot}/sensors", on_sample)
+            token = session.liveliness().declare_token(f"spinal/{robot}/alive/probe")
+            assert done.wait(60), f"only {len(received)} of {steps} sensor messages"
+            out, _ = launch.communicate(timeout=60)
+            assert launch.returncode == 0, out
+            token.undeclare()
+            sub.undeclare()
 
     assert len(received) == steps
     for k, (key, encoding, payload) in enumerate(received):
@@ -160,13 +196,9 @@ def test_python_client_reads_and_sets_parameters(tmp_path):
         pytest.fail(f"spinal binary not found at {exe}", pytrace=False)
     port = free_port_range()
     robot = "pyparams"
-    launch = subprocess.Popen(
-        [str(exe), "launch", "--robot", robot, "--port", str(port), "--timeout", "60",
-         "--scenario", str(scenario_file(tmp_path, 0.1)), "--out", str(tmp_path / "launch.mcap"),
-         "--wait-for", "probe"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        session = open_peer(port)
+    with launched(["--robot", robot, "--port", str(port), "--timeout", "60",
+                   "--scenario", str(scenario_file(tmp_path, 0.1)), "--out", str(tmp_path / "launch.mcap"),
+                   "--wait-for", "probe"]) as launch, closing(open_peer(port)) as session:
         # The plant waits for the probe's token: the controller nodes serve queries before step 0.
         wait_ready(session, robot, ["vestibular", "cpg", "reflex"])
         key = f"spinal/{robot}/parameters"
@@ -190,8 +222,3 @@ def test_python_client_reads_and_sets_parameters(tmp_path):
         out, _ = launch.communicate(timeout=60)
         assert launch.returncode == 0, out
         token.undeclare()
-        session.close()
-    finally:
-        if launch.poll() is None:
-            launch.kill()
-            launch.wait()
