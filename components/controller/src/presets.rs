@@ -405,10 +405,11 @@ pub const TEKKEN_STANDING_HIP: f64 = -0.340279439679;
 pub const TEKKEN2_STANDING_HIP: f64 = -0.342461421765;
 
 /// Seeds 003 and 001 call θ0 "the hip joint angle when standing" (Tekken −0.87, Tekken2 −1.06 rad): the papers'
-/// θ of the robot's standing pose. That is the one mapping, θ_paper = θ_encoder + (θ0 − standing hip); see
-/// components/README.md for the cross-check against seed 001 eq. 8 and Table 1's 155 mm.
+/// θ of the robot's standing pose. That is the one mapping, θ_paper = θ_encoder + (standing angle − standing hip),
+/// the standing angle being the paper's θ0 (Tekken's is tuned, below); see components/README.md for the cross-check
+/// against seed 001 eq. 8 and Table 1's 155 mm.
 ///
-/// Tekken's standing pose is tuned in that frame (paper θ0 −0.87): in the paper's frame its θ_stance −0.7 / −0.8
+/// Tekken's standing angle is tuned (paper θ0 −0.87): in the paper's frame its θ_stance −0.7 / −0.8
 /// (seed 003 §4) lies 0.17 / 0.07 rad *ahead* of standing, so every stance ended with the feet ahead of the hips; on
 /// this body the centre of mass then fell behind the hind feet and the robot tipped over backward within 0.6–1 s,
 /// whatever the gains. With the standing pose at −0.66 the same θ_stance commands end the stance 0.04 / 0.14 rad
