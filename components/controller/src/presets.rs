@@ -299,13 +299,12 @@ fn patrush_trot() -> ControllerParams {
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
     // Seed 002 Fig. 5: the stiffness is the nominal one at x*, the extensor's stretch on landing on a flat floor,
-    // and falls as a bump or a slope bends the knee further. patrush-trot's fore knees land on flat ground at
-    // 0.50 rad (0.28–0.73; hind 0.17–0.37), still flexed from the swing, so the curve starts there (with the
-    // 0.45 rad fall to 0.3× kept): from 0.15 rad it softened every flat landing of the fore legs. Those landings
-    // were measured at θ0 = 0; at the standing θ0 the fore knees land at 0.36 rad (0.15–0.49), the hind at 0.14.
-    // Re-anchoring there (0.36–0.40) was tried and not kept: it costs E9's heave contrast (E06.toml's why).
-    reflex.muscle_stiffness.full_until = 0.5;
-    reflex.muscle_stiffness.min_from = 0.95;
+    // and falls as a bump or a slope bends the knee further. The curve starts at x*, the fore knees' median landing
+    // angle on flat ground (still flexed from the swing), and falls to 0.3× over 0.45 rad. On these gains (session
+    // 19's) the fore knees land at 0.34–0.355 rad, median (E01, E06 and E09 without their features; the hind at
+    // 0.12–0.13): components/NOTEBOOK.md, "The muscle stiffness model re-anchored (session 21)".
+    reflex.muscle_stiffness.full_until = 0.35;
+    reflex.muscle_stiffness.min_from = 0.80;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {
         enabled: true,
         hip_gain: 0.0,
