@@ -301,8 +301,8 @@ fn patrush_trot() -> ControllerParams {
     // Seed 002 Fig. 5: the stiffness is the nominal one at x*, the extensor's stretch on landing on a flat floor,
     // and falls as a bump or a slope bends the knee further. The curve starts at x*, the fore knees' median landing
     // angle on flat ground (still flexed from the swing), and falls to 0.3× over 0.45 rad. On these gains (session
-    // 19's) the fore knees land at 0.34–0.355 rad, median (E01, E06 and E09 without their features; the hind at
-    // 0.12–0.13): components/NOTEBOOK.md, "The muscle stiffness model re-anchored (session 21)".
+    // 19's) the fore knees land at 0.34–0.355 rad, median (E01's run, and E06's and E09's without their features;
+    // the hind at 0.12–0.13): components/NOTEBOOK.md, "The muscle stiffness model re-anchored (session 21)".
     reflex.muscle_stiffness.full_until = 0.35;
     reflex.muscle_stiffness.min_from = 0.80;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {
