@@ -491,13 +491,19 @@ fn stepping_reflex_stiffens_the_forward_swing_with_speed() {
 
 #[test]
 fn muscle_stiffness_softens_a_bent_stance_knee() {
-    let script = |_k: usize, t: f64| {
+    let x_star = preset("patrush-trot")
+        .unwrap()
+        .reflex
+        .unwrap()
+        .muscle_stiffness
+        .full_until;
+    let script = move |_k: usize, t: f64| {
         let mut s = Sensors::default();
         stand(&mut s);
-        // Landing on flat ground the knee is at patrush-trot's x* (0.5 rad); up a slope it is bent further. The
-        // vestibulospinal reflex (nose up 0.2 rad) raises the fore knee's stance target to 0.65 rad, so that the
-        // knee PD stays inside its torque limit and the softer gain shows in the torque.
-        s.legs[0].knee.angle = if t < 0.5 { 0.4 } else { 0.8 };
+        // Landing on flat ground the knee is at patrush-trot's x*, where the curve starts; up a slope it is bent
+        // further. The vestibulospinal reflex (nose up 0.2 rad) raises the fore knee's stance target to 0.65 rad, so
+        // that the knee PD stays inside its torque limit and the softer gain shows in the torque.
+        s.legs[0].knee.angle = if t < 0.5 { x_star } else { 0.8 };
         let a = Attitude {
             pitch: 0.2,
             vestibulospinal_active: true,
