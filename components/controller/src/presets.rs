@@ -267,11 +267,13 @@ fn patrush_oscillator(tau: f64) -> OscillatorParams {
 }
 
 /// Seed 000's gains are lost with its appendix; those marked `// tuned` come from `runner/examples/tune.rs` on the
-/// robot with the hip gear 80 (plant/robots/generate.py), searched again in session 19 on the corrected contact
-/// springs: the worst of seven runs of 8 s, each with its mechanisms (E1 with and without the stretch reflex, a trot
-/// target; E2 with the flexor reflex; E3 with the u0 raise; E6, E8 and E9 with seed 002's levels), less 10 × the
-/// stance slip, so that one gain set serves E1–E3 and E6–E9 (components/NOTEBOOK.md, "patrush-trot searched again
-/// (session 19)"). No run without its mechanism was scored but E1's, which must walk.
+/// robot with the hip gear 80 (plant/robots/generate.py), searched again in session 22 with the stance knee's PD in
+/// its linear range (below the knee's 6 N m up to a bend of 0.43 rad) and the muscle stiffness model at its own
+/// flat landing: the worst of seven runs of 8 s, each with its mechanisms (E1 with and without the stretch reflex,
+/// a trot target; E2 with the flexor reflex; E3 with the u0 raise; E6, E8 and E9 with seed 002's levels), less the
+/// stance slip (30 × on E1's run with the reflex, 10 × on E8's), so that one gain set serves E1–E3 and E6–E9
+/// (components/NOTEBOOK.md, "patrush-trot with a stance knee the muscle stiffness model can soften (session 22)").
+/// No run without its mechanism was scored but E1's, which must walk.
 fn patrush_trot() -> ControllerParams {
     let mut responses = responses_off(0.0);
     // Feed = gain (θ − θ0) centres the hips on the standing pose, where the toes stand under them, as the running
@@ -280,31 +282,33 @@ fn patrush_trot() -> ControllerParams {
     // backward (components/NOTEBOOK.md, session 12 and 13).
     responses.tonic_stretch = TonicStretch {
         enabled: true,
-        gain: 2.9176, // tuned
+        gain: 3.6276, // tuned
         theta0: PATRUSH_STANDING_HIP,
     };
     responses.cerebellar_tau.enabled = true;
     let mut reflex = reflexes_off(PATRUSH_LEG, PATRUSH_LIMITS);
     reflex.oscillator_torque = Some(OscillatorTorqueParams {
-        hip_gain: 2.2398,           // tuned
-        knee_swing_target: 0.825,   // tuned; paper 60°
-        knee_stance_target: 0.0575, // tuned; paper 3° (0.0524)
-        knee_swing_gain: 17.1785,   // tuned
-        knee_stance_gain: 23.4504,  // tuned
+        hip_gain: 2.7136,           // tuned
+        knee_swing_target: 0.849,   // tuned; paper 60°
+        knee_stance_target: 0.1116, // tuned; paper 3° (0.0524)
+        knee_swing_gain: 18.5361,   // tuned
+        knee_stance_gain: 18.9937,  // tuned; at most 19 (linear range)
         knee_d_gain: 0.3289,        // tuned
     });
     reflex.stretch_reflex.enabled = true;
-    reflex.stretch_reflex.hip_torque = 0.9436; // tuned
+    reflex.stretch_reflex.hip_torque = 0.9833; // tuned
     reflex.flexor_reflex.enabled = true;
     reflex.crossed_extension.enabled = true;
     reflex.muscle_stiffness.enabled = true;
     // Seed 002 Fig. 5: the stiffness is the nominal one at x*, the extensor's stretch on landing on a flat floor,
     // and falls as a bump or a slope bends the knee further. The curve starts at x*, the fore knees' median landing
-    // angle on flat ground (still flexed from the swing), and falls to 0.3× over 0.45 rad. On these gains (session
-    // 19's) the fore knees land at 0.34–0.355 rad, median (E01's run, and E06's and E09's without their features;
-    // the hind at 0.12–0.13): components/NOTEBOOK.md, "The muscle stiffness model re-anchored (session 21)".
-    reflex.muscle_stiffness.full_until = 0.35;
-    reflex.muscle_stiffness.min_from = 0.80;
+    // angle on flat ground with the model off (0.19 rad on these gains, E01 and E06's and E09's courses without
+    // their features; the hind 0.17), and falls over 0.45 rad to half: at 0.3× the softened knees fold on E7's
+    // 12° slope (components/NOTEBOOK.md, "patrush-trot with a stance knee the muscle stiffness model can soften
+    // (session 22)").
+    reflex.muscle_stiffness.full_until = 0.19;
+    reflex.muscle_stiffness.min_from = 0.64;
+    reflex.muscle_stiffness.min_factor = 0.5;
     reflex.vestibulospinal_reflex = VestibulospinalReflex {
         enabled: true,
         hip_gain: 0.0,
@@ -320,8 +324,8 @@ fn patrush_trot() -> ControllerParams {
         vestibular: vestibular(true),
         cpg: Some(cpg(
             OscillatorParams {
-                tau: 0.0461,       // tuned
-                tau_prime: 0.2711, // tuned
+                tau: 0.0428,       // tuned
+                tau_prime: 0.3383, // tuned
                 ..patrush_oscillator(0.044)
             },
             Weights::patrush(Gait::Trot),

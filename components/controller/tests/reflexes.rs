@@ -501,7 +501,7 @@ fn muscle_stiffness_softens_a_bent_stance_knee() {
         let mut s = Sensors::default();
         stand(&mut s);
         // Landing on flat ground the knee is at patrush-trot's x*, where the curve starts; up a slope it is bent
-        // further. The vestibulospinal reflex (nose up 0.2 rad) raises the fore knee's stance target to 0.65 rad, so
+        // further. The vestibulospinal reflex (nose up 0.2 rad) raises the fore knee's stance target by 0.6 rad, so
         // that the knee PD stays inside its torque limit and the softer gain shows in the torque.
         s.legs[0].knee.angle = if t < 0.5 { x_star } else { 0.8 };
         let a = Attitude {
