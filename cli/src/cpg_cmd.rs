@@ -22,6 +22,10 @@ pub struct CpgArgs {
     dt: f64,
     #[arg(long, default_value = "cpg.mcap")]
     out: PathBuf,
+    /// Sets one of the preset's parameters by its dotted key (`cpg.oscillator.tau_prime=0.3`), as `spinal run
+    /// --set controller.KEY=VALUE` does; repeatable, applied in order.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
 pub fn execute(args: CpgArgs) -> Result<(), String> {
@@ -34,8 +38,17 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
     if !(args.dt > 0.0 && args.dt <= 0.01) {
         return Err(format!("--dt: must be in (0, 0.01] s, got {}", args.dt));
     }
-    let mut controller = Controller::from_preset(&args.preset)
+    let mut params = spinal_controller::preset(&args.preset)
         .map_err(|e| format!("--preset: {e} (known: {})", PRESETS.join(", ")))?;
+    for set in &args.sets {
+        let (key, value) = set
+            .split_once('=')
+            .ok_or_else(|| format!("--set {set:?}: expected KEY=VALUE"))?;
+        params
+            .set(key, value)
+            .map_err(|e| format!("--set {set:?}: {e}"))?;
+    }
+    let mut controller = Controller::new(params).map_err(|e| format!("--preset: {e}"))?;
     let metadata = BTreeMap::from([
         ("preset".to_string(), args.preset.clone()),
         ("mode".to_string(), "open loop, Feed = 0".to_string()),
@@ -92,7 +105,10 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
                 }
             }
         }
-        None => println!("period  none: the network does not oscillate open loop (Feed = 0)"),
+        None => println!(
+            "period  none: LF crossed upward fewer than twice in the last half of the run, so the network does not \
+             oscillate open loop (Feed = 0) or its period is longer than a quarter of --duration"
+        ),
     }
     Ok(())
 }

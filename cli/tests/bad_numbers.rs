@@ -46,3 +46,16 @@ fn node_refuses_seconds_a_duration_cannot_hold() {
     );
     refused(&["launch", "--timeout", "inf"], "--timeout inf");
 }
+
+#[test]
+fn cpg_refuses_a_set_it_cannot_apply() {
+    refused(
+        &["cpg", "--set", "cpg.oscillator.tau_prime"],
+        "--set \"cpg.oscillator.tau_prime\"",
+    );
+    refused(
+        &["cpg", "--set", "cpg.oscillator.no_such_key=1"],
+        "no_such_key",
+    );
+    refused(&["cpg", "--set", "cpg.oscillator.tau=-1"], "tau");
+}

@@ -156,11 +156,13 @@ def test_compare_passes_identical_runs_and_names_an_injected_change(tmp_path, sh
 
 def test_spinal_cpg_records_every_neuron_open_loop(tmp_path, spinal):
     out = tmp_path / "cpg.mcap"
-    text = spinal("cpg", "--preset", "patrush-trot", "--duration", "4", "--out", out)
+    # Open loop, patrush-trot's network runs at about 1.3 s, far slower than on the robot (0.33 s, entrained by the
+    # Feed): the last half of 8 s holds three cycles.
+    text = spinal("cpg", "--preset", "patrush-trot", "--duration", "8", "--out", out)
     assert "RF − LF = 0.500" in text and "RH − LF = 0.000" in text, text
     with open(out, "rb") as f:
         messages = [json.loads(m.data) for _, c, m in make_reader(f).iter_messages(topics=["/cpg"])]
-    assert len(messages) == 4000
+    assert len(messages) == 8000
     for msg in messages[::97]:
         assert len(msg["legs"]) == 4
         for leg in msg["legs"]:
