@@ -22,8 +22,8 @@ pub struct CpgArgs {
     dt: f64,
     #[arg(long, default_value = "cpg.mcap")]
     out: PathBuf,
-    /// Sets one of the preset's parameters by its dotted key (`cpg.oscillator.tau_prime=0.3`), as `spinal run
-    /// --set controller.KEY=VALUE` does; repeatable, applied in order.
+    /// Sets one of the preset's parameters by its dotted key (`cpg.oscillator.tau_prime=0.3`), the keys `spinal
+    /// run --set` reads for a controller parameter; repeatable, applied in order.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
 }
@@ -48,7 +48,8 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
             .set(key, value)
             .map_err(|e| format!("--set {set:?}: {e}"))?;
     }
-    let mut controller = Controller::new(params).map_err(|e| format!("--preset: {e}"))?;
+    let mut controller =
+        Controller::new(params).map_err(|e| format!("--preset {}: {e}", args.preset))?;
     let metadata = BTreeMap::from([
         ("preset".to_string(), args.preset.clone()),
         ("mode".to_string(), "open loop, Feed = 0".to_string()),
