@@ -140,3 +140,29 @@ fn get_reads_a_key_as_set_writes_it() {
     assert_eq!(e.key, "cpg.weights[9][0]");
     assert!(e.reason.contains("index 9"), "{e}");
 }
+
+/// The muscle stiffness model softens the stance knee's PD (seed 002 §4.2: the softer stretch reflex keeps the knee
+/// bent). On a PD at its torque limit a softer gain changes no torque, which made E6 a coin flip until session 22
+/// (components/NOTEBOOK.md, "patrush-trot with a stance knee the muscle stiffness model can soften"). So from the
+/// curve's start to 0.42 rad, the most bent fore landing on E6's bump (`stiffness_probe`), patrush-trot's stance PD
+/// must stay under the knee's limit and the curve must lower its torque.
+#[test]
+fn patrush_trots_stance_knee_is_softened_below_its_torque_limit() {
+    let reflex = preset("patrush-trot").unwrap().reflex.unwrap();
+    let pd = reflex.oscillator_torque.unwrap();
+    let curve = reflex.muscle_stiffness;
+    assert!(curve.enabled);
+    for i in 0..=20 {
+        let knee = curve.full_until + (0.42 - curve.full_until) * f64::from(i) / 20.0;
+        let torque = |factor: f64| pd.knee_stance_gain * factor * (knee - pd.knee_stance_target);
+        let (nominal, softened) = (torque(1.0), torque(curve.factor(knee)));
+        assert!(
+            nominal < reflex.torque_limits.knee,
+            "knee {knee:.3} rad: the stance PD asks {nominal:.2} N m, over the {} N m limit",
+            reflex.torque_limits.knee
+        );
+        if i > 0 {
+            assert!(softened < nominal, "knee {knee:.3} rad: not softened");
+        }
+    }
+}
