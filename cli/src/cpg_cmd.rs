@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+use spinal_controller::overrides::{self, Override};
 use spinal_controller::{Controller, PRESETS};
 use spinal_cpg::analysis::{mean_period, relative_phase, upward_crossings};
 use spinal_msgs::Leg;
@@ -41,12 +42,8 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
     let mut params = spinal_controller::preset(&args.preset)
         .map_err(|e| format!("--preset: {e} (known: {})", PRESETS.join(", ")))?;
     for set in &args.sets {
-        let (key, value) = set
-            .split_once('=')
-            .ok_or_else(|| format!("--set {set:?}: expected KEY=VALUE"))?;
-        params
-            .set(key, value)
-            .map_err(|e| format!("--set {set:?}: {e}"))?;
+        let o = Override::parse(set).map_err(|e| format!("--set {set:?}: {}", e.reason))?;
+        params = overrides::apply(&params, &[o]).map_err(|e| format!("--set {set:?}: {e}"))?;
     }
     let mut controller =
         Controller::new(params).map_err(|e| format!("--preset {}: {e}", args.preset))?;
