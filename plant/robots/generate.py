@@ -194,8 +194,8 @@ OWAKI = dict(
     # Stiff enough that the trunk rolls as one body on three legs: at 2.0 / 1.0 N m/rad each segment stood on its
     # own pair of legs, tipped toward a swing leg, and kept its foot loaded; at 10 / 5, while the trunk tipped onto
     # the fore swing corner, the hind swing foot dragged at both ends of its swing and E22's feet lagged the
-    # oscillators; at 30 / 30 the trunk tips as one piece and lifts it clear (docs/provenance.md).
-    springs=dict(spine_roll=(30.0, 0.0), spine_yaw=(30.0, 0.0)),
+    # oscillators; at 25 / 25 the trunk tips as one piece and lifts it clear (docs/provenance.md).
+    springs=dict(spine_roll=(25.0, 0.0), spine_yaw=(25.0, 0.0)),
 )
 
 ROBOTS = (TEKKEN2, TEKKEN, PATRUSH, PATRUSH_RUNNING, OWAKI)
