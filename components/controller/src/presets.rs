@@ -833,18 +833,33 @@ fn tekken2_trot() -> ControllerParams {
 fn tekken2_low_trot() -> ControllerParams {
     let mut p = tekken2_trot();
     p.preset = "tekken2-low-trot".into();
+    // Its own gains since session 23, searched on session 18's corrected contact springs over the runs with each
+    // mechanism (E13, E14, E15 and E17's first 20 s), E15's control and the default course, under one noise draw
+    // each (components/NOTEBOOK.md, "tekken2-low-trot searched on the corrected plant (session 23)").
+    p.upper.speed = 2.9687; // G5, tuned (paper 1.5–3.0)
     let cpg = p.cpg.as_mut().expect("tekken2-trot has a CPG");
     cpg.responses.tonic_stretch.theta0 = -1.561; // the fore C hip target's shift, −0.501, from −1.06
+    cpg.responses.tonic_stretch.gain = 3.4046; // tuned; paper 3.0
+    cpg.responses.tonic_labyrinthine_roll.gain = 8.1452; // tuned; paper 2.25
+    cpg.oscillator.tau = 0.0369; // tuned; paper τ = 0.12·WSM ≈ 0.06
+    cpg.oscillator.tau_prime = 0.3785; // tuned; paper (Tekken) 0.6
     let reflex = p.reflex.as_mut().expect("tekken2-trot has reflexes");
-    reflex.corrective_stepping.hip_reference = -1.40; // this stance's landings (hip −1.30 / −1.21)
-    reflex.corrective_stepping.knee_reference = 1.45; // (knee 1.40 / 1.28)
+    // Tuned about this stance's normal landings (hip −1.30 / −1.21, knee 1.40 / 1.28; seed 001 eq. 8's meaning).
+    reflex.corrective_stepping.hip_reference = -1.3877;
+    reflex.corrective_stepping.knee_reference = 1.4696;
+    reflex.vestibulospinal_reflex.hip_gain = 0.9509; // tuned; paper 1.0
+    reflex.sideways_stepping.gain = 0.6542; // tuned; paper 0.9
     let sd = reflex
         .spring_damper
         .as_mut()
         .expect("tekken2-trot has a spring-damper");
+    sd.d_gain = 0.2893; // tuned
     // By inverse kinematics: 0.20 m hip–toe, the toe at tekken2-trot's stance end (fore −0.021 m, hind −0.067 m).
     (sd.fore.hip_c_target, sd.fore.knee_c_target) = (-1.565, 1.305);
     (sd.hind.hip_c_target, sd.hind.knee_c_target) = (-1.702, 1.169);
+    for girdle in [&mut sd.fore, &mut sd.hind] {
+        girdle.hip_c_gain.constant = p.upper.speed; // G5, as the speed command puts it
+    }
     p
 }
 
