@@ -90,7 +90,7 @@ fn number_after(text: &str, label: &str) -> Option<f64> {
 ///   skipped to catch up after a stall, as it answers the newest, has no record, 5.8 % of them in a run at load 7).
 ///
 /// The walk (over 1 m in 5 s, the trunk's ground truth in the trace; the in-process run and lock-step make
-/// 1.88 m on the default run's tekken2-low-trot, 1.457 m on tekken2-trot, where the figures below were measured) is asserted when the deployment met its deadlines, at most 10 % of the periods late. Then it is the
+/// 1.78 m on the default run's tekken2-low-trot since session 23's gains, 1.88 m before, 1.457 m on tekken2-trot, where the figures below were measured) is asserted when the deployment met its deadlines, at most 10 % of the periods late. Then it is the
 /// in-process loop but for rare one-period delays, and the in-process model of misses (`late_commands`,
 /// runner/README.md) still walks over 1 m in 5 s with a quarter of the periods one period late. With more late
 /// periods the walk is the machine's, not the code's: on this 2-core machine shared with other builds (load
