@@ -301,10 +301,10 @@ fn patrush_running_presets_measure_the_hip_from_the_running_standing_pose() {
 
 /// Issue 6's bar: Tekken2 walks over the whole default course (two 1 cm strips, then a 4° slope) without falling,
 /// in a trot, and straight. The default run's tekken2-low-trot: 3.57 m, LH 0.45, RF 0.51, RH 0.94 of a cycle after
-/// LF, its heading 0.001 rad off at the end (its own gains since session 23; 3.60 m and 0.044 rad before) (tekken2-trot, the stiffer stance the experiment rows ran until session
-/// 17, turned 0.65 rad and drifted 0.9 m sideways over the same course, and fell in 33 of 60 noise draws of it
-/// before session 18's contact springs, this one in none then and none since; components/NOTEBOOK.md, "P1 and P2
-/// against tekken2-trot").
+/// LF, its heading 0.001 rad off at the end (on its own gains since session 23; 3.60 m and 0.044 rad before).
+/// tekken2-trot, the stiffer stance the experiment rows ran until session 17, turned 0.65 rad and drifted 0.9 m
+/// sideways over the same course, and fell in 33 of 60 noise draws of it before session 18's contact springs, this
+/// one in none then and none since (components/NOTEBOOK.md, "P1 and P2 against tekken2-trot").
 #[test]
 fn tekken2_trots_over_the_default_course() {
     let s = Scenario::default_scenario();
