@@ -39,12 +39,15 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
     if !(args.dt > 0.0 && args.dt <= 0.01) {
         return Err(format!("--dt: must be in (0, 0.01] s, got {}", args.dt));
     }
-    let mut params = spinal_controller::preset(&args.preset)
+    let preset = spinal_controller::preset(&args.preset)
         .map_err(|e| format!("--preset: {e} (known: {})", PRESETS.join(", ")))?;
-    for set in &args.sets {
-        let o = Override::parse(set).map_err(|e| format!("--set {set:?}: {}", e.reason))?;
-        params = overrides::apply(&params, &[o]).map_err(|e| format!("--set {set:?}: {e}"))?;
-    }
+    let sets = args
+        .sets
+        .iter()
+        .map(|set| Override::parse(set).map_err(|e| format!("--set {set:?}: {}", e.reason)))
+        .collect::<Result<Vec<_>, _>>()?;
+    // Applied together, as `spinal run --set` does: the result is validated, not each step on the way to it.
+    let params = overrides::apply(&preset, &sets).map_err(|e| format!("--set: {e}"))?;
     let mut controller =
         Controller::new(params).map_err(|e| format!("--preset {}: {e}", args.preset))?;
     let metadata = BTreeMap::from([
