@@ -47,6 +47,9 @@ TEKKEN2 = dict(
     # Tekken-type legs (the hip-pitch motor beside the trunk): half the trunk plus half the 40 mm bracket.
     hip_xy=(0.12, 0.0675 + 0.02),
     wsm_by_trunk=True,  # seed 001 eq. 3: WSM "normalized using the body width of Tekken2 (135 mm)", the trunk's
+    # Seed 001 §2: the ankle's encoder tells stance, swing in the air and "stumble on an obstacle (zeta > 5 degrees)";
+    # Tekken2 has no toe switch.
+    stumble_ankle=math.radians(5.0),
     hip_z=-0.035,  # hip yaw joint at the underside of the trunk box
     hip=dict(drop=0.02, mass=0.16, size=(0.04, 0.04, 0.03)),  # bracket carrying the hip-pitch motor
     thigh=dict(length=0.111, mass=0.20, radius=0.015, com=0.35),  # knee motor sits near the hip
@@ -375,6 +378,8 @@ def build_legged(p):
                   standing_height=standing_height, pose=pose, joints=joints, contacts=contacts, imu="body")
     if p.get("wsm_by_trunk"):
         extras["wsm_width"] = by
+    if "stumble_ankle" in p:
+        extras["stumble_ankle"] = p["stumble_ankle"]
     info = dict(mass=u.mass, standing_height=standing_height, hip_pitch=theta, knee=phi,
                 leg_standing=-z + p["toe_radius"])
     return u.text(), extras, info
@@ -459,6 +464,8 @@ def toml_text(e, header):
     out.append(f"standing_height = {f(e['standing_height'])}  # m, root link origin above flat ground, toes touching")
     if "wsm_width" in e:
         out.append(f"wsm_width = {f(e['wsm_width'])}  # m, normalizes the WSM: the trunk's width, as the paper's")
+    if "stumble_ankle" in e:
+        out.append(f"stumble_ankle = {f(e['stumble_ankle'])}  # rad: the ankle bent toe-back this far reads a stumble")
     out.append("")
     out.append("[standing_pose]")
     for k, v in e["pose"].items():

@@ -67,6 +67,8 @@ struct ExtrasFile {
     #[serde(default)]
     wsm_width: Option<f64>,
     #[serde(default)]
+    stumble_ankle: Option<f64>,
+    #[serde(default)]
     standing_pose: BTreeMap<String, f64>,
     #[serde(default, rename = "joint")]
     joints: Vec<JointExtra>,
@@ -136,6 +138,11 @@ pub struct Robot {
     /// The width that normalizes the wide stability margin, m, where the robot's paper names one (Tekken2: "the
     /// body width of Tekken2 (135 mm)", seed 001 eq. 3, its trunk's); `None`: the hips' lateral distance.
     pub wsm_width: Option<f64>,
+    /// Where the robot senses a stumble with its passive ankle rather than a toe switch: the ankle bent this far
+    /// (rad) toe-back, the toe held while the leg moves on (Tekken2: "stumble on an obstacle (ζ > 5 degrees)", seed
+    /// 001 §2, read from the ankle's encoder). `None`: the toe switch, a face ahead of the toe (Patrush's
+    /// micro-switch, seed 000 §3.1).
+    pub stumble_ankle: Option<f64>,
     /// Joint positions of the standing pose, in model joint order.
     pub standing_pose: Vec<f64>,
     /// Model joint index of each leg joint slot, per leg (`None` where the robot lacks that joint).
@@ -357,6 +364,23 @@ impl Robot {
         {
             return Err(bad(format!("wsm_width: must be finite and > 0, got {w}")));
         }
+        if let Some(a) = extras.stumble_ankle
+            && !(a > 0.0 && a.is_finite())
+        {
+            return Err(bad(format!(
+                "stumble_ankle: must be finite and > 0, got {a}"
+            )));
+        }
+        if extras.stumble_ankle.is_some()
+            && let Some(leg) = Leg::ALL
+                .into_iter()
+                .find(|l| leg_joints[l.index()][LegJoint::Ankle.index()].is_none())
+        {
+            return Err(bad(format!(
+                "stumble_ankle: the stumble is read from the ankle, but leg {} has no ankle joint",
+                leg.prefix()
+            )));
+        }
         if let Some(what) = massless_motion(&model, &standing_pose) {
             return Err(DescriptionError::Invalid {
                 file: urdf_source.to_string(),
@@ -370,6 +394,7 @@ impl Robot {
             imu,
             standing_height: extras.standing_height,
             wsm_width: extras.wsm_width,
+            stumble_ankle: extras.stumble_ankle,
             standing_pose,
             leg_joints,
             urdf: urdf.to_string(),

@@ -1,6 +1,6 @@
-//! The robot's sensors (DESIGN.md §3): joint encoders, foot and toe switches, foot load cells, rate gyros and
-//! inclinometers on the IMU link. Noise is drawn from a counter-based stream, so a restored plant reads the same
-//! noise as the unbroken run.
+//! The robot's sensors (DESIGN.md §3): joint encoders, foot and toe switches (Tekken2 reads its stumbles from the
+//! ankle's encoder instead), foot load cells, rate gyros and inclinometers on the IMU link. Noise is drawn from a
+//! counter-based stream, so a restored plant reads the same noise as the unbroken run.
 
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -92,11 +92,16 @@ pub fn read(
                 if f.normal.z > FOOT_SWITCH_UPWARD {
                     out.foot_contact = true;
                 }
-                if toe_switch(&f.normal, &forward) {
+                if robot.stumble_ankle.is_none() && toe_switch(&f.normal, &forward) {
                     out.toe_contact = true;
                 }
             }
             out.foot_load += f.normal_force;
+        }
+        // The ankle's encoder as the stumble sensor: a toe held back (by a face, a pebble or the ground's friction)
+        // while the leg moves on bends the passive ankle toe-back, the negative direction here.
+        if let Some(bend) = robot.stumble_ankle {
+            out.toe_contact = out.ankle.angle < -bend;
         }
         if out.foot_load > 0.0 {
             out.foot_load = (out.foot_load + draw.normal(noise.foot_load)).max(0.0);

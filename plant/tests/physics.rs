@@ -318,10 +318,18 @@ fn restoring_a_snapshot_resumes_bit_identically() {
     assert_eq!(plant.sensors(), unbroken.sensors());
 }
 
+/// Tekken2 propped up with a toe switch instead of its ankle as the stumble sensor (as Patrush senses them).
+fn propped_tekken2_with_a_toe_switch() -> Robot {
+    Robot {
+        stumble_ankle: None,
+        ..propped_tekken2()
+    }
+}
+
 #[test]
 fn a_toe_against_an_obstacle_closes_the_toe_switch() {
     let probe = Plant::new(
-        propped_tekken2(),
+        propped_tekken2_with_a_toe_switch(),
         Terrain::default(),
         PlantConfig::default(),
     )
@@ -346,7 +354,15 @@ fn a_toe_against_an_obstacle_closes_the_toe_switch() {
         ..Default::default()
     })
     .unwrap();
-    let mut plant = Plant::new(propped_tekken2(), terrain, PlantConfig::default()).unwrap();
+    // Tekken2 itself has no toe switch: the same face does not bend its ankle at rest.
+    let mut own = Plant::new(propped_tekken2(), terrain.clone(), PlantConfig::default()).unwrap();
+    assert!(own.sensors().legs.iter().all(|l| !l.toe_contact));
+    let mut plant = Plant::new(
+        propped_tekken2_with_a_toe_switch(),
+        terrain,
+        PlantConfig::default(),
+    )
+    .unwrap();
     let sensors = plant.sensors();
     assert!(sensors.legs[0].toe_contact, "LF toe should sense the face");
     assert!(sensors.legs[1..].iter().all(|l| !l.toe_contact));
@@ -374,6 +390,34 @@ fn a_toe_against_an_obstacle_closes_the_toe_switch() {
         plant.snapshot().entries[k].map(|e| e.face),
         Some(Face::MinX),
         "met again"
+    );
+}
+
+/// Seed 001 §2: Tekken2 tells a stumble from its passive ankle's encoder, the foot bent toe-back past 5°.
+#[test]
+fn tekken2_reads_a_stumble_from_its_ankle_bent_toe_back() {
+    let robot = propped_tekken2();
+    assert!((robot.stumble_ankle.unwrap() - 5f64.to_radians()).abs() < 1e-12);
+    let lf_ankle = robot
+        .leg_joint(spinal_msgs::Leg::LF, spinal_msgs::LegJoint::Ankle)
+        .unwrap();
+    let mut plant = Plant::new(robot, Terrain::default(), PlantConfig::default()).unwrap();
+    let bent = |plant: &mut Plant, angle: f64| {
+        let mut state = plant.state().clone();
+        state.q[lf_ankle] = angle;
+        plant.set_state(state).unwrap();
+        plant.sensors().legs.map(|l| l.toe_contact)
+    };
+    assert_eq!(bent(&mut plant, -0.1), [true, false, false, false]);
+    assert_eq!(
+        bent(&mut plant, -0.08),
+        [false; 4],
+        "4.6° toe-back is a foot in the air"
+    );
+    assert_eq!(
+        bent(&mut plant, 0.2),
+        [false; 4],
+        "toe-forward is the stance's bend"
     );
 }
 
@@ -739,6 +783,15 @@ fn a_description_with_a_number_it_cannot_mean_is_refused_by_key() {
     let contact = "[[contact]]\nname = \"tyre\"\nlink = \"rim\"\nposition = [0.0, nan, 0.0]\nradius = 0.01\nrole = \"body\"\n";
     let e = refused(&urdf("0.1"), &extras("1.0", contact));
     assert!(e.contains("contact.tyre.position: must be finite"), "{e}");
+    let e = refused(&urdf("0.1"), &extras("1.0\nstumble_ankle = -0.1", ""));
+    assert!(e.contains("stumble_ankle: must be finite and > 0"), "{e}");
+    let e = refused(&urdf("0.1"), &extras("1.0\nstumble_ankle = 0.1", ""));
+    assert!(
+        e.contains(
+            "stumble_ankle: the stumble is read from the ankle, but leg lf has no ankle joint"
+        ),
+        "{e}"
+    );
 }
 
 fn wheel_rate_after(friction: f64, torque: f64, seconds: f64) -> f64 {

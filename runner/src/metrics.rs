@@ -203,6 +203,13 @@ pub fn cpg_stance(oscillator: &spinal_msgs::OscillatorState, phase: f64) -> bool
     oscillator.y < 0.0 || phase.sin() < 0.0
 }
 
+/// The CPG's flexor phase of one leg, where seed 001 §3.4.1 reads a stumble: the flexor active (y > 0), or sin φ > 0
+/// in Owaki's oscillators. Narrower than "not [`cpg_stance`]": a Matsuoka oscillator with both neurons silent
+/// (y = 0) is in neither.
+pub fn cpg_flexor_phase(oscillator: &spinal_msgs::OscillatorState, phase: f64) -> bool {
+    oscillator.y > 0.0 || phase.sin() > 0.0
+}
+
 /// Hildebrand's diagonality, %, from the phase of LH after LF (cycles): how far into the stride the left fore foot
 /// lands after the left hind foot. 0 pace, 25 lateral-sequence walk, 50 trot, 75 diagonal-sequence walk.
 pub fn diagonality(lh_after_lf: f64) -> f64 {
@@ -398,7 +405,8 @@ pub struct RunMetrics {
     /// Body heave: standard deviation of the trunk's height above its stance feet while not fallen, m (the
     /// "up-and-down motion of a body" of seed 002 §4.2; above the feet, so that a slope or a step does not count).
     pub heave: Option<f64>,
-    /// Toe switch closings (a toe meeting an obstacle) while not fallen.
+    /// Stumbles while not fallen: the stumble sensor (`LegSensors::toe_contact`: a toe switch, or Tekken2's ankle)
+    /// closing while the leg's CPG is in its flexor phase ([`cpg_flexor_phase`]), as seed 001 §3.4.1 detects them.
     pub stumbles: usize,
     /// Share of the periods before a fall with a knee contact sphere on the ground: a robot resting on its knees
     /// still shows toe contacts, strides and flights, so the gait figures alone cannot tell it from one that runs.
@@ -584,6 +592,7 @@ pub struct MetricsAccumulator {
     stumbles: usize,
     /// Periods before a fall with a knee on the ground, and all periods before a fall.
     kneeling: (usize, usize),
+    /// Each leg's stumble reading in swing at the last period.
     toes: [bool; 4],
     slip_distance: f64,
     slip_time: f64,
@@ -707,7 +716,9 @@ impl MetricsAccumulator {
                 self.heave.1 += above * above;
                 self.heave.2 += 1;
             }
-            let toes = p.sensors.legs.map(|l| l.toe_contact);
+            let toes: [bool; 4] = std::array::from_fn(|l| {
+                p.sensors.legs[l].toe_contact && cpg_flexor_phase(&p.cpg.legs[l], p.cpg.phase[l])
+            });
             self.stumbles += (0..4).filter(|&l| toes[l] && !self.toes[l]).count();
             self.kneeling.0 += usize::from(p.truth.knee_touches_ground);
             self.kneeling.1 += 1;
@@ -1155,13 +1166,16 @@ mod tests {
     ];
 
     #[test]
-    fn stumbles_count_toe_closings_and_the_attitude_peaks_are_kept() {
+    fn stumbles_count_toe_closings_in_swing_and_the_attitude_peaks_are_kept() {
         let feet = RECTANGLE;
         let mut m = MetricsAccumulator::for_body(0.2, 40.0, 1e-3);
-        let toe = [false, true, true, false, true, false];
+        let toe = [false, true, true, false, true, false, true];
         for (k, closed) in toe.iter().enumerate() {
             let mut p = period_at(k as f64 * 1e-3, 0.0, 0.0, feet, [true; 4]);
             p.sensors.legs[2].toe_contact = *closed;
+            // The closings come in the CPG's flexor phase, the last in its stance (extensor active): a loaded foot,
+            // not a stumble.
+            p.cpg.legs[2].y = if k == 6 { -0.3 } else { 0.2 };
             // Rolled right side down by 0.25 rad at the fourth sample only.
             if k == 3 {
                 p.truth.orientation = [(0.125f64).sin(), 0.0, 0.0, (0.125f64).cos()];

@@ -300,8 +300,9 @@ fn patrush_running_presets_measure_the_hip_from_the_running_standing_pose() {
 }
 
 /// Issue 6's bar: Tekken2 walks over the whole default course (two 1 cm strips, then a 4° slope) without falling,
-/// in a trot, and straight. The default run's tekken2-low-trot: 3.57 m, LH 0.45, RF 0.51, RH 0.94 of a cycle after
-/// LF, its heading 0.001 rad off at the end (on its own gains since session 23; 3.60 m and 0.044 rad before).
+/// in a trot, and straight. The default run's tekken2-low-trot: 3.57 m, LH 0.46, RF 0.53, RH 0.96 of a cycle after
+/// LF, its heading 0.005 rad off at the end (on its own gains since session 23, its stumbles read from its ankle
+/// since session 24; 3.60 m and 0.044 rad before session 23).
 /// tekken2-trot, the stiffer stance the experiment rows ran until session 17, turned 0.65 rad and drifted 0.9 m
 /// sideways over the same course, and fell in 33 of 60 noise draws of it before session 18's contact springs, this
 /// one in none then and none since (components/NOTEBOOK.md, "P1 and P2 against tekken2-trot").
@@ -345,9 +346,9 @@ fn tekken2_trots_over_the_default_course() {
         "LH and RF together: RF {:.2} after LH",
         after_lh(rf)
     );
-    // A loose trot: the strides keep those phases with a coherence of 0.57 here (0.41–0.86, mean 0.73, over 60
-    // draws of sensor noise; session 18's contact springs), under the 0.82 a named gait needs, so the summary
-    // labels it free. Far from phases that wander (0.3 or less).
+    // A loose trot: the strides keep those phases with a coherence of 0.81 here (0.78–0.89, mean 0.80, over 60
+    // draws of sensor noise; 0.57 on session 18's gains), under the 0.82 a named gait needs, so the summary labels
+    // it free. Far from phases that wander (0.3 or less).
     let coherence = m.phase_coherence.expect("phases");
     assert!(coherence > 0.5, "phase coherence {coherence:.2}");
 }

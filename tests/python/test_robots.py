@@ -5,6 +5,7 @@ unchanged, that the extras file follows its format, and that the standing pose p
 `standing_height` (Pinocchio forward kinematics).
 """
 
+import math
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -18,7 +19,8 @@ from conftest import LEGS, PAPER_MASS, ROBOTS, ROBOTS_DIR, expected_joint_order,
 
 EXTRAS_FILES = [(r, f"{r}.toml") for r in ROBOTS]
 
-TOP_KEYS = {"name", "urdf", "base", "standing_height", "wsm_width", "standing_pose", "joint", "contact", "imu"}
+TOP_KEYS = {"name", "urdf", "base", "standing_height", "wsm_width", "stumble_ankle", "standing_pose", "joint", "contact",
+            "imu"}
 JOINT_KEYS = {"name", "stiffness", "rest", "actuated"}
 ROTOR_KEYS = {"name", "armature"}
 CONTACT_KEYS = {"name", "link", "position", "radius", "role"}
@@ -120,8 +122,11 @@ def test_extras_format(robot, file):
         # Seed 001 eq. 3 normalizes the WSM by "the body width of Tekken2 (135 mm)": the trunk's, narrower than the
         # hips on their brackets outside it.
         assert extras["wsm_width"] == 0.135
+        # Seed 001 §2: it reads a stumble from the passive ankle's encoder, "zeta > 5 degrees"; it has no toe switch.
+        assert extras["stumble_ankle"] == pytest.approx(math.radians(5.0), abs=1e-12)
     else:
         assert "wsm_width" not in extras
+        assert "stumble_ankle" not in extras
     model = ff_model(robot)
     names = list(model.names[2:])
     link_names = {f.name for f in model.frames if f.type == pin.FrameType.BODY}

@@ -182,7 +182,8 @@ pub struct LegSensors {
     pub hip_roll: JointReading,
     /// Foot contact switch: the sole presses on the ground.
     pub foot_contact: bool,
-    /// Toe switch on the front of the foot: it touches an obstacle (a stumble).
+    /// The stumble sensor: the toe switch on the front of the foot touches an obstacle (Patrush), or the passive
+    /// ankle is bent toe-back past its threshold (Tekken2, seed 001 §2: the plant's `stumble_ankle`).
     pub toe_contact: bool,
     /// Normal load on the foot in N (Owaki's load sensor; zero in the air).
     pub foot_load: f64,

@@ -173,8 +173,9 @@ pub struct StumbleFlexorReflex {
     /// stumble just after lift-off), the literal φ_stmbl + 0.7 would be below the normal swing and lower the toe.
     #[serde(default)]
     pub from_swing_target: bool,
-    /// Ends the reflex when the leg escapes the stumble (the toe switch opens), as seed 001 returns to φ̂_s then;
-    /// the timing's active time is only its longest. Off, it lasts the active time (seed 000 Fig. 5).
+    /// Ends the reflex when the leg escapes the stumble (the stumble sensor opens: on Tekken2 the ankle springs
+    /// back), as seed 001 returns to φ̂_s then; the timing's active time is only its longest. Off, it lasts the
+    /// active time (seed 000 Fig. 5).
     #[serde(default)]
     pub release_on_escape: bool,
 }
