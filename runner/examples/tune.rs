@@ -3,7 +3,7 @@
 //! (survived time, then forward distance less half the lateral drift). Prints the best samples as `--set`
 //! arguments (girdle keys written out per girdle) for `spinal run` or the `diagnose` example.
 //!
-//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP[@FROM]]]]]]...
+//! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP[@FROM[@STUMBLE]]]]]]]...
 //!  [--seconds S] [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT]
 //!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--coherence-weight W]
 //!  [--regularity-weight W] [--from T] [--noise-draws N]
@@ -20,7 +20,9 @@
 //! `--wsm-weight W` adds W × the run's minimum WSM to a survivor's score (the narrowest margin, not just the fall).
 //! `--slip-weight W` takes W × the run's stance slip (m/s, measured from `--from`) from it: a stance that grips. A
 //! fifth part, `…@SECONDS@SLIP`, gives that scenario its own weight (the one run whose grip a row compares), and a
-//! sixth, `…@SLIP@FROM`, its own `--from` (the window its experiment reads, past an obstacle).
+//! sixth, `…@SLIP@FROM`, its own `--from` (the window its experiment reads, past an obstacle), and a seventh,
+//! `…@FROM@STUMBLE`, takes STUMBLE × its stumbles (`metrics::RunMetrics::stumbles`) from that scenario's score: a
+//! run whose experiment asks for none.
 //! `--coherence-weight W` adds W × the phase coherence of its footfalls (0–1, from `--from`): a gait kept stride by
 //! stride, which the gait label asks for beside the mean phases (`spinal_runner::metrics::min_phase_coherence`).
 //! `--regularity-weight W` takes W × the stride variation (the strides' relative spread, from `--from`) from it.
@@ -58,6 +60,7 @@ struct Wanted<'a> {
     seconds: Option<f64>,
     slip_weight: Option<f64>,
     from: Option<f64>,
+    stumble_weight: Option<f64>,
 }
 
 /// The keys one `--vary`/`--set` entry stands for: `A|B|…` is several keys sharing the value (say, the four
@@ -95,6 +98,8 @@ struct Weights {
     slip: f64,
     coherence: f64,
     regularity: f64,
+    /// Points per stumble (a scenario's own `@STUMBLE`; none by default).
+    stumble: f64,
 }
 
 /// What a sample is scored on besides survival: a footfall pattern (LH, RF, RH after LF, cycles) and a speed,
@@ -208,6 +213,7 @@ fn evaluate(
                 - w.slip * finished.stance_slip
                 + w.coherence * finished.phase_coherence.unwrap_or(0.0)
                 - w.regularity * finished.stride_variation.unwrap_or(1.0)
+                - w.stumble * finished.stumbles as f64
         }
     };
     Outcome {
@@ -256,6 +262,7 @@ fn main() {
                 seconds: part().map(|v| number(v, "SECONDS")),
                 slip_weight: part().map(|v| number(v, "SLIP")),
                 from: part().map(|v| number(v, "FROM")),
+                stumble_weight: part().map(|v| number(v, "STUMBLE")),
             };
             (scenario, wanted)
         })
@@ -302,6 +309,7 @@ fn main() {
         slip: args.number("--slip-weight", 0.0),
         coherence: args.number("--coherence-weight", 0.0),
         regularity: args.number("--regularity-weight", 0.0),
+        stumble: 0.0,
     };
     let from: f64 = args.number("--from", 0.0);
     let targets: Vec<Target> = scenarios
@@ -315,6 +323,7 @@ fn main() {
             from: wanted.from.unwrap_or(from),
             weights: Weights {
                 slip: wanted.slip_weight.unwrap_or(weights.slip),
+                stumble: wanted.stumble_weight.unwrap_or(weights.stumble),
                 ..weights
             },
             seconds: wanted.seconds,
