@@ -84,7 +84,7 @@ pub fn sensor_variables(causality: Causality) -> Vec<(Variable, SensorSlot)> {
         out.push((
             var(
                 format!("{p}.toe_contact"),
-                format!("{p} toe switch: the front of the foot touches an obstacle"),
+                format!("{p} stumble sensor: the toe switch touches an obstacle (Tekken2: its ankle bent toe-back past 5 deg)"),
                 causality,
                 VarType::Boolean,
                 Value::Boolean(false),
