@@ -92,14 +92,14 @@ pub fn read(
                 if f.normal.z > FOOT_SWITCH_UPWARD {
                     out.foot_contact = true;
                 }
-                if robot.stumble_ankle.is_none() && toe_switch(&f.normal, &forward) {
+                if toe_switch(&f.normal, &forward) {
                     out.toe_contact = true;
                 }
             }
             out.foot_load += f.normal_force;
         }
-        // The ankle's encoder as the stumble sensor: a toe held back (by a face, a pebble or the ground's friction)
-        // while the leg moves on bends the passive ankle toe-back, the negative direction here.
+        // The ankle's encoder as the stumble sensor, in place of the toe switch: a toe held back (by a face, a pebble
+        // or the ground's friction) while the leg moves on bends the passive ankle toe-back, the negative direction.
         if let Some(bend) = robot.stumble_ankle {
             out.toe_contact = out.ankle.angle < -bend;
         }
