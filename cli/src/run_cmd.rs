@@ -196,7 +196,12 @@ fn print_summary(s: &Summary) {
         m.max_pitch,
         m.max_roll
     );
-    outln!(out, "stumbles   {}", m.stumbles);
+    outln!(
+        out,
+        "stumbles   {} ({} by the fore legs)",
+        m.stumbles,
+        m.fore_stumbles
+    );
     outln!(
         out,
         "slip       {:.3} m/s mean in stance; CPG stance to touchdown {} s mean lag",

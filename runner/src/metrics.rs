@@ -408,6 +408,9 @@ pub struct RunMetrics {
     /// Stumbles while not fallen: the stumble sensor (`LegSensors::toe_contact`: a toe switch, or Tekken2's ankle)
     /// closing while the leg's CPG is in its flexor phase ([`cpg_flexor_phase`]), as seed 001 §3.4.1 detects them.
     pub stumbles: usize,
+    /// The stumbles of the fore legs alone: seed 001 §3.4.4 speaks of the contralateral swinging foreleg of a fore
+    /// leg that lands low down a step, and a hind leg's scuff is not that leg's.
+    pub fore_stumbles: usize,
     /// Share of the periods before a fall with a knee contact sphere on the ground: a robot resting on its knees
     /// still shows toe contacts, strides and flights, so the gait figures alone cannot tell it from one that runs.
     pub knee_ground_share: f64,
@@ -542,6 +545,9 @@ pub const FIGURES: &[(&str, ReadFigure)] = &[
     ("max_roll", |m| Figure::Number(Some(m.max_roll))),
     ("heave", |m| Figure::Number(m.heave)),
     ("stumbles", |m| Figure::Number(Some(m.stumbles as f64))),
+    ("fore_stumbles", |m| {
+        Figure::Number(Some(m.fore_stumbles as f64))
+    }),
     ("knee_ground_share", |m| {
         Figure::Number(Some(m.knee_ground_share))
     }),
@@ -589,7 +595,8 @@ pub struct MetricsAccumulator {
     wsm_count: usize,
     max_pitch: f64,
     max_roll: f64,
-    stumbles: usize,
+    /// Stumbles per leg (LF, LH, RF, RH).
+    stumbles: [usize; 4],
     /// Periods before a fall with a knee on the ground, and all periods before a fall.
     kneeling: (usize, usize),
     /// Each leg's stumble reading in swing at the last period.
@@ -665,7 +672,7 @@ impl MetricsAccumulator {
             wsm_count: 0,
             max_pitch: 0.0,
             max_roll: 0.0,
-            stumbles: 0,
+            stumbles: [0; 4],
             kneeling: (0, 0),
             toes: [false; 4],
             slip_distance: 0.0,
@@ -719,7 +726,9 @@ impl MetricsAccumulator {
             let toes: [bool; 4] = std::array::from_fn(|l| {
                 p.sensors.legs[l].toe_contact && cpg_flexor_phase(&p.cpg.legs[l], p.cpg.phase[l])
             });
-            self.stumbles += (0..4).filter(|&l| toes[l] && !self.toes[l]).count();
+            for leg in (0..4).filter(|&l| toes[l] && !self.toes[l]) {
+                self.stumbles[leg] += 1;
+            }
             self.kneeling.0 += usize::from(p.truth.knee_touches_ground);
             self.kneeling.1 += 1;
             self.toes = toes;
@@ -825,7 +834,12 @@ impl MetricsAccumulator {
             mean_wsm: (self.wsm_count > 0).then(|| self.wsm_sum / self.wsm_count as f64),
             max_pitch: self.max_pitch,
             max_roll: self.max_roll,
-            stumbles: self.stumbles,
+            stumbles: self.stumbles.iter().sum(),
+            fore_stumbles: Leg::ALL
+                .iter()
+                .filter(|leg| leg.is_fore())
+                .map(|leg| self.stumbles[leg.index()])
+                .sum(),
             knee_ground_share: self.kneeling.0 as f64 / self.kneeling.1.max(1) as f64,
             stance_slip: if self.slip_time > 0.0 {
                 self.slip_distance / self.slip_time
@@ -1176,6 +1190,9 @@ mod tests {
             // The closings come in the CPG's flexor phase, the last in its stance (extensor active): a loaded foot,
             // not a stumble.
             p.cpg.legs[2].y = if k == 6 { -0.3 } else { 0.2 };
+            // A hind leg stumbles once too: a stumble, not a fore leg's.
+            p.sensors.legs[1].toe_contact = k == 4;
+            p.cpg.legs[1].y = 0.2;
             // Rolled right side down by 0.25 rad at the fourth sample only.
             if k == 3 {
                 p.truth.orientation = [(0.125f64).sin(), 0.0, 0.0, (0.125f64).cos()];
@@ -1183,7 +1200,7 @@ mod tests {
             m.add(&p);
         }
         let r = m.finish();
-        assert_eq!(r.stumbles, 2);
+        assert_eq!((r.stumbles, r.fore_stumbles), (3, 2));
         assert!(
             (r.max_roll - 0.25).abs() < 1e-12 && r.max_pitch < 1e-12,
             "{r:?}"
