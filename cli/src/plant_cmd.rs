@@ -163,7 +163,7 @@ fn bench(robot_name: &str, seconds: f64, json: bool) -> Result<(), String> {
     // The same standing springs as the MuJoCo side of bench/plant_vs_peers.py: 100 N m/rad to the standing pose,
     // damping at least 1 N m s/rad, on every actuated joint.
     let standing = robot.standing_pose.clone();
-    for j in 0..robot.model.joint_count() {
+    for (j, &rest) in standing.iter().enumerate().take(robot.model.joint_count()) {
         let body = robot.model.joint_body[j];
         let joint = robot.model.bodies[body]
             .joint
@@ -171,7 +171,7 @@ fn bench(robot_name: &str, seconds: f64, json: bool) -> Result<(), String> {
             .expect("jointed body");
         if joint.actuated {
             joint.stiffness = 100.0;
-            joint.rest = standing[j];
+            joint.rest = rest;
             joint.damping = joint.damping.max(1.0);
         }
     }

@@ -113,7 +113,7 @@ fn main() {
                 continue;
             };
             n += 1;
-            if n % every != 0 {
+            if !n.is_multiple_of(every) {
                 continue;
             }
             let c = &lp.plant.contacts()[k];

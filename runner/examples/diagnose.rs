@@ -35,7 +35,7 @@ fn main() {
         return;
     }
     if let Some(path) = args.value("--params") {
-        let text = std::fs::read_to_string(&path).expect("params file");
+        let text = std::fs::read_to_string(path).expect("params file");
         lp.controller = spinal_controller::Controller::from_toml(&text).expect("params");
     }
     // `--set KEY=VALUE` (repeatable): one controller parameter by its dotted key, as `--dump-params` names it

@@ -100,13 +100,13 @@ fn main() {
         print!(" {:>6.2}", mean(f));
     }
     println!("   (LF LH RF RH)");
-    for up in 0..4 {
-        print!("  {} up ({:>5} steps)", name(up), three[up][0].1);
-        for j in 0..4 {
+    for (up, others) in three.iter().enumerate() {
+        print!("  {} up ({:>5} steps)", name(up), others[0].1);
+        for (j, &other) in others.iter().enumerate() {
             if j == up {
                 print!("      –       ");
             } else {
-                let v = mean(three[up][j]);
+                let v = mean(other);
                 print!(" {:>5.2} ({:+5.2})", v, v - mean(four[j]));
             }
         }
@@ -139,16 +139,16 @@ fn main() {
         print!(" {:>6.3}", (b as f64 + 0.5) / BINS as f64);
     }
     println!();
-    for i in 0..4 {
-        for j in i + 1..4 {
-            let total: usize = rate[i][j].iter().map(|s| s.1).sum();
+    for (i, row) in rate.iter().enumerate() {
+        for (j, pair) in row.iter().enumerate().skip(i + 1) {
+            let total: usize = pair.iter().map(|s| s.1).sum();
             print!("  {}→{} rate", name(i), name(j));
-            for s in rate[i][j] {
+            for &s in pair {
                 print!(" {:>6.2}", mean(s));
             }
             println!();
             print!("  {}→{} time", name(i), name(j));
-            for s in rate[i][j] {
+            for s in pair {
                 print!(" {:>5.1}%", 100.0 * s.1 as f64 / total.max(1) as f64);
             }
             println!();

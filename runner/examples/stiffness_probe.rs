@@ -98,20 +98,18 @@ fn main() {
                     st.n += 1;
                     st.softened += (k < nominal - 1e-9) as usize;
                 }
-            } else if let Some(st) = open[i].take() {
-                if p.truth.time > 1.0 && st.n > 0 {
-                    let r = region(st.x);
-                    let f = (!leg.is_fore()) as usize;
-                    let a = &mut acc[r][f];
-                    a.0 += 1;
-                    a.1 += (st.softened > 0) as usize;
-                    a.2 += st.knee_td.unwrap_or(f64::NAN);
-                    a.3 += st.knee_max;
-                    a.4 += 1.0 - st.k_min / nominal;
-                    a.5 += st.softened;
-                    a.6 += st.n;
-                    knee_tds[r][f].push(st.knee_td.unwrap_or(f64::NAN));
-                }
+            } else if let Some(st) = open[i].take().filter(|st| p.truth.time > 1.0 && st.n > 0) {
+                let r = region(st.x);
+                let f = (!leg.is_fore()) as usize;
+                let a = &mut acc[r][f];
+                a.0 += 1;
+                a.1 += (st.softened > 0) as usize;
+                a.2 += st.knee_td.unwrap_or(f64::NAN);
+                a.3 += st.knee_max;
+                a.4 += 1.0 - st.k_min / nominal;
+                a.5 += st.softened;
+                a.6 += st.n;
+                knee_tds[r][f].push(st.knee_td.unwrap_or(f64::NAN));
             }
         }
     }

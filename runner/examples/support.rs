@@ -248,7 +248,7 @@ fn main() {
         "swing by sixths of φ, fore legs | hind legs: on the ground %, toe height mm, hip roll outward rad (App. B's \
          target), trunk roll dropping the hip rad, hip height mm"
     );
-    for k in 0..6 {
+    for (k, (fore, hind)) in swing_bins[0].iter().zip(&swing_bins[1]).enumerate() {
         let phi = (k as f64 + 0.5) / 6.0 * std::f64::consts::PI;
         let row = |b: &(usize, usize, f64, f64, f64, f64)| {
             let n = b.0.max(1) as f64;
@@ -262,11 +262,7 @@ fn main() {
                 1e3 * b.5 / n
             )
         };
-        println!(
-            "  φ {phi:.2}: {} | {}",
-            row(&swing_bins[0][k]),
-            row(&swing_bins[1][k])
-        );
+        println!("  φ {phi:.2}: {} | {}", row(fore), row(hind));
     }
     // The oscillators' gait, by the metrics the summary applies to the feet.
     let cpg = cpg_samples.each_ref().map(|s| metrics::stances(s));

@@ -317,7 +317,7 @@ fn main() {
         .map(|(_, wanted)| Target {
             gait: wanted
                 .gait
-                .or(gait.as_deref())
+                .or(gait)
                 .map(|name| &*Vec::leak(patterns(name))),
             speed: wanted.speed,
             from: wanted.from.unwrap_or(from),
