@@ -34,4 +34,4 @@ pub mod terrain;
 pub use config::{Integrator, PlantConfig, STANDARD_GRAVITY, SensorNoise};
 pub use error::{DescriptionError, Divergence, KeyError, ScenarioError};
 pub use model::{Base, Model};
-pub use plant::{GroundTruth, Plant, PlantError, PlantSnapshot, TrunkLoad};
+pub use plant::{GroundTruth, Load, Plant, PlantError, PlantSnapshot};

@@ -54,31 +54,46 @@ pub struct PlantSnapshot {
     /// The external force on the trunk's centre of mass, world frame, N: held like the commands (a push).
     #[serde(default)]
     pub trunk_force: [f64; 3],
-    /// The masses fixed to the trunk so far, in the order they were added (they change its inertia).
+    /// The masses fixed to the robot's bodies so far, in the order they were added (they change the bodies'
+    /// inertias).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub trunk_loads: Vec<TrunkLoad>,
+    pub loads: Vec<Load>,
 }
 
-/// A point mass fixed to the trunk (a carried load).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrunkLoad {
+/// A point mass fixed to one link of the robot (a carried load).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Load {
+    /// The URDF link it rides on; `None` is the trunk (the root link). A load over the hind hips of a robot with a
+    /// jointed spine rides on the hind segment, not across the spine joints.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<String>,
     /// kg.
     pub mass: f64,
-    /// In the trunk frame, m.
+    /// In the link's frame, m.
     pub position: [f64; 3],
 }
 
-impl TrunkLoad {
+impl Load {
+    /// A load on the trunk.
+    pub fn on_trunk(mass: f64, position: [f64; 3]) -> Load {
+        Load {
+            link: None,
+            mass,
+            position,
+        }
+    }
+
     fn check(&self) -> Result<(), KeyError> {
         if !(self.mass.is_finite() && self.mass > 0.0) {
             return Err(KeyError {
-                key: "load mass".into(),
+                key: "load.mass".into(),
                 reason: format!("must be > 0 kg, got {}", self.mass),
             });
         }
         if self.position.iter().any(|p| !p.is_finite()) {
             return Err(KeyError {
-                key: "load position".into(),
+                key: "load.position".into(),
                 reason: format!("must be finite, got {:?}", self.position),
             });
         }
@@ -131,8 +146,8 @@ pub struct Plant {
     /// The material velocity at each contact sphere's deepest point in the latest evaluation, world: what RK4
     /// steps the slips with.
     contact_velocity: Vec<Vector3<f64>>,
-    /// The trunk's own inertia, before any load was fixed to it.
-    bare_trunk: RigidInertia,
+    /// Each body's own inertia, before any load was fixed to it.
+    bare_inertias: Vec<RigidInertia>,
     /// The contact forces plus the push, rebuilt at each evaluation while a push is held.
     pushed: Vec<Force>,
     /// The divergence that stopped the plant: its state is not stepped on (a NaN would reach the dynamics) until
@@ -204,7 +219,7 @@ impl Plant {
             slips: vec![None; n_contacts],
             entries: vec![None; n_contacts],
             contact_velocity: vec![Vector3::zeros(); n_contacts],
-            bare_trunk: model.bodies[model.root_body()].inertia,
+            bare_inertias: model.bodies.iter().map(|b| b.inertia).collect(),
             pushed: vec![Force::zeros(); n_bodies],
             diverged: None,
             gravity: Vector3::from(config.gravity),
@@ -216,7 +231,7 @@ impl Plant {
                 command: vec![0.0; n_joints],
                 readings: 0,
                 trunk_force: [0.0; 3],
-                trunk_loads: Vec::new(),
+                loads: Vec::new(),
             },
             robot,
             terrain,
@@ -302,10 +317,10 @@ impl Plant {
             )));
         }
         check_trunk_force(snapshot.trunk_force).map_err(in_snapshot)?;
-        for load in &snapshot.trunk_loads {
-            load.check().map_err(in_snapshot)?;
+        for load in &snapshot.loads {
+            self.check_load(load).map_err(in_snapshot)?;
         }
-        let reload = snapshot.trunk_loads != self.now.trunk_loads;
+        let reload = snapshot.loads != self.now.loads;
         snapshot.entries.resize(self.contacts.len(), None);
         snapshot.slips.resize(self.contacts.len(), None);
         self.entries.clone_from(&snapshot.entries);
@@ -313,7 +328,7 @@ impl Plant {
         // A hand-made snapshot's commands get the limits held commands always have (a no-op for a saved one).
         self.limit_command();
         if reload {
-            self.fit_trunk_loads();
+            self.fit_loads();
         }
         self.diverged = None;
         self.sense_contacts(Slip::Given);
@@ -392,35 +407,53 @@ impl Plant {
         self.now.trunk_force
     }
 
-    /// Fixes a point mass (a carried load) to the trunk at `position` in the trunk frame, from now on. The trunk's
-    /// inertia changes, not the state: the motion goes on continuously with the new mass.
-    pub fn add_trunk_load(&mut self, mass: f64, position: [f64; 3]) -> Result<(), KeyError> {
-        let load = TrunkLoad { mass, position };
-        load.check()?;
-        self.now.trunk_loads.push(load);
-        self.fit_trunk_loads();
+    /// Fixes a point mass (a carried load) to a link, from now on. The body's inertia changes, not the state: the
+    /// motion goes on continuously with the new mass. A link the robot does not have is refused by name.
+    pub fn add_load(&mut self, load: Load) -> Result<(), KeyError> {
+        self.check_load(&load)?;
+        self.now.loads.push(load);
+        self.fit_loads();
         Ok(())
     }
 
-    pub fn trunk_loads(&self) -> &[TrunkLoad] {
-        &self.now.trunk_loads
+    /// Why this plant cannot carry `load`, if it cannot: a mass or position it cannot mean, or a link it lacks.
+    pub fn check_load(&self, load: &Load) -> Result<(), KeyError> {
+        load.check()?;
+        self.carrier(load).map(|_| ())
     }
 
-    /// The trunk's inertia: its own with every load fixed to it.
-    fn fit_trunk_loads(&mut self) {
-        let model = &mut self.robot.model;
-        let trunk = model.root_body();
-        model.bodies[trunk].inertia =
-            self.now
-                .trunk_loads
-                .iter()
-                .fold(self.bare_trunk, |inertia, load| {
-                    inertia.combined(&RigidInertia {
-                        mass: load.mass,
-                        com: Vector3::from(load.position),
-                        inertia_com: nalgebra::Matrix3::zeros(),
-                    })
-                });
+    pub fn loads(&self) -> &[Load] {
+        &self.now.loads
+    }
+
+    /// The body that carries a load and the load's position in that body's frame.
+    fn carrier(&self, load: &Load) -> Result<(usize, Vector3<f64>), KeyError> {
+        let model = &self.robot.model;
+        let position = Vector3::from(load.position);
+        let Some(link) = &load.link else {
+            return Ok((model.root_body(), position));
+        };
+        let (body, pose) = model.link(link).ok_or_else(|| KeyError {
+            key: "load.link".into(),
+            reason: format!("the robot {} has no link {link:?}", self.robot.name),
+        })?;
+        Ok((body, pose.point_to_parent(&position)))
+    }
+
+    /// Every body's inertia: its own with every load fixed to it.
+    fn fit_loads(&mut self) {
+        let mut inertias = self.bare_inertias.clone();
+        for load in &self.now.loads {
+            let (body, com) = self.carrier(load).expect("loads are checked when added");
+            inertias[body] = inertias[body].combined(&RigidInertia {
+                mass: load.mass,
+                com,
+                inertia_com: nalgebra::Matrix3::zeros(),
+            });
+        }
+        for (body, inertia) in self.robot.model.bodies.iter_mut().zip(inertias) {
+            body.inertia = inertia;
+        }
         // The articulated-body pass caches each body's spatial inertia.
         self.aba = ArticulatedBodies::new(&self.robot.model);
     }

@@ -9,7 +9,7 @@ use spinal_plant::model::Base;
 use spinal_plant::robot::Robot;
 use spinal_plant::spatial::Motion;
 use spinal_plant::terrain::{Face, Feature, Ground, Terrain, TerrainSpec};
-use spinal_plant::{Integrator, Plant, PlantConfig, PlantError};
+use spinal_plant::{Integrator, Load, Plant, PlantConfig, PlantError};
 
 const BLOCK_URDF: &str = r#"<robot name="block"><link name="body"><inertial><mass value="2.0"/>
   <inertia ixx="0.0070833" iyy="0.0070833" izz="0.0133333" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>"#;
@@ -507,7 +507,7 @@ fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
     );
     let trunk_origin = Vector3::from(plant.ground_truth().position);
     let load = [0.1, 0.02, 0.03];
-    plant.add_trunk_load(0.5, load).unwrap();
+    plant.add_load(Load::on_trunk(0.5, load)).unwrap();
     assert!((plant.robot().model.total_mass() - m0 - 0.5).abs() < 1e-12);
     // Upright at t = 0: the trunk frame is the world frame moved to the trunk origin.
     let expected = (com0 * m0 + (trunk_origin + Vector3::from(load)) * 0.5) / (m0 + 0.5);
@@ -526,8 +526,12 @@ fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
         (speed.x - expected).abs() < 1e-3 * expected && speed.yz().norm() < 1e-6,
         "{speed} vs {expected}"
     );
-    assert!(plant.add_trunk_load(-1.0, load).is_err());
-    assert!(plant.add_trunk_load(1.0, [f64::NAN, 0.0, 0.0]).is_err());
+    assert!(plant.add_load(Load::on_trunk(-1.0, load)).is_err());
+    assert!(
+        plant
+            .add_load(Load::on_trunk(1.0, [f64::NAN, 0.0, 0.0]))
+            .is_err()
+    );
     let e = plant
         .hold_trunk_force([f64::INFINITY, 0.0, 0.0])
         .unwrap_err();
@@ -539,14 +543,69 @@ fn a_trunk_load_adds_its_mass_where_it_is_put_and_the_dynamics_carry_it() {
     );
 }
 
+/// A load rides on the link it names: on Owaki's hind segment it adds to that body's mass, not to the front
+/// segment's (the trunk) across the spine joints, and a link the robot lacks is refused by name.
+#[test]
+fn a_load_on_a_link_adds_its_mass_to_that_body() {
+    let config = PlantConfig {
+        gravity: [0.0; 3],
+        contacts: false,
+        ..PlantConfig::default()
+    };
+    let mut plant =
+        Plant::new(Robot::builtin("owaki").unwrap(), Terrain::default(), config).unwrap();
+    let model = &plant.robot().model;
+    let (trunk, hind) = (model.root_body(), model.link("body_hind").unwrap().0);
+    let (trunk_mass, hind_mass) = (
+        model.bodies[trunk].inertia.mass,
+        model.bodies[hind].inertia.mass,
+    );
+    let (m0, com0) = (
+        model.total_mass(),
+        Vector3::from(plant.ground_truth().center_of_mass),
+    );
+    let at = [-0.12, 0.0, 0.02];
+    plant
+        .add_load(Load {
+            link: Some("body_hind".into()),
+            mass: 0.29,
+            position: at,
+        })
+        .unwrap();
+    let model = &plant.robot().model;
+    assert_eq!(model.bodies[trunk].inertia.mass, trunk_mass);
+    assert!((model.bodies[hind].inertia.mass - hind_mass - 0.29).abs() < 1e-12);
+    // Standing with the spine straight, the hind segment's frame is 0.07 m behind the trunk's.
+    let place = Vector3::from(plant.ground_truth().position)
+        + Vector3::new(-0.07, 0.0, 0.0)
+        + Vector3::from(at);
+    let expected = (com0 * m0 + place * 0.29) / (m0 + 0.29);
+    let com = Vector3::from(plant.ground_truth().center_of_mass);
+    assert!((com - expected).norm() < 1e-12, "{com} vs {expected}");
+    let e = plant
+        .add_load(Load {
+            link: Some("tail".into()),
+            mass: 0.1,
+            position: at,
+        })
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "load.link: the robot owaki has no link \"tail\""
+    );
+    assert_eq!(plant.loads().len(), 1, "a refused load changes nothing");
+}
+
 /// A save carries the running push and the loads: restored into a fresh plant (no load, no push) it resumes
 /// bit-identically, and restoring a save from before the load takes the load off again.
 #[test]
-fn a_snapshot_carries_the_push_and_the_trunk_loads() {
+fn a_snapshot_carries_the_push_and_the_loads() {
     let mut plant = floating_tekken2();
     let m0 = plant.robot().model.total_mass();
     let before_load = plant.snapshot();
-    plant.add_trunk_load(0.5, [0.1, 0.02, 0.03]).unwrap();
+    plant
+        .add_load(Load::on_trunk(0.5, [0.1, 0.02, 0.03]))
+        .unwrap();
     plant.hold_trunk_force([3.0, -1.0, 0.5]).unwrap();
     plant.advance(0.05).unwrap();
     let saved = plant.snapshot();
@@ -562,17 +621,17 @@ fn a_snapshot_carries_the_push_and_the_trunk_loads() {
     assert_eq!(restored.ground_truth(), unbroken.ground_truth());
 
     restored.restore(before_load).unwrap();
-    assert!(restored.trunk_loads().is_empty());
+    assert!(restored.loads().is_empty());
     assert_eq!(restored.trunk_force(), [0.0; 3]);
     assert!((restored.robot().model.total_mass() - m0).abs() < 1e-12);
 
     let mut bad = saved;
-    bad.trunk_loads[0].mass = -1.0;
+    bad.loads[0].mass = -1.0;
     let e = restored.restore(bad).unwrap_err();
-    assert!(e.to_string().contains("plant snapshot: load mass"), "{e}");
-    assert_eq!(e.key, "plant snapshot: load mass");
+    assert!(e.to_string().contains("plant snapshot: load.mass"), "{e}");
+    assert_eq!(e.key, "plant snapshot: load.mass");
     assert!(
-        restored.trunk_loads().is_empty(),
+        restored.loads().is_empty(),
         "a rejected snapshot changes nothing"
     );
 }

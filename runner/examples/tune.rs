@@ -315,10 +315,7 @@ fn main() {
     let targets: Vec<Target> = scenarios
         .iter()
         .map(|(_, wanted)| Target {
-            gait: wanted
-                .gait
-                .or(gait)
-                .map(|name| &*Vec::leak(patterns(name))),
+            gait: wanted.gait.or(gait).map(|name| &*Vec::leak(patterns(name))),
             speed: wanted.speed,
             from: wanted.from.unwrap_or(from),
             weights: Weights {

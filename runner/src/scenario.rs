@@ -300,6 +300,18 @@ impl Scenario {
         let terrain = build_terrain(&self.terrain(), &self.source)?;
         let plant = Plant::new(robot, terrain, self.plant_config())
             .map_err(|e| RunError::Setup(format!("{}: {e}", self.source)))?;
+        // A load's link is known only with the robot: refused before the run, not when the event comes.
+        for (i, event) in self.events.iter().enumerate() {
+            if let Some(load) = &event.load {
+                plant.check_load(load).map_err(|e| {
+                    RunError::Setup(format!(
+                        "{}: {}",
+                        self.source,
+                        e.under(&format!("event[{i}]"))
+                    ))
+                })?;
+            }
+        }
         let controller = Controller::new(self.controller_params()?)
             .map_err(|e| RunError::Setup(format!("{}: controller: {e}", self.source)))?;
         Ok(ClosedLoop {

@@ -8,6 +8,9 @@
 //! [[event]]
 //! at = 3.0
 //! load = { mass = 0.5, position = [0.1, 0.0, 0.03] } # kg, trunk frame, m; stays on
+//! [[event]]
+//! at = 4.0
+//! load = { link = "body_hind", mass = 0.3, position = [-0.12, 0.0, 0.02] } # on a link of the robot, its frame
 //! push = { force = [0.0, 20.0, 0.0], duration = 0.1 } # N, world frame, on the trunk's centre of mass
 //! switch = { key = "reflex.stretch_reflex.enabled", value = false }
 //! ```
@@ -26,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use crate::overrides::{self, Override};
 use spinal_controller::{Controller, ControllerParams, KeyError};
 use spinal_msgs::{Commands, Sensors, UpperLevel};
-use spinal_plant::Plant;
+use spinal_plant::{Load, Plant};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -45,16 +48,6 @@ pub struct Event {
     pub push: Option<Push>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub switch: Option<Switch>,
-}
-
-/// A mass fixed to the trunk.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Load {
-    /// kg.
-    pub mass: f64,
-    /// In the trunk frame, m.
-    pub position: [f64; 3],
 }
 
 /// An external force on the trunk's centre of mass, world frame.
@@ -206,7 +199,7 @@ impl Schedule {
         while let Some((_, event)) = due(&self.events, self.next_for_plant, k) {
             if let Some(load) = &event.load {
                 plant
-                    .add_trunk_load(load.mass, load.position)
+                    .add_load(load.clone())
                     .map_err(|e| failed(event, "load", &e))?;
             }
             if let Some(push) = &event.push {

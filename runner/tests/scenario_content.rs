@@ -252,6 +252,33 @@ fn bad_events_and_overrides_name_file_key_and_reason() {
 }
 
 /// Every scenario file of the repository (the experiments' among them) parses and builds.
+/// A load's link is the robot's business: a file naming one the robot lacks parses, and is refused by key before
+/// the run starts, not when the event comes.
+#[test]
+fn a_load_on_a_link_the_robot_lacks_is_refused_before_the_run() {
+    let text = format!(
+        "{BASE}[[event]]\nat = 0.1\nload = {{ link = \"tail\", mass = 0.2, position = [0, 0, 0] }}\n"
+    );
+    let s = Scenario::parse(&text, "t.toml").unwrap();
+    let e = s
+        .build()
+        .err()
+        .expect("no link tail on tekken2")
+        .to_string();
+    assert!(
+        e.contains("t.toml")
+            && e.contains("event[0].load.link: the robot tekken2 has no link \"tail\""),
+        "{e}"
+    );
+    let on_the_trunk = text.replace("\"tail\"", "\"body\"");
+    assert!(
+        Scenario::parse(&on_the_trunk, "t.toml")
+            .unwrap()
+            .build()
+            .is_ok()
+    );
+}
+
 #[test]
 fn every_scenario_file_parses_and_builds() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");

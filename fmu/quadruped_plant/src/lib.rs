@@ -679,7 +679,7 @@ mod event_tests {
             lp.plant.advance(1e-3).unwrap();
             t += 1e-3;
         }
-        assert_eq!(lp.plant.trunk_loads().len(), 1);
+        assert_eq!(lp.plant.loads().len(), 1);
         assert_eq!(lp.plant.trunk_force(), [0.0; 3], "the push is over");
         let end = m.sensors;
         m.restore(&saved.unwrap()).unwrap();
