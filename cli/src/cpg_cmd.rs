@@ -100,7 +100,7 @@ pub fn execute(args: CpgArgs) -> Result<(), String> {
             println!("period  {period:.4} s (LF, last half of the run)");
             // Leg::ALL begins with LF, the reference.
             for leg in &Leg::ALL[1..] {
-                match relative_phase(&settled[0], &settled[leg.index()], period) {
+                match relative_phase(&settled[0], &settled[leg.index()]) {
                     Some(p) => println!("phase   {leg:?} − LF = {p:.3} cycle"),
                     None => println!("phase   {leg:?}: no oscillation"),
                 }

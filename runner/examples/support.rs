@@ -273,10 +273,10 @@ fn main() {
     if periods.len() == 4 {
         let t = periods.iter().sum::<f64>() / 4.0;
         let phases: Option<Vec<f64>> = (1..4)
-            .map(|l| metrics::relative_phase(&cpg[0], &cpg[l], t))
+            .map(|l| metrics::relative_phase(&cpg[0], &cpg[l]))
             .collect();
         let duty: Option<Vec<f64>> = cpg.iter().map(|s| metrics::duty_factor(s)).collect();
-        let settle = metrics::settle_time(&metrics::phase_history(&cpg, t));
+        let settle = metrics::settle_time(&metrics::phase_history(&cpg));
         println!(
             "oscillators: period {t:.2} s, stride variation {:.2}, LH, RF, RH {:.2?} cycle after LF, duty {:.2?}, \
              settled at {:?} cycles",

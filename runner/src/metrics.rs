@@ -78,30 +78,30 @@ pub fn duty_factor(stances: &[Stance]) -> Option<f64> {
     Some(stance / (stances[stances.len() - 1].touchdown - stances[0].touchdown))
 }
 
-/// When, as a share of `period`, `other` touches down after `reference` (in [0, 1)): the CPG analysis's relative
-/// phase over the touchdowns, a circular mean over every stride of `reference`.
-pub fn relative_phase(reference: &[Stance], other: &[Stance], period: f64) -> Option<f64> {
-    footfall_lock(reference, other, period).map(|lock| lock.phase)
+/// When, as a share of `reference`'s stride, `other` touches down after `reference` (in [0, 1)): the CPG analysis's
+/// relative phase over the touchdowns, a circular mean over every stride of `reference`, each by its own length.
+pub fn relative_phase(reference: &[Stance], other: &[Stance]) -> Option<f64> {
+    footfall_lock(reference, other).map(|lock| lock.phase)
 }
 
 /// The relative phase of [`relative_phase`] with its coherence (the mean resultant length over the strides).
-pub fn footfall_lock(reference: &[Stance], other: &[Stance], period: f64) -> Option<CircularMean> {
-    analysis::phase_lock(&touchdowns(reference), &touchdowns(other), period)
+pub fn footfall_lock(reference: &[Stance], other: &[Stance]) -> Option<CircularMean> {
+    analysis::phase_lock(&touchdowns(reference), &touchdowns(other))
 }
 
 fn touchdowns(stances: &[Stance]) -> Vec<f64> {
     stances.iter().map(|s| s.touchdown).collect()
 }
 
-/// Per stride of LF (its touchdown time), when LH, RF and RH land after it, cycles of `period`: the gait as it
-/// goes. Strides in which a leg does not land are left out.
-pub fn phase_history(stances: &[Vec<Stance>; 4], period: f64) -> Vec<(f64, [f64; 3])> {
+/// Per stride of LF (its touchdown time), when LH, RF and RH land in it, shares of that stride: the gait as it
+/// goes. Strides in which a leg does not land are left out, and so is LF's last touchdown, which ends no stride.
+pub fn phase_history(stances: &[Vec<Stance>; 4]) -> Vec<(f64, [f64; 3])> {
     let touchdowns = stances.each_ref().map(|s| touchdowns(s));
     touchdowns[0]
-        .iter()
-        .filter_map(|&t| {
-            let p = |l: usize| analysis::phase_after(t, &touchdowns[l], period);
-            Some((t, [p(1)?, p(2)?, p(3)?]))
+        .windows(2)
+        .filter_map(|stride| {
+            let p = |l: usize| analysis::phase_in_cycle(stride[0], stride[1], &touchdowns[l]);
+            Some((stride[0], [p(1)?, p(2)?, p(3)?]))
         })
         .collect()
 }
@@ -784,7 +784,7 @@ impl MetricsAccumulator {
                     .collect()
             })
             .unwrap_or_default();
-        let settle = stride.and_then(|t| settle_time(&phase_history(&stances, t)));
+        let settle = settle_time(&phase_history(&stances));
         let (sum, sum2, n) = self.heave;
         let heave = (n > 1).then(|| {
             let mean = sum / n as f64;
@@ -795,10 +795,11 @@ impl MetricsAccumulator {
             .copied()
             .collect::<Option<Vec<f64>>>()
             .map(|d| d.iter().sum::<f64>() / 4.0);
-        let locks = stride.and_then(|t| {
-            let p = |l: usize| footfall_lock(&stances[0], &stances[l], t);
-            Some([p(1)?, p(2)?, p(3)?])
-        });
+        let lock = |l: usize| footfall_lock(&stances[0], &stances[l]);
+        let locks = lock(1)
+            .zip(lock(2))
+            .zip(lock(3))
+            .map(|((lh, rf), rh)| [lh, rf, rh]);
         let phases = locks.map(|l| l.map(|lock| lock.phase));
         let phase_coherence =
             locks.map(|l| l.iter().map(|lock| lock.coherence).fold(1.0, f64::min));
@@ -873,8 +874,7 @@ mod tests {
             .iter()
             .map(|o| stances(&pattern(period, duty, o * period, 5.0)))
             .collect();
-        let t = stride_period(&s[0]).unwrap();
-        let locks = [1, 2, 3].map(|l| footfall_lock(&s[0], &s[l], t).unwrap());
+        let locks = [1, 2, 3].map(|l| footfall_lock(&s[0], &s[l]).unwrap());
         let phases = locks.map(|lock| lock.phase);
         let coherence = locks.iter().map(|lock| lock.coherence).fold(1.0, f64::min);
         (
@@ -916,11 +916,12 @@ mod tests {
             touchdown: k as f64 * 0.5 + offset * 0.5,
             liftoff: k as f64 * 0.5 + offset * 0.5 + 0.3,
         };
-        let lf: Vec<Stance> = (0..12).map(|k| stride(k, 0.0)).collect();
+        // Twelve strides of LF (thirteen touchdowns), six of each phase of RF.
+        let lf: Vec<Stance> = (0..13).map(|k| stride(k, 0.0)).collect();
         let rf: Vec<Stance> = (0..12)
             .map(|k| stride(k, if k % 2 == 0 { 0.3 } else { 0.7 }))
             .collect();
-        let lock = footfall_lock(&lf, &rf, 0.5).unwrap();
+        let lock = footfall_lock(&lf, &rf).unwrap();
         assert!(phase_distance(lock.phase, 0.5) < 1e-9, "{lock:?}");
         assert!(lock.coherence < min_phase_coherence(), "{lock:?}");
         let trot = [0.5, lock.phase, 0.0];
@@ -974,7 +975,7 @@ mod tests {
                 }
             })
             .collect();
-        let phase = relative_phase(&lf, &rh, period).unwrap();
+        let phase = relative_phase(&lf, &rh).unwrap();
         assert!(phase_distance(phase, 0.0) < 0.06, "{phase}");
     }
 
@@ -1269,19 +1270,17 @@ mod tests {
     fn the_gait_settles_at_the_first_stride_from_which_the_phases_stay_in_the_final_gait() {
         // Four strides of pronk, then a lateral-sequence walk: settled at LF's fifth touchdown, 2.0 s.
         let legs = strides(12, |k| if k < 4 { [0.0; 3] } else { [0.75, 0.5, 0.25] });
-        let history = phase_history(&legs, 0.5);
-        assert_eq!(history.len(), 12);
+        let history = phase_history(&legs);
+        // One phase set per stride: LF's last touchdown ends none.
+        assert_eq!(history.len(), 11);
         assert_eq!(settle_time(&history), Some(2.0));
         // A gait steady from the start settles at the first stride.
         let steady = strides(8, |_| [0.5, 0.5, 0.0]);
-        assert_eq!(settle_time(&phase_history(&steady, 0.5)), Some(0.0));
+        assert_eq!(settle_time(&phase_history(&steady)), Some(0.0));
         // Phases that keep wandering never settle; too few strides cannot tell.
         let wandering = strides(12, |k| [0.3 * k as f64 % 1.0, 0.5, 0.0]);
-        assert_eq!(settle_time(&phase_history(&wandering, 0.5)), None);
-        assert_eq!(
-            settle_time(&phase_history(&strides(3, |_| [0.5; 3]), 0.5)),
-            None
-        );
+        assert_eq!(settle_time(&phase_history(&wandering)), None);
+        assert_eq!(settle_time(&phase_history(&strides(3, |_| [0.5; 3]))), None);
     }
 
     #[test]

@@ -327,8 +327,7 @@ fn tekken2_trots_over_the_default_course() {
         m.lateral_drift
     );
     let [lf, lh, rf, rh] = &summary.stances;
-    let stride = metrics::stride_period(lh).expect("LH strides");
-    let after_lh = |other| metrics::relative_phase(lh, other, stride).expect("a phase");
+    let after_lh = |other| metrics::relative_phase(lh, other).expect("a phase");
     eprintln!(
         "after LH: LF {:.2}, RF {:.2}, RH {:.2}",
         after_lh(lf),

@@ -55,7 +55,7 @@ fn tekken_trot_networks_oscillate_in_trot_once_the_hip_feedback_closes_the_loop(
         let period =
             mean_period(&crossings[0], 4).unwrap_or_else(|| panic!("{name} does not oscillate"));
         let ph: Vec<f64> = (1..4)
-            .map(|i| relative_phase(&crossings[0], &crossings[i], period).unwrap())
+            .map(|i| relative_phase(&crossings[0], &crossings[i]).unwrap())
             .collect();
         eprintln!("{name}: period {period:.3} s, LH/RF/RH phase {ph:.3?}");
         // The network's one-way fore → hind weights leave the hind oscillator behind its diagonal partner;

@@ -26,7 +26,7 @@ fn open_loop(cpg: &CpgParams, weights: &Weights, u0: f64) -> Option<(f64, [f64; 
     let period = mean_period(&c[0], 5)?;
     let mut ph = [0.0; 3];
     for (p, other) in ph.iter_mut().zip(&c[1..]) {
-        *p = relative_phase(&c[0], other, period)?;
+        *p = relative_phase(&c[0], other)?;
     }
     Some((period, ph))
 }

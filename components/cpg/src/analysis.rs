@@ -41,29 +41,32 @@ pub fn mean_period(crossings: &[f64], n: usize) -> Option<f64> {
     Some((tail[n] - tail[0]) / n as f64)
 }
 
-/// When, as a share of `period`, `other`'s events come after `reference`'s, in [0, 1): the circular mean over every
-/// event of `reference` of the first event of `other` in the period after it. One cycle alone would let a single
-/// late or skipped event decide. The events are times in order: a CPG's crossings, or a foot's touchdowns; the
-/// caller picks the window (a settled tail, a metric's interval).
-pub fn relative_phase(reference: &[f64], other: &[f64], period: f64) -> Option<f64> {
-    phase_lock(reference, other, period).map(|lock| lock.phase)
+/// When, as a share of `reference`'s cycle, `other`'s events come after `reference`'s, in [0, 1): the circular mean
+/// over every cycle of `reference` (from one of its events to the next) of the first event of `other` in that
+/// cycle. One cycle alone would let a single late or skipped event decide. Each cycle is measured by its own
+/// length, not by a mean period: a leg that lands a few milliseconds before the reference (a trot's diagonal
+/// partner) lands at the end of the reference's cycle, and a mean period a little shorter than that cycle would
+/// miss it. The events are times in order: a CPG's crossings, or a foot's touchdowns; the caller picks the window
+/// (a settled tail, a metric's interval).
+pub fn relative_phase(reference: &[f64], other: &[f64]) -> Option<f64> {
+    phase_lock(reference, other).map(|lock| lock.phase)
 }
 
 /// The relative phase of [`relative_phase`] and how consistently the events keep it.
-pub fn phase_lock(reference: &[f64], other: &[f64], period: f64) -> Option<CircularMean> {
+pub fn phase_lock(reference: &[f64], other: &[f64]) -> Option<CircularMean> {
     circular_mean_resultant(
         reference
-            .iter()
-            .filter_map(|&t| phase_after(t, other, period)),
+            .windows(2)
+            .filter_map(|cycle| phase_in_cycle(cycle[0], cycle[1], other)),
     )
 }
 
-/// The first of `events` in [t, t + period), as a share of `period` after t.
-pub fn phase_after(t: f64, events: &[f64], period: f64) -> Option<f64> {
+/// The first of `events` in the cycle [start, end), as a share of the cycle after its start.
+pub fn phase_in_cycle(start: f64, end: f64, events: &[f64]) -> Option<f64> {
     events
         .iter()
-        .find(|&&e| e >= t && e < t + period)
-        .map(|&e| (e - t) / period)
+        .find(|&&e| e >= start && e < end)
+        .map(|&e| (e - start) / (end - start))
 }
 
 /// The mean of phases on the unit circle, cycles in [0, 1); `None` for none.
@@ -120,12 +123,22 @@ mod tests {
     }
 
     #[test]
-    fn a_phase_lock_reads_the_first_event_after_each_reference_event() {
-        // `other` lands 0.3 of a 1 s period after every reference event but one, which it skips.
-        let reference = [0.0, 1.0, 2.0, 3.0];
+    fn a_phase_lock_reads_the_first_event_in_each_reference_cycle() {
+        // `other` lands 0.3 of the cycle after every reference event but one, which it skips.
+        let reference = [0.0, 1.0, 2.0, 3.0, 4.0];
         let other = [0.3, 1.3, 3.3];
-        let lock = phase_lock(&reference, &other, 1.0).unwrap();
+        let lock = phase_lock(&reference, &other).unwrap();
         assert!((lock.phase - 0.3).abs() < 1e-12 && (lock.coherence - 1.0).abs() < 1e-12);
-        assert_eq!(relative_phase(&reference, &other, 1.0), Some(lock.phase));
+        assert_eq!(relative_phase(&reference, &other), Some(lock.phase));
+        // A partner landing 5 ms before each reference event, on cycles of 0.272–0.276 s: every one of its events
+        // is the end of a reference cycle, phase 0.98, whatever the cycles' spread (the mean of four legs' periods,
+        // 0.264 s, would have missed them all).
+        let reference = [0.0, 0.273, 0.545, 0.821, 1.093];
+        let partner: Vec<f64> = reference.iter().map(|t| t - 0.005).collect();
+        let lock = phase_lock(&reference, &partner).unwrap();
+        assert!(
+            phase_distance(lock.phase, 0.0) < 0.02 && lock.coherence > 0.999,
+            "{lock:?}"
+        );
     }
 }

@@ -42,7 +42,7 @@ fn crossings(
 /// Phase of LH, RF, RH relative to LF in cycles, over the window, and the period.
 fn phases(c: &[Vec<f64>]) -> ([f64; 3], f64) {
     let period = mean_period(&c[0], 5).expect("the network oscillates");
-    let ph = std::array::from_fn(|k| relative_phase(&c[0], &c[k + 1], period).unwrap());
+    let ph = std::array::from_fn(|k| relative_phase(&c[0], &c[k + 1]).unwrap());
     (ph, period)
 }
 
