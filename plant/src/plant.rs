@@ -84,7 +84,8 @@ impl Load {
         }
     }
 
-    fn check(&self) -> Result<(), KeyError> {
+    /// Why no robot can carry this load, if none can: a mass or a position it cannot mean (`load.mass`, …).
+    pub fn check(&self) -> Result<(), KeyError> {
         if !(self.mass.is_finite() && self.mass > 0.0) {
             return Err(KeyError {
                 key: "load.mass".into(),

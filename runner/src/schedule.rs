@@ -105,13 +105,9 @@ impl Event {
         if let Err(e) = upper.validate() {
             return bad(e.key.trim_start_matches("upper."), e.reason);
         }
+        // The link is the robot's business, checked when the closed loop is built.
         if let Some(load) = &self.load {
-            if !(load.mass.is_finite() && load.mass > 0.0) {
-                return bad("load.mass", format!("must be > 0 kg, got {}", load.mass));
-            }
-            if load.position.iter().any(|p| !p.is_finite()) {
-                return bad("load.position", "must be finite".into());
-            }
+            load.check()?;
         }
         if let Some(push) = &self.push {
             if push.force.iter().any(|f| !f.is_finite()) {
