@@ -1,13 +1,13 @@
-//! `spinal experiments [--only E10,E15] [--json FILE] [--plots DIR] [--noise-draws N]`: the paper-experiment table
-//! (DESIGN.md §6), each experiment run with and without its mechanism, all runs in parallel; exit status 1 when a
-//! row is not reproduced (by its exact runs: the noise draws inform, they do not decide).
+//! `spinal experiments [--only E10,E15] [--set KEY=VALUE]… [--json FILE] [--plots DIR] [--noise-draws N]`: the
+//! paper-experiment table (DESIGN.md §6), each experiment run with and without its mechanism, all runs in parallel;
+//! exit status 1 when a row is not reproduced (by its exact runs: the noise draws inform, they do not decide).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
 use crate::progress::JobProgress;
-use spinal_runner::experiments;
+use spinal_runner::{Override, experiments};
 
 /// Where the experiment files live in the source tree, for a `spinal` run outside it.
 const SOURCE_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/experiments");
@@ -32,6 +32,11 @@ pub struct ExperimentsArgs {
     /// `--json` rows get `noise_draws`, with each draw's seed, runs and failures).
     #[arg(long, value_name = "N", default_value_t = 0)]
     noise_draws: u64,
+    /// Changes one value of every selected experiment, as `spinal run --set` does (repeatable): a candidate gain
+    /// tried on the rows. It applies to the run with; the runs without and the control follow from it, so each
+    /// row's own switch still turns its mechanism off.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
 }
 
 pub fn execute(args: ExperimentsArgs) -> Result<ExitCode, String> {
@@ -44,7 +49,19 @@ pub fn execute(args: ExperimentsArgs) -> Result<ExitCode, String> {
         }
     });
     let all = experiments::load_dir(&dir).map_err(|e| e.to_string())?;
-    let selected = experiments::select(all, &args.only)?;
+    let sets: Vec<Override> = args
+        .sets
+        .iter()
+        .map(|arg| Override::parse(arg).map_err(|e| format!("--set {e}")))
+        .collect::<Result<_, _>>()?;
+    let selected = experiments::select(all, &args.only)?
+        .iter()
+        .map(|e| e.with_sets(&sets))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
+    if !sets.is_empty() {
+        println!("over the files: {}", args.sets.join(", "));
+    }
     let runs =
         selected.iter().map(|e| e.runs().len()).sum::<usize>() * (1 + args.noise_draws as usize);
     let start = Instant::now();

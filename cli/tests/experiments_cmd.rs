@@ -56,3 +56,21 @@ fn an_unknown_experiment_is_refused_by_name() {
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(stderr.contains("no experiment E99"), "{stderr}");
 }
+
+#[test]
+fn a_set_a_row_cannot_take_is_refused_before_any_run_naming_its_file() {
+    // Patrush's controller drives its hips from the oscillators and has no virtual spring–damper.
+    let run = spinal()
+        .args(["experiments", "--only", "E1,E13", "--set"])
+        .arg("reflex.spring_damper.fore.hip_c_target=-1.7")
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("E01.toml: --set reflex.spring_damper.fore.hip_c_target")
+            && stderr.contains("no 'spring_damper' in 'reflex'"),
+        "{stderr}"
+    );
+    assert!(String::from_utf8_lossy(&run.stdout).is_empty());
+}

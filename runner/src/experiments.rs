@@ -178,49 +178,8 @@ impl Experiment {
                 "empty: give the overrides that switch the mechanism off",
             ));
         }
-        let mut without = with.clone();
-        for o in &switched_off {
-            without.set(o).map_err(|e| {
-                let reason =
-                    if e.fault.key == o.key || e.fault.key == format!("controller.{}", o.key) {
-                        e.fault.reason
-                    } else {
-                        format!("{}: {}", e.fault.key, e.fault.reason)
-                    };
-                ScenarioError::new(source, format!("experiment.without.{}", o.key), reason)
-            })?;
-        }
-        // Overrides that only restate the preset's values switch nothing off.
-        let bare = |s: &Scenario| Scenario {
-            text: String::new(),
-            controller: Default::default(),
-            ..s.clone()
-        };
-        if bare(&with) == bare(&without)
-            && with.controller_params()? == without.controller_params()?
-        {
-            return Err(ScenarioError::new(
-                source,
-                "experiment.without",
-                "changes nothing: every value given is already the scenario's",
-            ));
-        }
         let control_course = overrides::flatten(&t.control);
-        let control = if control_course.is_empty() {
-            None
-        } else {
-            let mut control = without.clone();
-            for o in &control_course {
-                control.set(o).map_err(|e| {
-                    ScenarioError::new(
-                        source,
-                        format!("experiment.control.{}", o.key),
-                        e.fault.reason,
-                    )
-                })?;
-            }
-            Some(control)
-        };
+        let (without, control) = derive_runs(&with, &switched_off, &control_course, source)?;
         let criteria = |list: &[String], run: Option<Run>, key: &str| {
             list.iter()
                 .enumerate()
@@ -289,6 +248,39 @@ impl Experiment {
         })
     }
 
+    /// The experiment on a changed scenario: the `--set`s of `spinal experiments` (say, a candidate gain) applied
+    /// to the run with, in order, and the runs without and the control derived again from it, so that the file's
+    /// switch still turns the mechanism off over them. A set the row's scenario cannot take is an error naming
+    /// the file and the key, and so is one that leaves nothing for the row's switch to turn off.
+    pub fn with_sets(&self, sets: &[Override]) -> Result<Experiment, ScenarioError> {
+        let mut with = self.with.clone();
+        for o in sets {
+            with.set(o).map_err(|e| {
+                ScenarioError::new(
+                    &self.source,
+                    format!("--set {}", o.key),
+                    format!("{}: {}", e.fault.key, e.fault.reason),
+                )
+            })?;
+        }
+        let (without, control) = derive_runs(
+            &with,
+            &self.switched_off,
+            &self.control_course,
+            &self.source,
+        )
+        .map_err(|e| {
+            let reason = format!("{} (over the --sets)", e.fault.reason);
+            ScenarioError::new(&self.source, e.fault.key, reason)
+        })?;
+        Ok(Experiment {
+            with,
+            without,
+            control,
+            ..self.clone()
+        })
+    }
+
     pub fn load(path: &Path) -> Result<Experiment, ScenarioError> {
         let source = path.display().to_string();
         let text = std::fs::read_to_string(path)
@@ -335,6 +327,56 @@ impl Experiment {
         }
         out
     }
+}
+
+/// The run without the mechanism (the run with, its switch applied) and the control run (the run without, its
+/// course applied), each override checked as the file's own.
+fn derive_runs(
+    with: &Scenario,
+    switched_off: &[Override],
+    control_course: &[Override],
+    source: &str,
+) -> Result<(Scenario, Option<Scenario>), ScenarioError> {
+    let mut without = with.clone();
+    for o in switched_off {
+        without.set(o).map_err(|e| {
+            let reason = if e.fault.key == o.key || e.fault.key == format!("controller.{}", o.key) {
+                e.fault.reason
+            } else {
+                format!("{}: {}", e.fault.key, e.fault.reason)
+            };
+            ScenarioError::new(source, format!("experiment.without.{}", o.key), reason)
+        })?;
+    }
+    // Overrides that only restate the preset's values switch nothing off.
+    let bare = |s: &Scenario| Scenario {
+        text: String::new(),
+        controller: Default::default(),
+        ..s.clone()
+    };
+    if bare(with) == bare(&without) && with.controller_params()? == without.controller_params()? {
+        return Err(ScenarioError::new(
+            source,
+            "experiment.without",
+            "changes nothing: every value given is already the scenario's",
+        ));
+    }
+    let control = if control_course.is_empty() {
+        None
+    } else {
+        let mut control = without.clone();
+        for o in control_course {
+            control.set(o).map_err(|e| {
+                ScenarioError::new(
+                    source,
+                    format!("experiment.control.{}", o.key),
+                    e.fault.reason,
+                )
+            })?;
+        }
+        Some(control)
+    };
+    Ok((without, control))
 }
 
 /// `E7`, `e07` or `7` → 7.
@@ -1065,6 +1107,59 @@ compare = ["with.stumbles <= without.stumbles"]
         assert_eq!(
             e.fault.key, "durtion",
             "the scenario part is checked as a scenario"
+        );
+    }
+
+    #[test]
+    fn a_set_changes_every_run_and_the_file_still_switches_the_mechanism_off() {
+        let with_control = GOOD
+            .replacen(
+                "[experiment.expect]",
+                "[experiment.control]\nduration = 0.2\n\n[experiment.expect]",
+                1,
+            )
+            .replacen(
+                "compare = [",
+                "control = [\"fell == false\"]\ncompare = [",
+                1,
+            );
+        let e = Experiment::parse(&with_control, "x.toml").unwrap();
+        let set = |arg: &str| Override::parse(arg).unwrap();
+        let tried = e
+            .with_sets(&[set("upper.speed=2.5"), set("duration=0.25")])
+            .unwrap();
+        let params = |s: &Scenario| s.controller_params().unwrap();
+        for run in [&tried.with, &tried.without] {
+            assert_eq!(params(run).upper.speed, 2.5);
+            assert_eq!(run.duration, 0.25);
+        }
+        // The control keeps its own course over the set, and the run without its switch.
+        let control = tried.control.as_ref().expect("a control run");
+        assert_eq!((control.duration, params(control).upper.speed), (0.2, 2.5));
+        let stumble_reflex = |s: &Scenario| params(s).reflex.unwrap().stumble_flexor_reflex.enabled;
+        assert!(stumble_reflex(&tried.with) && !stumble_reflex(&tried.without));
+        assert_eq!(params(&e.with).upper.speed, params(&e.without).upper.speed);
+        assert_ne!(
+            params(&e.with).upper.speed,
+            2.5,
+            "the original is left as it was"
+        );
+        // A set that switches the mechanism off in the run with leaves the file's switch nothing to do.
+        let off = e
+            .with_sets(&[set("reflex.stumble_flexor_reflex.enabled=false")])
+            .unwrap_err();
+        assert_eq!(
+            (off.file.as_str(), off.fault.key.as_str()),
+            ("x.toml", "experiment.without")
+        );
+        assert!(off.fault.reason.contains("over the --sets"), "{off}");
+        // A key the robot's controller lacks names the file and the set.
+        let unknown = e.with_sets(&[set("reflex.oscillator_torque.hip_gain=1")]);
+        let unknown = unknown.unwrap_err();
+        assert_eq!(unknown.fault.key, "--set reflex.oscillator_torque.hip_gain");
+        assert!(
+            unknown.fault.reason.contains("oscillator_torque"),
+            "{unknown}"
         );
     }
 
