@@ -263,6 +263,21 @@ impl Experiment {
                 )
             })?;
         }
+        // The criteria were read against the file's duration; a shorter run must still reach their windows.
+        if let Some((list, c)) = self.criteria().find(|(_, c)| {
+            c.references()
+                .iter()
+                .any(|r| r.window.is_some_and(|w| w.end > with.duration))
+        }) {
+            return Err(ScenarioError::new(
+                &self.source,
+                "--set duration",
+                format!(
+                    "{} s ends before the window of the {list} criterion '{}'",
+                    with.duration, c.text
+                ),
+            ));
+        }
         let (without, control) = derive_runs(
             &with,
             &self.switched_off,
@@ -1126,12 +1141,12 @@ compare = ["with.stumbles <= without.stumbles"]
         let e = Experiment::parse(&with_control, "x.toml").unwrap();
         let set = |arg: &str| Override::parse(arg).unwrap();
         let tried = e
-            .with_sets(&[set("upper.speed=2.5"), set("duration=0.25")])
+            .with_sets(&[set("upper.speed=2.5"), set("duration=0.35")])
             .unwrap();
         let params = |s: &Scenario| s.controller_params().unwrap();
         for run in [&tried.with, &tried.without] {
             assert_eq!(params(run).upper.speed, 2.5);
-            assert_eq!(run.duration, 0.25);
+            assert_eq!(run.duration, 0.35);
         }
         // The control keeps its own course over the set, and the run without its switch.
         let control = tried.control.as_ref().expect("a control run");
@@ -1161,6 +1176,10 @@ compare = ["with.stumbles <= without.stumbles"]
             unknown.fault.reason.contains("oscillator_torque"),
             "{unknown}"
         );
+        // A run too short for a criterion's window is refused, not read as an empty window.
+        let short = e.with_sets(&[set("duration=0.2")]).unwrap_err();
+        assert_eq!(short.fault.key, "--set duration");
+        assert!(short.fault.reason.contains("distance@0.1..0.3"), "{short}");
     }
 
     #[test]
