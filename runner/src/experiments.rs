@@ -29,7 +29,8 @@
 //! [`run_all`] runs every experiment with and without its mechanism, all runs in parallel (rayon, like sweeps),
 //! and gives one [`Row`] each: the outcomes, every criterion's verdict and whether the paper's outcome is
 //! reproduced. A row is reproduced when every criterion holds and both runs went to their end (a run the plant
-//! stopped, e.g. on divergence, shows nothing about the mechanism). Nothing here writes files.
+//! stopped, e.g. on divergence, shows nothing about the mechanism). [`Experiment::with_sets`] tries a change (a
+//! candidate gain) on a row, its runs without and control derived again over it. Nothing here writes files.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
