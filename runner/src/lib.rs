@@ -7,6 +7,7 @@
 //!   [`Scenario::set`] changes one value by dotted key (`spinal run --set`, `spinal sweep --vary`).
 //! - [`overrides`]: the one home of `key = value` changes of serde parameter trees, validated after.
 //! - [`schedule`]: the upper level's timed events, applied by [`ClosedLoop::step`] at communication points.
+//! - [`operator`]: the person steering the robot's turn command by its heading, as seed 001's outdoor walk was.
 //! - [`metrics`]: every locomotion figure (DESIGN.md §7); [`run`] summarizes a run with them.
 //! - [`criteria`]: expected outcomes written as criteria on those figures (`distance > 1.0`).
 //! - [`experiments`]: the paper experiments E1–E22, each run with and without its mechanism, as table rows.
@@ -17,6 +18,7 @@
 pub mod criteria;
 pub mod experiments;
 pub mod metrics;
+pub mod operator;
 /// Parameters changed by dotted key: the controller's one home of `key = value` overrides, which scenarios use too.
 pub use spinal_controller::overrides;
 pub mod plot;
@@ -25,6 +27,7 @@ mod scenario;
 pub mod schedule;
 pub mod sweep;
 
+pub use operator::Operator;
 pub use overrides::Override;
 pub use record::RunRecorder;
 pub use scenario::{DEFAULT_SCENARIO, Scenario};
@@ -70,12 +73,15 @@ pub struct ClosedLoop {
     pub schedule: Schedule,
     /// The scenario's `late_commands`: the periods whose commands miss their deadline (none by default).
     pub late: Option<schedule::CommandDelay>,
+    /// The scenario's operator, who steers the turn command by the trunk's heading (none by default).
+    pub operator: Option<Operator>,
 }
 
 impl ClosedLoop {
     /// One communication point t_k → t_k + h:
     /// 0. the upper level: the scheduled events due at t_k take effect (upper-level inputs, switched parameters,
-    ///    a load, a push), before anything reads t_k;
+    ///    a load, a push), and the operator, if the scenario has one, sets the turn command from the trunk's
+    ///    heading at t_k, before the controller reads t_k;
     /// 1. the plant outputs `Sensors_k` (ground truth at t_k beside it, for the trace);
     /// 2. the controller computes `Attitude_k`, advances its CPG over [t_k, t_k + h] and emits `Commands_k`
     ///    (its internal order: vestibular → cpg → reflex, `Controller::step`);
@@ -88,8 +94,13 @@ impl ClosedLoop {
         self.schedule
             .apply_due(k, self.period, &mut self.plant, &mut self.controller)
             .map_err(RunError::Event)?;
-        let sensors = self.plant.sensors();
         let truth = self.plant.ground_truth();
+        if let Some(operator) = &self.operator {
+            let mut upper = self.controller.upper_level();
+            upper.turn = operator.turn(metrics::yaw_of(truth.orientation));
+            self.controller.set_upper_level(upper);
+        }
+        let sensors = self.plant.sensors();
         let commands = self.controller.step(&sensors, self.period);
         let (attitude, cpg) = (*self.controller.attitude(), *self.controller.cpg_state());
         let held = match &mut self.late {

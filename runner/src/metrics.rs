@@ -619,7 +619,8 @@ fn wrapped(angle: f64) -> f64 {
     std::f64::consts::PI - (std::f64::consts::PI - angle).rem_euclid(std::f64::consts::TAU)
 }
 
-fn yaw_of(q: [f64; 4]) -> f64 {
+/// The heading of an orientation quaternion (x, y, z, w): its yaw from +x, left positive, in (−π, π].
+pub(crate) fn yaw_of(q: [f64; 4]) -> f64 {
     let [x, y, z, w] = q;
     (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
 }

@@ -8,6 +8,7 @@
 //! duration = 10.0
 //! seed = 7                   # re-draws all randomness: sensor noise, pebble and HC fields, late periods
 //! late_commands = { fraction = 0.45, periods = 1, seed = 7 }  # optional: see `schedule::LateCommands`
+//! operator = { heading_gain = 0.05 }  # optional: a person steering the turn command (`operator`)
 //!
 //! [controller]               # over the preset, by dotted key (`spinal run --set` takes the same keys)
 //! reflex.spring_damper.fore.knee_c_gain = 20
@@ -28,7 +29,7 @@ use std::path::Path;
 
 use crate::overrides::{self, Override};
 use crate::schedule::{CommandDelay, Event, LateCommands, Schedule};
-use crate::{ClosedLoop, RunError};
+use crate::{ClosedLoop, Operator, RunError};
 use spinal_controller::{Controller, ControllerParams};
 use spinal_plant::robot::Robot;
 use spinal_plant::scenario::{build_terrain, parse_toml};
@@ -54,6 +55,9 @@ pub struct Scenario {
     /// Periods whose commands miss their deadline, as in the real-time deployment (`schedule::LateCommands`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub late_commands: Option<LateCommands>,
+    /// A person steering the turn command by the trunk's heading (`operator`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub operator: Option<Operator>,
     #[serde(default)]
     pub terrain: TerrainSpec,
     #[serde(default)]
@@ -154,6 +158,18 @@ impl Scenario {
             late.check()
                 .map_err(|e| self.here(e.under("late_commands")))?;
         }
+        if let Some(operator) = &self.operator {
+            operator
+                .check()
+                .map_err(|e| self.here(e.under("operator")))?;
+            if let Some(i) = self.events.iter().position(|e| e.turn.is_some()) {
+                return Err(self.bad(
+                    &format!("event[{i}].turn"),
+                    "the scenario's operator sets the turn command: give the turn to one of them"
+                        .into(),
+                ));
+            }
+        }
         self.plant_config().check().map_err(|e| self.here(e))?;
         build_terrain(&self.terrain(), &self.source)?;
         let mut params = self.controller_params()?;
@@ -210,6 +226,7 @@ impl Scenario {
             "duration",
             "control_period",
             "late_commands",
+            "operator",
             "terrain",
             "plant",
             "seed",
@@ -228,6 +245,9 @@ impl Scenario {
             if first == "late_commands" && self.late_commands.is_none() {
                 tree["late_commands"] =
                     serde_json::json!({ "fraction": 0.0, "periods": 1, "seed": 0 });
+            }
+            if first == "operator" && self.operator.is_none() {
+                tree["operator"] = serde_json::json!({ "heading_gain": 0.0 });
             }
             overrides::set_path(&mut tree, &o.key, o.value.clone()).map_err(|e| self.here(e))?;
             let mut read: Scenario = serde_path_to_error::deserialize(tree)
@@ -320,6 +340,7 @@ impl Scenario {
             period: self.control_period,
             schedule: Schedule::new(&self.events, self.control_period),
             late: self.late_commands().map(CommandDelay::new),
+            operator: self.operator,
         })
     }
 }

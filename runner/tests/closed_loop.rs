@@ -101,6 +101,38 @@ fn late_commands_hold_the_previous_periods_commands() {
     );
 }
 
+/// The operator steers the turn command against the heading: a trot whose fore hip yaws are set 0.05 rad off turns
+/// left (0.31 rad in 4 s), and with an operator it stays near its course, the turn command it gives leaning right.
+#[test]
+fn an_operator_steers_a_turning_trot_back_to_its_course() {
+    let mut s = Scenario::default_scenario();
+    s.set_args(&["duration=4", "reflex.spring_damper.fore.yaw_target=0.05"])
+        .unwrap();
+    let heading_and_turns = |s: &Scenario| {
+        let mut turns = Vec::new();
+        let mut lp = s.build().unwrap();
+        for _ in 0..s.periods() {
+            lp.step().unwrap();
+            turns.push(lp.controller.upper_level().turn);
+        }
+        let summary = run(s, |_, _| {}).unwrap();
+        (summary.metrics.heading_drift, turns)
+    };
+    let (free, free_turns) = heading_and_turns(&s);
+    assert!(free > 0.2, "the biased trot turns left: {free}");
+    assert!(free_turns.iter().all(|&t| t == 0.0), "no one steers it");
+
+    let mut steered = s.clone();
+    steered.set_args(&["operator.heading_gain=0.5"]).unwrap();
+    let (held, turns) = heading_and_turns(&steered);
+    assert!(held.abs() < free / 3.0, "steered {held} against {free} rad");
+    let mean_turn = turns.iter().sum::<f64>() / turns.len() as f64;
+    assert!(
+        mean_turn < -0.005,
+        "the operator leans the turn right: {mean_turn}"
+    );
+}
+
 #[test]
 fn invalid_scenarios_name_the_file_key_and_reason() {
     let base = "name = \"x\"\nrobot = \"tekken2\"\npreset = \"tekken2-trot\"\nduration = 1.0\n";
@@ -119,6 +151,19 @@ fn invalid_scenarios_name_the_file_key_and_reason() {
     )
     .unwrap_err();
     assert_eq!(e.fault.key, "late_commands.fraction", "{e}");
+    let e = Scenario::parse(
+        &format!("{base}operator = {{ heading_gain = 0.0 }}\n"),
+        "x.toml",
+    )
+    .unwrap_err();
+    assert_eq!(e.fault.key, "operator.heading_gain", "{e}");
+    let e = Scenario::parse(
+        &format!("{base}operator = {{ heading_gain = 0.1 }}\n[[event]]\nat = 0.5\nturn = 0.2\n"),
+        "x.toml",
+    )
+    .unwrap_err();
+    assert_eq!(e.fault.key, "event[0].turn", "{e}");
+    assert!(e.fault.reason.contains("operator"), "{e}");
     let e = Scenario::parse(&format!("{base}speed = 3\n"), "x.toml").unwrap_err();
     assert!(e.fault.reason.contains("speed"), "{e}");
     let e = Scenario::parse(

@@ -316,6 +316,15 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
             s.source
         ));
     }
+    // The operator reads the plant's true heading and writes the controller's upper level: in the in-process loop
+    // both are at hand, here they are two hosts' business.
+    if s.operator.is_some() {
+        return Err(format!(
+            "{}: operator: the in-process loop's steering of the turn command by the trunk's heading; remove it to \
+             deploy (the upper level gives the turn)",
+            s.source
+        ));
+    }
     Ok(s)
 }
 
@@ -694,6 +703,31 @@ mod tests {
                 "{flag} {value}: {e}"
             );
         }
+    }
+
+    /// The in-process loop's models of what a deployment does for real are refused by name before any node starts:
+    /// simulated deadline misses, and the operator who steers by the plant's true heading.
+    #[test]
+    fn a_scenario_with_the_in_process_loops_models_is_refused_by_key() {
+        let dir =
+            std::env::temp_dir().join(format!("spinal-zenoh-scenario-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let base =
+            "name = \"x\"\nrobot = \"tekken2\"\npreset = \"tekken2-low-trot\"\nduration = 1.0\n";
+        for (key, line) in [
+            ("late_commands", "late_commands = { fraction = 0.1 }\n"),
+            ("operator", "operator = { heading_gain = 0.05 }\n"),
+        ] {
+            let file = dir.join(format!("{key}.toml"));
+            std::fs::write(&file, format!("{base}{line}")).unwrap();
+            let e = scenario(Some(&file)).unwrap_err();
+            assert!(e.contains(&format!("{}: {key}: ", file.display())), "{e}");
+            assert!(e.contains("remove it to deploy"), "{e}");
+        }
+        let plain = dir.join("plain.toml");
+        std::fs::write(&plain, base).unwrap();
+        assert!(scenario(Some(&plain)).is_ok());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     /// A restarted recorder would truncate the trace its killed predecessor left: refused by name, unless

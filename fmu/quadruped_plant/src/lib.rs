@@ -495,6 +495,16 @@ impl FmuModel for QuadrupedPlant {
                 ),
             );
         }
+        if self.scenario()?.operator.is_some() {
+            log(
+                Category::Warning,
+                &format!(
+                    "scenario {}: its operator steers the turn command by the trunk's heading; this plant does not, \
+                     so give the controller FMU's upper.turn input from the heading",
+                    self.setup.scenario
+                ),
+            );
+        }
         Ok(())
     }
 
