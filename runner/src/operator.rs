@@ -4,7 +4,7 @@
 //!
 //! ```toml
 //! [operator]
-//! heading_gain = 0.05   # turn command per rad of heading off the course, rad/rad
+//! heading_gain = 0.1    # turn command per rad of heading off the course, rad/rad
 //! ```
 //!
 //! The course runs along +x. At every communication point, in the upper level's stage of
@@ -60,8 +60,9 @@ mod tests {
         assert!((operator.turn(0.2) + 0.1).abs() < 1e-12);
         assert!((operator.turn(-0.2) - 0.1).abs() < 1e-12);
         // A robot turned round is steered as hard as the controller takes, not past it.
-        assert_eq!(operator.turn(3.1), -TURN_LIMIT);
-        assert_eq!(operator.turn(-3.1), TURN_LIMIT);
+        let firm = Operator { heading_gain: 1.0 };
+        assert_eq!(firm.turn(3.1), -TURN_LIMIT);
+        assert_eq!(firm.turn(-3.1), TURN_LIMIT);
     }
 
     #[test]

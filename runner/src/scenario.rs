@@ -8,7 +8,7 @@
 //! duration = 10.0
 //! seed = 7                   # re-draws all randomness: sensor noise, pebble and HC fields, late periods
 //! late_commands = { fraction = 0.45, periods = 1, seed = 7 }  # optional: see `schedule::LateCommands`
-//! operator = { heading_gain = 0.05 }  # optional: a person steering the turn command (`operator`)
+//! operator = { heading_gain = 0.1 }   # optional: a person steering the turn command (`operator`)
 //!
 //! [controller]               # over the preset, by dotted key (`spinal run --set` takes the same keys)
 //! reflex.spring_damper.fore.knee_c_gain = 20

@@ -109,14 +109,14 @@ fn an_operator_steers_a_turning_trot_back_to_its_course() {
     s.set_args(&["duration=4", "reflex.spring_damper.fore.yaw_target=0.05"])
         .unwrap();
     let heading_and_turns = |s: &Scenario| {
-        let mut turns = Vec::new();
         let mut lp = s.build().unwrap();
+        let mut figures = metrics::MetricsAccumulator::new(&lp.plant, lp.period);
+        let mut turns = Vec::new();
         for _ in 0..s.periods() {
-            lp.step().unwrap();
+            figures.add(&lp.step().unwrap());
             turns.push(lp.controller.upper_level().turn);
         }
-        let summary = run(s, |_, _| {}).unwrap();
-        (summary.metrics.heading_drift, turns)
+        (figures.finish().heading_drift, turns)
     };
     let (free, free_turns) = heading_and_turns(&s);
     assert!(free > 0.2, "the biased trot turns left: {free}");
