@@ -7,7 +7,7 @@
 //!   [`Scenario::set`] changes one value by dotted key (`spinal run --set`, `spinal sweep --vary`).
 //! - [`overrides`]: the one home of `key = value` changes of serde parameter trees, validated after.
 //! - [`schedule`]: the upper level's timed events, applied by [`ClosedLoop::step`] at communication points.
-//! - [`operator`]: the person steering the robot's turn command by its heading, as seed 001's outdoor walk was.
+//! - [`operator`]: the person steering the robot's turn command along its course, as seed 001's outdoor walk was.
 //! - [`metrics`]: every locomotion figure (DESIGN.md §7); [`run`] summarizes a run with them.
 //! - [`criteria`]: expected outcomes written as criteria on those figures (`distance > 1.0`).
 //! - [`experiments`]: the paper experiments E1–E22, each run with and without its mechanism, as table rows.
@@ -73,7 +73,7 @@ pub struct ClosedLoop {
     pub schedule: Schedule,
     /// The scenario's `late_commands`: the periods whose commands miss their deadline (none by default).
     pub late: Option<schedule::CommandDelay>,
-    /// The scenario's operator, who steers the turn command by the trunk's heading (none by default).
+    /// The scenario's operator, who steers the turn command to keep the trunk on its course (none by default).
     pub operator: Option<Operator>,
 }
 
@@ -81,7 +81,7 @@ impl ClosedLoop {
     /// One communication point t_k → t_k + h:
     /// 0. the upper level: the scheduled events due at t_k take effect (upper-level inputs, switched parameters,
     ///    a load, a push), and the operator, if the scenario has one, sets the turn command from the trunk's
-    ///    heading at t_k, before the controller reads t_k;
+    ///    pose at t_k, before the controller reads t_k;
     /// 1. the plant outputs `Sensors_k` (ground truth at t_k beside it, for the trace);
     /// 2. the controller computes `Attitude_k`, advances its CPG over [t_k, t_k + h] and emits `Commands_k`
     ///    (its internal order: vestibular → cpg → reflex, `Controller::step`);
@@ -97,7 +97,7 @@ impl ClosedLoop {
         let truth = self.plant.ground_truth();
         if let Some(operator) = &self.operator {
             let mut upper = self.controller.upper_level();
-            upper.turn = operator.turn(metrics::yaw_of(truth.orientation));
+            upper.turn = operator.turn(metrics::yaw_of(truth.orientation), truth.position[1]);
             self.controller.set_upper_level(upper);
         }
         let sensors = self.plant.sensors();

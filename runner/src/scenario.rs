@@ -8,7 +8,7 @@
 //! duration = 10.0
 //! seed = 7                   # re-draws all randomness: sensor noise, pebble and HC fields, late periods
 //! late_commands = { fraction = 0.45, periods = 1, seed = 7 }  # optional: see `schedule::LateCommands`
-//! operator = { heading_gain = 0.1 }   # optional: a person steering the turn command (`operator`)
+//! operator = { heading_gain = 0.1, lookahead = 1.0 }  # optional: a person steering (`operator`)
 //!
 //! [controller]               # over the preset, by dotted key (`spinal run --set` takes the same keys)
 //! reflex.spring_damper.fore.knee_c_gain = 20
@@ -55,7 +55,7 @@ pub struct Scenario {
     /// Periods whose commands miss their deadline, as in the real-time deployment (`schedule::LateCommands`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub late_commands: Option<LateCommands>,
-    /// A person steering the turn command by the trunk's heading (`operator`).
+    /// A person steering the turn command to keep the robot on its course (`operator`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub operator: Option<Operator>,
     #[serde(default)]
