@@ -615,7 +615,7 @@ pub struct MetricsAccumulator {
 }
 
 /// An angle in (−π, π].
-fn wrapped(angle: f64) -> f64 {
+pub(crate) fn wrapped(angle: f64) -> f64 {
     std::f64::consts::PI - (std::f64::consts::PI - angle).rem_euclid(std::f64::consts::TAU)
 }
 

@@ -21,12 +21,13 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::metrics::wrapped;
 use spinal_controller::{KeyError, TURN_LIMIT};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Operator {
-    /// The turn command per rad of heading off the course, rad/rad (> 0). On Tekken2's trot a turn command of
+    /// The turn command per rad of heading off the aim, rad/rad (> 0). On Tekken2's trot a turn command of
     /// 0.1 rad turns the trunk at about 0.3 rad/s, so a gain g brings the heading back with a time constant of about
     /// 1 / (3 g) s.
     pub heading_gain: f64,
@@ -65,9 +66,7 @@ impl Operator {
     /// the left of the course.
     pub fn turn(&self, heading: f64, lateral: f64) -> f64 {
         let aim = -(lateral / self.lookahead).atan();
-        let off = std::f64::consts::PI
-            - (std::f64::consts::PI - (heading - aim)).rem_euclid(std::f64::consts::TAU);
-        (-self.heading_gain * off).clamp(-TURN_LIMIT, TURN_LIMIT)
+        (-self.heading_gain * wrapped(heading - aim)).clamp(-TURN_LIMIT, TURN_LIMIT)
     }
 }
 
