@@ -316,12 +316,12 @@ fn scenario(path: Option<&Path>) -> Result<Scenario, String> {
             s.source
         ));
     }
-    // The operator reads the plant's true heading and writes the controller's upper level: in the in-process loop
+    // The operator reads the plant's true pose and writes the controller's upper level: in the in-process loop
     // both are at hand, here they are two hosts' business.
     if s.operator.is_some() {
         return Err(format!(
-            "{}: operator: the in-process loop's steering of the turn command by the trunk's heading; remove it to \
-             deploy (the upper level gives the turn)",
+            "{}: operator: the in-process loop's steering of the turn command along the course by the trunk's \
+             pose; remove it to deploy (the upper level gives the turn)",
             s.source
         ));
     }
@@ -706,7 +706,7 @@ mod tests {
     }
 
     /// The in-process loop's models of what a deployment does for real are refused by name before any node starts:
-    /// simulated deadline misses, and the operator who steers by the plant's true heading.
+    /// simulated deadline misses, and the operator who steers by the plant's true pose.
     #[test]
     fn a_scenario_with_the_in_process_loops_models_is_refused_by_key() {
         let dir =

@@ -499,8 +499,8 @@ impl FmuModel for QuadrupedPlant {
             log(
                 Category::Warning,
                 &format!(
-                    "scenario {}: its operator steers the turn command by the trunk's heading; this plant does not, \
-                     so give the controller FMU's upper.turn input from the heading",
+                    "scenario {}: its operator steers the turn command along the course by the trunk's pose; this \
+                     plant does not, so give the controller FMU's upper.turn input from the trunk's pose",
                     self.setup.scenario
                 ),
             );
