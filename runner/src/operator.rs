@@ -17,7 +17,8 @@
 //! watching the robot does, not the robot's sensors: the operator is outside the neural system, and the reflexes a
 //! row compares do not see it.
 //!
-//! A scenario with an operator sets the turn through it alone: none of its events may give a `turn`.
+//! A scenario with an operator sets the turn through it alone: neither its events nor its `[controller]` may give
+//! one.
 
 use serde::{Deserialize, Serialize};
 

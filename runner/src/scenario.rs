@@ -162,6 +162,13 @@ impl Scenario {
             operator
                 .check()
                 .map_err(|e| self.here(e.under("operator")))?;
+            if self.controller.contains_key("upper.turn") {
+                return Err(self.bad(
+                    "controller.upper.turn",
+                    "the scenario's operator sets the turn command: give the turn to one of them"
+                        .into(),
+                ));
+            }
             if let Some(i) = self.events.iter().position(|e| e.turn.is_some()) {
                 return Err(self.bad(
                     &format!("event[{i}].turn"),

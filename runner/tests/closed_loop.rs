@@ -164,6 +164,12 @@ fn invalid_scenarios_name_the_file_key_and_reason() {
     .unwrap_err();
     assert_eq!(e.fault.key, "event[0].turn", "{e}");
     assert!(e.fault.reason.contains("operator"), "{e}");
+    let e = Scenario::parse(
+        &format!("{base}operator = {{ heading_gain = 0.1 }}\n[controller]\n\"upper.turn\" = 0.2\n"),
+        "x.toml",
+    )
+    .unwrap_err();
+    assert_eq!(e.fault.key, "controller.upper.turn", "{e}");
     let e = Scenario::parse(&format!("{base}speed = 3\n"), "x.toml").unwrap_err();
     assert!(e.fault.reason.contains("speed"), "{e}");
     let e = Scenario::parse(
