@@ -173,6 +173,7 @@ fn reflexes_off(geometry: LegGeometry, torque_limits: TorqueLimits) -> ReflexPar
             timing: timing(0.5, 0.5, 0.2, false),
             hip_reference: -0.8,
             knee_reference: 1.25,
+            slope_time: 0.0,
         },
         crossed_flexor: CrossedFlexor {
             enabled: false,
@@ -845,8 +846,13 @@ fn tekken2_low_trot() -> ControllerParams {
     cpg.oscillator.tau_prime = 0.3785; // tuned; paper (Tekken) 0.6
     let reflex = p.reflex.as_mut().expect("tekken2-trot has reflexes");
     // Tuned about this stance's normal landings (hip −1.30 / −1.21, knee 1.40 / 1.28; seed 001 eq. 8's meaning).
-    reflex.corrective_stepping.hip_reference = -1.3877;
+    // The pitch is read against the slope (2 s, some six strides), so a steady descent's landings are normal ones
+    // (components/NOTEBOOK.md, "The corrective stepping reflex on a steady slope (session 28)"). The hip reference
+    // is the one session 23 tuned, −1.3877, against eq. 8's whole pitch, moved by this trot's mean pitch on level
+    // ground (+0.0525 rad), which the slope estimate now takes out.
+    reflex.corrective_stepping.hip_reference = -1.335;
     reflex.corrective_stepping.knee_reference = 1.4696;
+    reflex.corrective_stepping.slope_time = 2.0;
     reflex.vestibulospinal_reflex.hip_gain = 0.9509; // tuned; paper 1.0
     reflex.sideways_stepping.gain = 0.6542; // tuned; paper 0.9
     let sd = reflex

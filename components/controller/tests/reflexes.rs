@@ -398,6 +398,43 @@ fn corrective_stepping_holds_the_landing_posture_until_contact() {
 }
 
 #[test]
+fn corrective_stepping_reads_the_pitch_against_the_slope_it_walks_on() {
+    // LF enters stance at 0.1 s with no ground under it, its hip 0.1 rad short of the body's own reference and its
+    // knee past φ̂_csr. The trunk is pitched 0.25 rad nose down: from the start (a steady descent), or from 0.5 s (the
+    // fore legs dropping down a step on level ground).
+    let script = |pitch_from: f64| {
+        move |_k: usize, t: f64| {
+            let mut s = Sensors::default();
+            stand(&mut s);
+            let cs = reflex_params("tekken2-low-trot").0.corrective_stepping;
+            s.legs[0].hip_pitch.angle = cs.hip_reference + 0.1;
+            s.legs[0].knee.angle = cs.knee_reference - 0.1;
+            let a = Attitude {
+                pitch: if t >= pitch_from - 1e-9 { -0.25 } else { 0.0 },
+                ..Default::default()
+            };
+            let y_lf = if t < 0.1 { 0.2 } else { -0.2 };
+            (s, a, [y_lf, -0.2, -0.2, 0.2])
+        }
+    };
+    let (slope_aware, upper) = reflex_params("tekken2-low-trot");
+    assert!(slope_aware.corrective_stepping.slope_time > 0.0);
+    let mut whole_pitch = slope_aware;
+    whole_pitch.corrective_stepping.slope_time = 0.0;
+    let fired = |p: &ReflexParams, pitch_from: f64| {
+        onsets(&run(p, &upper, &script(pitch_from)), Leg::LF, Reflex::CorrectiveStepping)
+            .first()
+            .copied()
+    };
+    // Eq. 8 as written takes the whole pitch: the reference moves 0.25 rad forward and the descent's leg is past it.
+    assert_eq!(fired(&whole_pitch, 0.0), Some(0.1));
+    // Read against the slope, a steady descent's body-frame landing is a normal one.
+    assert_eq!(fired(&slope_aware, 0.0), None);
+    // A pitch the slope estimate has not yet taken in moves the reference as eq. 8 does.
+    assert_eq!(fired(&slope_aware, 0.5), Some(0.5));
+}
+
+#[test]
 fn crossed_flexor_lowers_the_contralateral_swing_height_after_a_yielding_touchdown() {
     // RF touches down at 0.1 s with a straight leg (no stimulus), lifts, and at 0.5 s with a deeply bent knee.
     let script = |_k: usize, t: f64| {

@@ -41,6 +41,7 @@ fn bad_keys_and_values_are_refused_by_name_and_reason() {
     let before: ControllerParams = c.params().clone();
     let cases = [
         ("reflex.spring_damper.fore.knee_c_gain", "-1", "knee_c_gain"),
+        ("reflex.corrective_stepping.slope_time", "-2", "must be"),
         (
             "reflex.spring_damper.fore.knee_c_gain",
             "\"stiff\"",

@@ -70,6 +70,10 @@ pub struct ReflexLayer {
     pub legs: [LegReflexState; 4],
     /// Estimated forward speed v, m/s.
     pub speed: f64,
+    /// The ground's slope as the corrective stepping reflex reads it: the body's pitch (papers' sign) low-passed
+    /// over `corrective_stepping.slope_time`, from the first period's pitch; `None` while that time is 0.
+    #[serde(default)]
+    pub slope_pitch: Option<f64>,
 }
 
 /// Which discrete reflexes are active on a leg, for this period's torques.
@@ -93,6 +97,8 @@ struct Period<'a> {
     /// The leg's CPG swings: y > 0.
     swing: [bool; 4],
     vestibulospinal: bool,
+    /// θ̂_csr, the hip angle of a normal landing that the corrective stepping reflex tests and holds (seed 001 eq. 8).
+    theta_csr: f64,
 }
 
 /// One leg's share of a period, for its servo laws.
@@ -131,6 +137,15 @@ impl ReflexLayer {
         }
     }
 
+    fn estimate_slope(&mut self, cs: &CorrectiveStepping, a: &Attitude, dt: f64) {
+        if cs.slope_time <= 0.0 {
+            return;
+        }
+        let pitch = a.paper_pitch();
+        let slope = self.slope_pitch.get_or_insert(pitch);
+        *slope += (dt / cs.slope_time).min(1.0) * (pitch - *slope);
+    }
+
     pub fn step(
         &mut self,
         p: &ReflexParams,
@@ -141,6 +156,7 @@ impl ReflexLayer {
         dt: f64,
     ) -> Commands {
         self.estimate_speed(p, s, a, dt);
+        self.estimate_slope(&p.corrective_stepping, a, dt);
         let k = Period {
             p,
             s,
@@ -148,6 +164,7 @@ impl ReflexLayer {
             v: self.speed.max(0.0),
             swing: std::array::from_fn(|i| cpg.legs[i].y > 0.0),
             vestibulospinal: p.vestibulospinal_reflex.enabled && a.vestibulospinal_active,
+            theta_csr: theta_csr(&p.corrective_stepping, a, self.slope_pitch),
         };
         let touchdown = self.touchdowns(s);
         let swing_ended = self.advance_states(&k);
@@ -293,7 +310,7 @@ impl ReflexLayer {
                 }
                 let lost = st.state == SpringDamperState::C
                     && !st.contact_since_stance
-                    && ls.hip_pitch.angle <= theta_csr(&p.corrective_stepping, a)
+                    && ls.hip_pitch.angle <= k.theta_csr
                     && ls.knee.angle <= p.corrective_stepping.knee_reference;
                 act.corrective = st.corrective.update(
                     &p.corrective_stepping.timing,
@@ -388,9 +405,10 @@ impl ReflexLayer {
     }
 }
 
-/// θ̂_csr, the hip angle the corrective stepping reflex holds (seed 001 eq. 8).
-fn theta_csr(cs: &CorrectiveStepping, a: &Attitude) -> f64 {
-    cs.hip_reference + a.paper_pitch()
+/// θ̂_csr = hip_reference + the body's pitch (seed 001 eq. 8), the pitch taken against the slope estimate when
+/// `slope_time` keeps one.
+fn theta_csr(cs: &CorrectiveStepping, a: &Attitude, slope_pitch: Option<f64>) -> f64 {
+    cs.hip_reference + a.paper_pitch() - slope_pitch.unwrap_or(0.0)
 }
 
 /// The virtual spring–damper's springs on the hip pitch, the knee and the hip yaw, by the leg's state.
@@ -454,7 +472,7 @@ fn spring_damper_laws(
             if act.corrective {
                 flags.insert(Reflex::CorrectiveStepping);
                 (
-                    theta_csr(&p.corrective_stepping, a),
+                    k.theta_csr,
                     gain,
                     p.corrective_stepping.knee_reference,
                     knee_gain,

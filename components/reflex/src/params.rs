@@ -227,7 +227,8 @@ pub struct SidewaysStepping {
 }
 
 /// Corrective stepping reflex (seed 001 eq. 8): no contact when the leg has reached the normal landing posture
-/// in C → hold hip and knee at θ̂_csr = hip_reference + body pitch (paper sign) and φ̂_csr until contact.
+/// in C → hold hip and knee at θ̂_csr = hip_reference + body pitch (paper sign) and φ̂_csr until contact. With a
+/// `slope_time` the pitch is taken against the slope the body walks on.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CorrectiveStepping {
@@ -235,6 +236,12 @@ pub struct CorrectiveStepping {
     pub timing: ReflexTiming,
     pub hip_reference: f64,
     pub knee_reference: f64,
+    /// Time constant, s, of the slope estimate (the body's pitch low-passed) that θ̂_csr's pitch is taken against;
+    /// 0 takes the whole pitch, as eq. 8 is written. Eq. 8 keeps the landing angle to the vertical, which is right
+    /// for a trunk pitched on level ground (a step's drop) and wrong on a steady slope: there the trunk pitches with
+    /// the ground, and a normal landing is where it is on the level, in the body's frame.
+    #[serde(default)]
+    pub slope_time: f64,
 }
 
 /// Crossed flexor reflex (seed 001 eq. 10): at a leg's touchdown, its hip–toe height less `clearance` becomes the
@@ -411,6 +418,7 @@ impl ReflexParams {
             -3.2,
             3.2,
         )?;
+        k.non_negative("slope_time", self.corrective_stepping.slope_time)?;
         let k = key.child("crossed_flexor");
         self.crossed_flexor.timing.validate(&k.child("timing"))?;
         k.non_negative("clearance", self.crossed_flexor.clearance)
