@@ -422,9 +422,13 @@ fn corrective_stepping_reads_the_pitch_against_the_slope_it_walks_on() {
     let mut whole_pitch = slope_aware;
     whole_pitch.corrective_stepping.slope_time = 0.0;
     let fired = |p: &ReflexParams, pitch_from: f64| {
-        onsets(&run(p, &upper, &script(pitch_from)), Leg::LF, Reflex::CorrectiveStepping)
-            .first()
-            .copied()
+        onsets(
+            &run(p, &upper, &script(pitch_from)),
+            Leg::LF,
+            Reflex::CorrectiveStepping,
+        )
+        .first()
+        .copied()
     };
     // Eq. 8 as written takes the whole pitch: the reference moves 0.25 rad forward and the descent's leg is past it.
     assert_eq!(fired(&whole_pitch, 0.0), Some(0.1));

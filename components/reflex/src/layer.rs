@@ -139,6 +139,8 @@ impl ReflexLayer {
 
     fn estimate_slope(&mut self, cs: &CorrectiveStepping, a: &Attitude, dt: f64) {
         if cs.slope_time <= 0.0 {
+            // Switched off (or never on): no estimate, not a stale one.
+            self.slope_pitch = None;
             return;
         }
         let pitch = a.paper_pitch();
