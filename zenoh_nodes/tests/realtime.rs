@@ -330,7 +330,30 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
         );
     }
 
-    // The recorder killed with SIGKILL leaves a trace that reads up to its last complete chunk.
+    // The recorder killed with SIGKILL leaves a trace that reads up to its last complete chunk, losing nothing that
+    // was on disk. It is killed once its file reads back more than 100 sensor messages: on a loaded machine it trails
+    // the run, and killed within its first chunks it would leave too little to tell a cut file from an empty one.
+    let sensor_messages = |trace: &spinal_trace::Trace| {
+        trace
+            .topics
+            .iter()
+            .find(|(t, _)| t.contains("sensors"))
+            .map(|(_, m)| m.len())
+            .unwrap_or(0)
+    };
+    let on_disk = |out: &std::path::Path| {
+        spinal_trace::read_trace(out).map_or(0, |(t, _)| sensor_messages(&t))
+    };
+    let give_up = Instant::now() + Duration::from_secs(30);
+    let mut before_kill = on_disk(&out);
+    while before_kill <= 100 && Instant::now() < give_up {
+        std::thread::sleep(Duration::from_millis(100));
+        before_kill = on_disk(&out);
+    }
+    assert!(
+        before_kill > 100,
+        "the recorder wrote {before_kill} sensor messages to disk in 30 s"
+    );
     let rec = nodes
         .iter()
         .position(|(r, _)| *r == Role::Recorder)
@@ -347,13 +370,11 @@ fn killed_cpg_gives_safe_posture_and_a_restarted_one_resumes_the_commands() {
             .collect::<Vec<_>>()
     );
     assert!(truncated, "a killed writer cannot have finished the file");
-    let sensors_topic = trace
-        .topics
-        .iter()
-        .find(|(t, _)| t.contains("sensors"))
-        .map(|(_, m)| m.len())
-        .unwrap_or(0);
-    assert!(sensors_topic > 100, "{sensors_topic} sensor messages");
+    let sensors_topic = sensor_messages(&trace);
+    assert!(
+        sensors_topic >= before_kill,
+        "{sensors_topic} sensor messages after the kill, {before_kill} before"
+    );
 
     // The others finish the run; the plant reports its deadline misses.
     let end = loop {
