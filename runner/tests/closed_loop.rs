@@ -145,39 +145,41 @@ fn invalid_scenarios_name_the_file_key_and_reason() {
     assert!(e.fault.reason.contains("moonwalk"), "{e}");
     let e = Scenario::parse(&base.replace("1.0", "-2.0"), "x.toml").unwrap_err();
     assert_eq!(e.fault.key, "duration");
-    let e = Scenario::parse(
-        &format!("{base}late_commands = {{ fraction = 1.5 }}\n"),
-        "x.toml",
-    )
-    .unwrap_err();
-    assert_eq!(e.fault.key, "late_commands.fraction", "{e}");
-    let e = Scenario::parse(
-        &format!("{base}operator = {{ heading_gain = 0.0 }}\n"),
-        "x.toml",
-    )
-    .unwrap_err();
-    assert_eq!(e.fault.key, "operator.heading_gain", "{e}");
-    let e = Scenario::parse(
-        &format!("{base}operator = {{ heading_gain = 0.1 }}\n[[event]]\nat = 0.5\nturn = 0.2\n"),
-        "x.toml",
-    )
-    .unwrap_err();
-    assert_eq!(e.fault.key, "event[0].turn", "{e}");
-    assert!(e.fault.reason.contains("operator"), "{e}");
-    let e = Scenario::parse(
-        &format!("{base}operator = {{ heading_gain = 0.1 }}\n[controller]\n\"upper.turn\" = 0.2\n"),
-        "x.toml",
-    )
-    .unwrap_err();
-    assert_eq!(e.fault.key, "controller.upper.turn", "{e}");
+    // What a key added to the base scenario is refused for: the key named, and a word of the reason.
+    let cases = [
+        (
+            "late_commands = { fraction = 1.5 }\n",
+            "late_commands.fraction",
+            "1.5",
+        ),
+        (
+            "operator = { heading_gain = 0.0 }\n",
+            "operator.heading_gain",
+            "> 0",
+        ),
+        (
+            "operator = { heading_gain = 0.1 }\n[[event]]\nat = 0.5\nturn = 0.2\n",
+            "event[0].turn",
+            "operator",
+        ),
+        (
+            "operator = { heading_gain = 0.1 }\n[controller]\n\"upper.turn\" = 0.2\n",
+            "controller.upper.turn",
+            "operator",
+        ),
+        (
+            "[[terrain.feature]]\nkind = \"step\"\nat = 1.0\nheight = inf\n",
+            "terrain.feature[0].height",
+            "",
+        ),
+    ];
+    for (extra, key, reason) in cases {
+        let e = Scenario::parse(&format!("{base}{extra}"), "x.toml").unwrap_err();
+        assert_eq!(e.fault.key, key, "{extra}: {e}");
+        assert!(e.fault.reason.contains(reason), "{extra}: {e}");
+    }
     let e = Scenario::parse(&format!("{base}speed = 3\n"), "x.toml").unwrap_err();
     assert!(e.fault.reason.contains("speed"), "{e}");
-    let e = Scenario::parse(
-        &format!("{base}[[terrain.feature]]\nkind = \"step\"\nat = 1.0\nheight = inf\n"),
-        "x.toml",
-    )
-    .unwrap_err();
-    assert_eq!(e.fault.key, "terrain.feature[0].height", "{e}");
     let e = Scenario::load(std::path::Path::new("/nonexistent/s.toml")).unwrap_err();
     assert!(
         e.to_string()
