@@ -132,8 +132,12 @@ impl ReflexLayer {
             }
         }
         if n > 0 && dt > 0.0 {
-            let k = (dt / p.speed_estimate.time_constant).min(1.0);
-            self.speed += k * (sum / n as f64 - self.speed);
+            low_pass(
+                &mut self.speed,
+                sum / n as f64,
+                p.speed_estimate.time_constant,
+                dt,
+            );
         }
     }
 
@@ -144,8 +148,12 @@ impl ReflexLayer {
             return;
         }
         let pitch = a.paper_pitch();
-        let slope = self.slope_pitch.get_or_insert(pitch);
-        *slope += (dt / cs.slope_time).min(1.0) * (pitch - *slope);
+        low_pass(
+            self.slope_pitch.get_or_insert(pitch),
+            pitch,
+            cs.slope_time,
+            dt,
+        );
     }
 
     pub fn step(
@@ -405,6 +413,12 @@ impl ReflexLayer {
         }
         (legs, events)
     }
+}
+
+/// One period of the reflex layer's estimates' first-order lag: `state` moves toward `input` by dt / time_constant
+/// of the way (at most all of it).
+fn low_pass(state: &mut f64, input: f64, time_constant: f64, dt: f64) {
+    *state += (dt / time_constant).min(1.0) * (input - *state);
 }
 
 /// θ̂_csr = hip_reference + the body's pitch (seed 001 eq. 8), the pitch taken against the slope estimate when
