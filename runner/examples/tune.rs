@@ -6,7 +6,7 @@
 //! `cargo run --release -p spinal-runner --example tune -- [--scenario FILE[@GAIT[@SPEED[@SECONDS[@SLIP[@FROM[@STUMBLE]]]]]]]...
 //!  [--seconds S] [--samples N] [--seed N] [--threads N] [--generations G] [--elite K] [--gait GAIT]
 //!  [--gait-weight W] [--speed-weight W] [--wsm-weight W] [--slip-weight W] [--coherence-weight W]
-//!  [--regularity-weight W] [--from T] [--noise-draws N]
+//!  [--regularity-weight W] [--from T] [--noise-draws N] [--rows E10,E11 [--dir D]]
 //!  [--set KEY=VALUE]... --vary KEY=LO:HI...`
 //!
 //! `KEY` may be `A|B|…`: several keys sharing one value (the four diagonal weights of a symmetric network).
@@ -28,14 +28,20 @@
 //! `--regularity-weight W` takes W × the stride variation (the strides' relative spread, from `--from`) from it.
 //! A scenario's `late_commands` (runner/README.md) is searched under as it is run.
 //!
+//! `--rows E14,E15,E16 [--dir D]` scores each sample on paper-experiment rows instead (the files of `spinal
+//! experiments`, by default scenarios/experiments): 10 points per row for the share of its runs that reproduce (the
+//! exact run and `--noise-draws N` draws), plus the share of its criteria that hold in the exact run, so that a
+//! sample nearer a row's outcome ranks above one further off. Each row's own switch still turns its mechanism off.
+//!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
 //! under N draws of sensor noise (those of `spinal experiments --noise-draws`) to them. `--generations G
 //! [--elite K]` makes it a cross-entropy search: each generation of `--samples` is drawn around the best K so far.
 //!
 //! This is how the presets' gains that differ from the papers were found; components/NOTEBOOK.md lists them.
 
-use spinal_runner::Scenario;
+use spinal_runner::experiments::{self, Experiment};
 use spinal_runner::metrics::fallen;
+use spinal_runner::{Override, Scenario};
 
 mod probe_args;
 
@@ -49,6 +55,8 @@ struct Outcome {
     phases: Option<[f64; 3]>,
     speed: f64,
     values: Vec<f64>,
+    /// `--rows`: how many runs of each row reproduce, `E14 3/3 E15 2/3`.
+    rows: Option<String>,
 }
 
 /// What one `--scenario FILE@GAIT@SPEED@SECONDS@SLIP@FROM` asks of its run beyond the common flags (`-` or absent:
@@ -225,6 +233,74 @@ fn evaluate(
         phases,
         speed,
         values,
+        rows: None,
+    }
+}
+
+/// The `--set`s and one sample's `--vary` values as the overrides `spinal experiments --set` gives its rows.
+fn row_overrides(
+    sets: &[(String, serde_json::Value)],
+    vary: &[(String, f64, f64)],
+    values: &[f64],
+) -> Vec<Override> {
+    sets.iter()
+        .cloned()
+        .chain(
+            vary.iter()
+                .zip(values)
+                .map(|((k, _, _), v)| (k.clone(), serde_json::json!(v))),
+        )
+        .flat_map(|(key, value)| {
+            expand(&key).into_iter().map(move |key| Override {
+                key,
+                value: value.clone(),
+            })
+        })
+        .collect()
+}
+
+/// A sample scored on the `--rows` (with `draws` noise draws each): 10 points per row times the share of its runs
+/// that reproduce, plus the share of the exact run's criteria that hold.
+fn evaluate_rows(
+    rows: &[Experiment],
+    draws: u64,
+    sets: &[(String, serde_json::Value)],
+    vary: &[(String, f64, f64)],
+    values: Vec<f64>,
+) -> Outcome {
+    let overrides = row_overrides(sets, vary, &values);
+    let Ok(selected) = rows
+        .iter()
+        .map(|e| e.with_sets(&overrides))
+        .collect::<Result<Vec<_>, _>>()
+    else {
+        return failed(values);
+    };
+    let mut results = experiments::run_all(&selected, || {});
+    if draws > 0 {
+        experiments::noise_draws(&selected, &mut results, draws, || {});
+    }
+    let mut score = 0.0;
+    let mut summary = Vec::new();
+    for row in &results {
+        let held =
+            usize::from(row.reproduced) + row.noise_draws.as_ref().map_or(0, |d| d.reproduced());
+        let runs = 1 + draws as usize;
+        let criteria = row.verdicts.iter().filter(|v| v.holds).count() as f64
+            / row.verdicts.len().max(1) as f64;
+        score += 10.0 * held as f64 / runs as f64 + criteria;
+        summary.push(format!("{} {held}/{runs}", row.id));
+    }
+    Outcome {
+        score,
+        min_wsm: f64::NAN,
+        fell: None,
+        distance: 0.0,
+        drift: 0.0,
+        phases: None,
+        speed: 0.0,
+        values,
+        rows: Some(summary.join(" ")),
     }
 }
 
@@ -238,6 +314,7 @@ fn failed(values: Vec<f64>) -> Outcome {
         phases: None,
         speed: 0.0,
         values,
+        rows: None,
     }
 }
 
@@ -326,6 +403,23 @@ fn main() {
             seconds: wanted.seconds,
         })
         .collect();
+    let rows: Vec<Experiment> = match args.value("--rows") {
+        None => Vec::new(),
+        Some(only) => {
+            let dir = args.value("--dir").unwrap_or("scenarios/experiments");
+            let all =
+                experiments::load_dir(std::path::Path::new(dir)).unwrap_or_else(|e| panic!("{e}"));
+            let only: Vec<String> = only.split(',').map(str::to_string).collect();
+            experiments::select(all, &only).unwrap_or_else(|e| panic!("--rows {e}"))
+        }
+    };
+    // A key the rows' robots lack would fail every sample alike: say so once, before the search.
+    if let Some(row) = rows.first() {
+        let mid: Vec<f64> = vary.iter().map(|(_, lo, hi)| 0.5 * (lo + hi)).collect();
+        if let Err(e) = row.with_sets(&row_overrides(&sets, &vary, &mid)) {
+            probe_args::fail(&format!("--rows: {e}"));
+        }
+    }
     let generations: usize = args.number("--generations", 1);
     let elite: usize = args
         .value("--elite")
@@ -386,14 +480,18 @@ fn main() {
                         let Some(values) = candidates.get(i) else {
                             break;
                         };
-                        let o = scenarios
-                            .iter()
-                            .zip(&targets)
-                            .map(|((sc, _), target)| {
-                                evaluate(sc, seconds, &sets, &vary, values.clone(), *target)
-                            })
-                            .min_by(|a, b| a.score.total_cmp(&b.score))
-                            .expect("one scenario at least");
+                        let o = if rows.is_empty() {
+                            scenarios
+                                .iter()
+                                .zip(&targets)
+                                .map(|((sc, _), target)| {
+                                    evaluate(sc, seconds, &sets, &vary, values.clone(), *target)
+                                })
+                                .min_by(|a, b| a.score.total_cmp(&b.score))
+                                .expect("one scenario at least")
+                        } else {
+                            evaluate_rows(&rows, draws, &sets, &vary, values.clone())
+                        };
                         outcomes.lock().unwrap().push(o);
                     }
                 });
@@ -412,8 +510,12 @@ fn main() {
                 / elite.min(results.len()) as f64
         );
     }
-    let survived = results.iter().filter(|o| o.fell.is_none()).count();
-    println!("{survived} of {} survived {seconds} s", results.len());
+    if rows.is_empty() {
+        let survived = results.iter().filter(|o| o.fell.is_none()).count();
+        println!("{survived} of {} survived {seconds} s", results.len());
+    } else {
+        println!("{} samples scored on the rows", results.len());
+    }
     for o in results.iter().take(8) {
         let sets: Vec<String> = vary
             .iter()
@@ -426,6 +528,10 @@ fn main() {
                     .join(" ")
             })
             .collect();
+        if let Some(rows) = &o.rows {
+            println!("score {:.3} {rows}\n  {}", o.score, sets.join(" "));
+            continue;
+        }
         println!(
             "score {:.3} fell {} distance {:+.3} drift {:+.3} speed {:.3} min WSM {:.3} phases {}\n  {}",
             o.score,
