@@ -407,10 +407,11 @@ fn main() {
         None => Vec::new(),
         Some(only) => {
             let dir = args.value("--dir").unwrap_or("scenarios/experiments");
-            let all =
-                experiments::load_dir(std::path::Path::new(dir)).unwrap_or_else(|e| panic!("{e}"));
+            let all = experiments::load_dir(std::path::Path::new(dir))
+                .unwrap_or_else(|e| probe_args::fail(&e.to_string()));
             let only: Vec<String> = only.split(',').map(str::to_string).collect();
-            experiments::select(all, &only).unwrap_or_else(|e| panic!("--rows {e}"))
+            experiments::select(all, &only)
+                .unwrap_or_else(|e| probe_args::fail(&format!("--rows {e}")))
         }
     };
     // A key the rows' robots lack would fail every sample alike: say so once, before the search.
