@@ -501,8 +501,14 @@ fn main() {
         results.extend(outcomes.into_inner().unwrap());
         results.sort_by(|a, b| b.score.total_cmp(&a.score));
         let survivors = results.iter().filter(|o| o.fell.is_none()).count();
+        // A `--rows` sample does not fall or survive: it ran, unless its values were refused.
+        let survivors_are = if rows.is_empty() {
+            "survivors"
+        } else {
+            "samples run"
+        };
         eprintln!(
-            "generation {generation}: best score {:.3}, elite mean {:.3}, {survivors} survivors so far",
+            "generation {generation}: best score {:.3}, elite mean {:.3}, {survivors} {survivors_are} so far",
             results[0].score,
             results[..elite.min(results.len())]
                 .iter()
