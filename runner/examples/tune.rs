@@ -32,6 +32,8 @@
 //! experiments`, by default scenarios/experiments): 10 points per row for the share of its runs that reproduce (the
 //! exact run and `--noise-draws N` draws), plus the share of its criteria that hold in the exact run, so that a
 //! sample nearer a row's outcome ranks above one further off. Each row's own switch still turns its mechanism off.
+//! A `--dir` of one's own (copies of the rows, plus rows written as constraints: a flat-ground trot, a course to
+//! finish; ids `E<n>`, each file with its `why`) scores a search on what the rows alone would let it give up.
 //!
 //! With several `--scenario`s, a sample scores its worst outcome over them; `--noise-draws N` adds each scenario
 //! under N draws of sensor noise (those of `spinal experiments --noise-draws`) to them. `--generations G
